@@ -1,0 +1,265 @@
+"""The one result object of a simulation, with fixed documented shapes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # pragma: no cover
+    import xarray
+
+    from coopgvf.paths.base import AbstractPath
+    from coopgvf.simulate import CooperativeSystem
+    from coopgvf.transforms import AbstractTransform
+
+__all__ = ["SimulationResult", "build_result", "AXES", "ATTITUDE_NAMES"]
+
+AXES = ("x", "y", "z")
+ATTITUDE_NAMES = {2: ("psi",), 3: ("roll", "pitch", "yaw")}
+
+
+@dataclass
+class SimulationResult:
+    """Samples of a run at the output times, with the errors the paper plots.
+
+    Shapes (``n_t`` samples, ``N`` agents, ``n`` dimensions, ``E`` edges, ``m`` target state):
+
+    ============================  ====================  =============================================
+    attribute                     shape                 meaning
+    ============================  ====================  =============================================
+    ``t``                         ``(n_t,)``            time, s
+    ``position``                  ``(n_t, N, n)``       agents in ``{I}``, m
+    ``position_moving``           ``(n_t, N, n)``       agents in ``{P}``, m
+    ``theta``                     ``(n_t, N)``          virtual coordinates
+    ``target_state``              ``(n_t, m)``          ``zeta``: position then attitude (rad)
+    ``path_error``                ``(n_t, N)``          ``|P X_i - f(theta_i)|``, m
+    ``coordination_error``        ``(n_t, E)``          ``theta_i - theta_j - Delta_ij``
+    ``field_norm``                ``(n_t, N)``          ``|chi_P|`` (all ``n + 1`` components)
+    ============================  ====================  =============================================
+
+    ``status`` is ``"success"``, ``"failed"`` or ``"interrupted"``; ``message`` says why;
+    ``success`` is ``status == "success"``. A failed run holds every sample computed before
+    the failure.
+    """
+
+    t: NDArray[np.float64]
+    position: NDArray[np.float64]
+    position_moving: NDArray[np.float64]
+    theta: NDArray[np.float64]
+    target_state: NDArray[np.float64]
+    path_error: NDArray[np.float64]
+    coordination_error: NDArray[np.float64]
+    field_norm: NDArray[np.float64]
+    edges: tuple[tuple[int, int], ...]
+    offsets: NDArray[np.float64]
+    status: str
+    message: str
+    nfev: int = 0
+    wall_time: float = 0.0
+    method: str = ""
+    name: str = ""
+    path: AbstractPath | None = field(default=None, repr=False)
+    transform: AbstractTransform | None = field(default=None, repr=False)
+    attrs: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    # -- shapes and names -----------------------------------------------------------------
+    @property
+    def success(self) -> bool:
+        return self.status == "success"
+
+    @property
+    def dim(self) -> int:
+        return int(self.position.shape[-1])
+
+    @property
+    def n_agents(self) -> int:
+        return int(self.position.shape[1])
+
+    @property
+    def edge_labels(self) -> tuple[str, ...]:
+        return tuple(f"{i}-{j}" for i, j in self.edges)
+
+    @property
+    def target_position(self) -> NDArray[np.float64]:
+        """``(n_t, n)``: the target's position in ``{I}``."""
+        return self.target_state[:, : self.dim]
+
+    @property
+    def target_attitude(self) -> NDArray[np.float64]:
+        """``(n_t, 1)`` heading in 2-D, ``(n_t, 3)`` roll, pitch, yaw in 3-D (rad)."""
+        return self.target_state[:, self.dim :]
+
+    # -- summaries ------------------------------------------------------------------------
+    def settling_time(self, threshold: float = 1e-3) -> float | None:
+        """First time after which every path error stays below ``threshold`` (None: never)."""
+        worst = np.max(self.path_error, axis=1)
+        above = np.nonzero(~(worst < threshold))[0]
+        if len(above) == 0:
+            return float(self.t[0])
+        last = above[-1]
+        return None if last == len(self.t) - 1 else float(self.t[last + 1])
+
+    def summary(self) -> dict[str, Any]:
+        """The numbers ``summary.json`` holds (JSON-serialisable)."""
+        settle = self.settling_time(1e-3)
+        return {
+            "name": self.name,
+            "status": self.status,
+            "message": self.message,
+            "t_final": float(self.t[-1]),
+            "n_agents": self.n_agents,
+            "dimension": self.dim,
+            "final_path_error": {
+                str(i + 1): float(v) for i, v in enumerate(self.path_error[-1])
+            },
+            "final_coordination_error": {
+                lab: float(v)
+                for lab, v in zip(self.edge_labels, self.coordination_error[-1], strict=True)
+            },
+            "max_final_path_error": float(np.max(self.path_error[-1])),
+            "max_final_coordination_error": float(np.max(np.abs(self.coordination_error[-1])))
+            if self.edges
+            else 0.0,
+            "path_error_below_1e-3_after": settle,
+            "min_field_norm": float(np.min(self.field_norm)),
+            "wall_time_s": float(self.wall_time),
+            "rhs_evaluations": int(self.nfev),
+            "method": self.method,
+        }
+
+    # -- conversions ----------------------------------------------------------------------
+    def to_xarray(self) -> xarray.Dataset:
+        """An :class:`xarray.Dataset` with labelled coordinates (see the README)."""
+        import xarray as xr
+
+        n = self.dim
+        coords = {
+            "time": ("time", self.t, {"units": "s"}),
+            "agent": ("agent", np.arange(1, self.n_agents + 1)),
+            "axis": ("axis", list(AXES[:n])),
+            "edge": ("edge", list(self.edge_labels)),
+            "angle": ("angle", list(ATTITUDE_NAMES[n])),
+        }
+        data = {
+            "position": (("time", "agent", "axis"), self.position,
+                         {"units": "m", "long_name": "agent position in {I}"}),
+            "position_moving": (("time", "agent", "axis"), self.position_moving,
+                                {"units": "m", "long_name": "agent position in {P}"}),
+            "theta": (("time", "agent"), self.theta, {"long_name": "virtual coordinate"}),
+            "path_error": (("time", "agent"), self.path_error,
+                           {"units": "m", "long_name": "|P X - f(theta)|"}),
+            "coordination_error": (("time", "edge"), self.coordination_error,
+                                   {"long_name": "theta_i - theta_j - delta_ij"}),
+            "field_norm": (("time", "agent"), self.field_norm,
+                           {"long_name": "norm of the extended field chi_P"}),
+            "target_position": (("time", "axis"), self.target_position,
+                                {"units": "m", "long_name": "target position in {I}"}),
+            "target_attitude": (("time", "angle"), self.target_attitude,
+                                {"units": "rad", "long_name": "target attitude"}),
+            "edge_offset": (("edge",), self.offsets, {"long_name": "delta_ij"}),
+            "edge_tail": (("edge",), np.array([e[0] for e in self.edges], dtype=np.int64)),
+            "edge_head": (("edge",), np.array([e[1] for e in self.edges], dtype=np.int64)),
+        }
+        attrs = {
+            "name": self.name,
+            "status": self.status,
+            "message": self.message,
+            "method": self.method,
+            "rhs_evaluations": int(self.nfev),
+            "wall_time_s": float(self.wall_time),
+        }
+        attrs.update(self.attrs)
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    @classmethod
+    def from_xarray(
+        cls,
+        ds: xarray.Dataset,
+        path: AbstractPath | None = None,
+        transform: AbstractTransform | None = None,
+    ) -> SimulationResult:
+        """Rebuild a result from :meth:`to_xarray` output (e.g. a saved ``results.nc``)."""
+        edges = tuple(
+            (int(a), int(b)) for a, b in zip(ds["edge_tail"].values, ds["edge_head"].values,
+                                             strict=True)
+        )
+        known = {"name", "status", "message", "method", "rhs_evaluations", "wall_time_s"}
+        return cls(
+            t=ds["time"].values,
+            position=ds["position"].values,
+            position_moving=ds["position_moving"].values,
+            theta=ds["theta"].values,
+            target_state=np.concatenate(
+                [ds["target_position"].values, ds["target_attitude"].values], axis=1
+            ),
+            path_error=ds["path_error"].values,
+            coordination_error=ds["coordination_error"].values.reshape(len(ds["time"]), -1),
+            field_norm=ds["field_norm"].values,
+            edges=edges,
+            offsets=ds["edge_offset"].values.reshape(-1),
+            status=str(ds.attrs.get("status", "")),
+            message=str(ds.attrs.get("message", "")),
+            nfev=int(ds.attrs.get("rhs_evaluations", 0)),
+            wall_time=float(ds.attrs.get("wall_time_s", 0.0)),
+            method=str(ds.attrs.get("method", "")),
+            name=str(ds.attrs.get("name", "")),
+            path=path,
+            transform=transform,
+            attrs={k: v for k, v in ds.attrs.items() if k not in known},
+        )
+
+    def plot(self, **kwargs):
+        """The paper's four panels (delegates to :func:`coopgvf.plots.plot_summary`)."""
+        from coopgvf.plots import plot_summary
+
+        return plot_summary(self, **kwargs)
+
+
+def build_result(
+    system: CooperativeSystem,
+    t: NDArray[np.float64],
+    y: NDArray[np.float64],
+    *,
+    status: str,
+    message: str,
+    nfev: int,
+    wall_time: float,
+    method: str,
+    name: str = "",
+) -> SimulationResult:
+    """Compute the derived quantities of a run from its stored states ``y (n_t, size)``."""
+    zeta, x, theta = system.split(y)
+    tf, fld = system.transform, system.field
+    x_p = np.empty_like(x)
+    for k in range(len(t)):
+        x_p[k] = tf.forward(x[k], zeta[k], float(t[k]))
+    form = system.formation
+    if form is not None:
+        coord = form.edge_errors(theta)
+        edges, offsets = form.edges, form.offsets
+    else:
+        coord = np.zeros((len(t), 0))
+        edges, offsets = (), np.zeros(0)
+    return SimulationResult(
+        t=np.asarray(t, dtype=float),
+        position=np.ascontiguousarray(x),
+        position_moving=x_p,
+        theta=np.ascontiguousarray(theta),
+        target_state=np.ascontiguousarray(zeta),
+        path_error=np.linalg.norm(x_p - fld.path.evaluate(theta), axis=-1),
+        coordination_error=coord,
+        field_norm=fld.norm(x_p, theta),
+        edges=tuple(edges),
+        offsets=np.asarray(offsets, dtype=float),
+        status=status,
+        message=message,
+        nfev=nfev,
+        wall_time=wall_time,
+        method=method,
+        name=name,
+        path=fld.path,
+        transform=tf,
+    )

@@ -1,0 +1,387 @@
+"""Integrate a cooperative moving-path-following problem as one ODE.
+
+The state is ``y = (zeta, I X_1..I X_N, theta_1..theta_N)``: the target's kinematics and every
+agent's position and virtual coordinate, integrated together (the path's expression in
+``{I}`` is not available in closed form for a non-holonomic target). The right-hand side is
+vectorised over agents.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import integrate
+
+from coopgvf.coordination import Formation
+from coopgvf.errors import CoopGVFError, SimulationError
+from coopgvf.field import GuidingField, inertial_command
+from coopgvf.kinematics import AbstractKinematics
+from coopgvf.result import SimulationResult, build_result
+from coopgvf.transforms import AbstractTransform
+
+__all__ = ["CooperativeSystem", "simulate", "ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES"]
+
+#: The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`.
+ADAPTIVE_METHODS: dict[str, type[integrate.OdeSolver]] = {
+    "RK23": integrate.RK23,
+    "RK45": integrate.RK45,
+    "DOP853": integrate.DOP853,
+    "Radau": integrate.Radau,
+    "BDF": integrate.BDF,
+    "LSODA": integrate.LSODA,
+}
+
+#: Refuse runs whose output would exceed this many stored numbers (time x state size).
+MAX_OUTPUT_SAMPLES = 2_000_000_000 // 8
+
+
+@dataclass
+class CooperativeSystem:
+    """Everything that defines a cooperative moving-path-following problem.
+
+    Parameters
+    ----------
+    field : GuidingField
+        The non-singular field in ``{P}`` (path and gains ``K``, ``G``).
+    kinematics : AbstractKinematics
+        The target's ODE, which produces ``zeta(t)``.
+    positions : array_like, shape (N, n)
+        Agents' initial positions in ``{I}``.
+    thetas : array_like, shape (N,)
+        Agents' initial virtual coordinates.
+    formation : Formation, optional
+        Communication graph and offsets; required when ``N > 1`` and ``k_c > 0``.
+    k_c : float
+        Coordination gain (``>= 0``).
+    transform : AbstractTransform, optional
+        ``{I} -> {P}``; by default the rigid frame of the kinematics.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coopgvf import Ellipse, GuidingField, Unicycle, Formation
+    >>> sys_ = CooperativeSystem(
+    ...     GuidingField(Ellipse(2, 1)),
+    ...     Unicycle([0, 0], np.pi / 4, 1.0, "0.5*sin(t)"),
+    ...     positions=[[2.0, 1.0], [1.0, -2.0]], thetas=[0.0, 0.0],
+    ...     formation=Formation(2, [(1, 2)], [np.pi / 4]), k_c=1.0)
+    >>> sys_.rhs(0.0, sys_.initial_state()).shape
+    (9,)
+    """
+
+    field: GuidingField
+    kinematics: AbstractKinematics
+    positions: ArrayLike
+    thetas: ArrayLike
+    formation: Formation | None = None
+    k_c: float = 0.0
+    transform: AbstractTransform | None = None
+
+    def __post_init__(self) -> None:
+        if self.transform is None:
+            self.transform = self.kinematics.transform()
+        n = self.field.dim
+        for name, obj in (("kinematics", self.kinematics), ("transform", self.transform)):
+            if obj.dim != n:
+                raise CoopGVFError(
+                    f"the path is {n}-D but the {name} is {obj.dim}-D; they must agree"
+                )
+        if self.transform.zeta_size != self.kinematics.state_size:
+            raise CoopGVFError(
+                f"the transform reads a state of {self.transform.zeta_size} entries "
+                f"{self.transform.zeta_names} but the kinematics produce "
+                f"{self.kinematics.state_size} {self.kinematics.state_names}"
+            )
+        x = np.asarray(self.positions, dtype=float)
+        if x.ndim != 2 or x.shape[1] != n or x.shape[0] < 1:
+            raise CoopGVFError(
+                f"positions must have shape (N, {n}) with N >= 1, got {np.shape(self.positions)}"
+            )
+        th = np.asarray(self.thetas, dtype=float).reshape(-1)
+        if th.shape != (x.shape[0],):
+            raise CoopGVFError(f"thetas must have {x.shape[0]} entries, got {th.shape[0]}")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(th))):
+            raise CoopGVFError("initial positions and thetas must be finite")
+        self.positions, self.thetas = x, th
+        k_c = float(self.k_c)
+        if not np.isfinite(k_c) or k_c < 0:
+            raise CoopGVFError(f"k_c must be a finite number >= 0, got {self.k_c!r}")
+        self.k_c = k_c
+        if self.formation is not None and self.formation.n_agents != x.shape[0]:
+            raise CoopGVFError(
+                f"the formation has {self.formation.n_agents} agents but {x.shape[0]} "
+                "positions were given"
+            )
+
+    # -- layout ---------------------------------------------------------------------------
+    @property
+    def n_agents(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def dim(self) -> int:
+        return self.field.dim
+
+    @property
+    def state_size(self) -> int:
+        return self.kinematics.state_size + self.n_agents * (self.dim + 1)
+
+    def initial_state(self) -> NDArray[np.float64]:
+        """``y(0) = (zeta0, I X_1..I X_N, theta_1..theta_N)``."""
+        return np.concatenate(
+            [self.kinematics.initial_state(), self.positions.ravel(), self.thetas]
+        )
+
+    def split(self, y: NDArray[np.float64]):
+        """``(zeta, X (..., N, n), theta (..., N))`` views of a state or a stack of states."""
+        m, n, N = self.kinematics.state_size, self.dim, self.n_agents
+        zeta = y[..., :m]
+        x = y[..., m : m + N * n].reshape(y.shape[:-1] + (N, n))
+        theta = y[..., m + N * n :]
+        return zeta, x, theta
+
+    # -- dynamics -------------------------------------------------------------------------
+    def rhs(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``dy/dt``: the target's kinematics and every agent's command, vectorised."""
+        zeta, x, theta = self.split(y)
+        zetadot = self.kinematics.derivative(t, zeta)
+        coord = None
+        if self.formation is not None and self.k_c:
+            coord = self.formation.consensus(theta)
+        u, thetadot = inertial_command(
+            self.field, self.transform, x, theta, zeta, zetadot, t, coord, self.k_c
+        )
+        return np.concatenate([zetadot, u.ravel(), thetadot])
+
+
+def _output_times(t_end: float, interval: float) -> NDArray[np.float64]:
+    n = int(np.floor(t_end / interval + 1e-9))
+    times = np.arange(n + 1) * interval
+    if t_end - times[-1] > 1e-9 * max(1.0, t_end):
+        times = np.append(times, t_end)
+    else:
+        times[-1] = t_end if abs(times[-1] - t_end) <= 1e-9 * max(1.0, t_end) else times[-1]
+    return times
+
+
+def _first_bad_agent(system: CooperativeSystem, y: NDArray[np.float64]) -> str:
+    zeta, x, theta = system.split(y)
+    if not np.all(np.isfinite(zeta)):
+        return "the target's state"
+    bad = ~(np.all(np.isfinite(x), axis=-1) & np.isfinite(theta))
+    return f"agent {int(np.argmax(bad)) + 1}"
+
+
+def simulate(
+    system: CooperativeSystem,
+    t_end: float,
+    *,
+    method: str = "DOP853",
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    step: float | None = None,
+    output_interval: float | None = None,
+    max_step: float = np.inf,
+    progress: Callable[[float], None] | None = None,
+    name: str = "",
+) -> SimulationResult:
+    """Integrate ``system`` from ``t = 0`` to ``t_end`` and return one result object.
+
+    Parameters
+    ----------
+    system : CooperativeSystem
+        The problem.
+    t_end : float
+        Final time, seconds (``> 0``).
+    method : str
+        ``"rk4"`` (fixed step, needs ``step``) or an adaptive method of
+        :func:`scipy.integrate.solve_ivp`: RK23, RK45, DOP853 (default), Radau, BDF, LSODA.
+    rtol, atol : float
+        Tolerances of adaptive methods (defaults reach path errors of 1e-6 and agree with an
+        independent implementation to better than 1e-6 on the paper's cases).
+    step : float, optional
+        Step of the fixed-step RK4 method, seconds.
+    output_interval : float, optional
+        Sampling interval of the stored results (default ``t_end / 1500`` for adaptive
+        methods, capped at 0.01 s, and the step for RK4; with RK4 it must be a multiple of
+        the step).
+    max_step : float
+        Largest step of adaptive methods.
+    progress : callable, optional
+        Called with the current simulated time after every accepted step.
+    name : str
+        Label stored in the result.
+
+    Returns
+    -------
+    SimulationResult
+        ``status`` is ``"success"``, ``"failed"`` (the message says why and when; the result
+        holds every sample computed before) or ``"interrupted"`` (Ctrl-C).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coopgvf import Circle, GuidingField, Static
+    >>> sys_ = CooperativeSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]),
+    ...                          positions=[[3.0, 0.0]], thetas=[0.0])
+    >>> res = simulate(sys_, 10.0)
+    >>> res.success, bool(res.path_error[-1, 0] < 1e-4)
+    (True, True)
+    """
+    t_end = float(t_end)
+    if not np.isfinite(t_end) or t_end <= 0:
+        raise SimulationError(f"t_end must be a finite number > 0 seconds, got {t_end!r}")
+    fixed = method.lower() == "rk4"
+    if fixed:
+        if step is None:
+            raise SimulationError("method 'rk4' needs a step (solver.step), e.g. 0.01")
+        step = float(step)
+        if not np.isfinite(step) or step <= 0:
+            raise SimulationError(f"step must be a finite number > 0, got {step!r}")
+        if step > t_end:
+            raise SimulationError(f"step = {step:g} s is larger than the run (t_end = {t_end:g} s)")
+    elif method not in ADAPTIVE_METHODS:
+        raise SimulationError(
+            f"unknown method {method!r}; use 'rk4' or one of {', '.join(ADAPTIVE_METHODS)}"
+        )
+    else:
+        for nm, v in (("rtol", rtol), ("atol", atol)):
+            if not np.isfinite(v) or v <= 0:
+                raise SimulationError(f"{nm} must be a finite number > 0, got {v!r}")
+    if output_interval is None:
+        output_interval = step if fixed else min(0.01, t_end / 1500)
+    output_interval = float(output_interval)
+    if not np.isfinite(output_interval) or output_interval <= 0:
+        raise SimulationError(f"output_interval must be > 0, got {output_interval!r}")
+    n_out = int(np.floor(t_end / output_interval)) + 2
+    if n_out * system.state_size > MAX_OUTPUT_SAMPLES:
+        raise SimulationError(
+            f"output_interval = {output_interval:g} s would store {n_out} samples of "
+            f"{system.state_size} numbers ({8 * n_out * system.state_size / 1e9:.1f} GB); "
+            "choose a larger output interval"
+        )
+    every = 1
+    if fixed:
+        ratio = output_interval / step
+        every = round(ratio)
+        if every < 1 or abs(ratio - every) > 1e-6 * ratio:
+            raise SimulationError(
+                f"output_interval = {output_interval:g} s must be a whole multiple of the "
+                f"step = {step:g} s"
+            )
+    t_out = _output_times(t_end, output_interval)
+
+    start = _time.perf_counter()
+    runner = _run_rk4 if fixed else _run_adaptive
+    kwargs = (
+        {"step": step, "every": every}
+        if fixed
+        else {"method": ADAPTIVE_METHODS[method], "rtol": rtol, "atol": atol, "max_step": max_step}
+    )
+    ts, ys, status, message, nfev = runner(system, t_end, t_out, progress=progress, **kwargs)
+    wall = _time.perf_counter() - start
+    return build_result(
+        system,
+        np.asarray(ts),
+        np.asarray(ys).reshape(len(ts), system.state_size),
+        status=status,
+        message=message,
+        nfev=nfev,
+        wall_time=wall,
+        method=method,
+        name=name,
+    )
+
+
+class _Counter:
+    def __init__(self, system: CooperativeSystem):
+        self.system = system
+        self.nfev = 0
+
+    def __call__(self, t, y):
+        self.nfev += 1
+        return self.system.rhs(t, y)
+
+
+def _run_adaptive(system, t_end, t_out, *, method, rtol, atol, max_step, progress):
+    fun = _Counter(system)
+    y0 = system.initial_state()
+    ts, ys = [0.0], [y0.copy()]
+    status, message = "success", "the run reached t_end"
+    k = 1  # next output index
+    try:
+        solver = method(fun, 0.0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step)
+        while solver.status == "running":
+            t_old = solver.t
+            msg = solver.step()
+            if solver.status == "failed":
+                status = "failed"
+                message = f"the solver failed at t = {solver.t:.6g} s: {msg}"
+                break
+            if not np.all(np.isfinite(solver.y)):
+                status = "failed"
+                message = (
+                    f"the state became non-finite at t = {solver.t:.6g} s "
+                    f"({_first_bad_agent(system, solver.y)})"
+                )
+                break
+            j = k
+            while j < len(t_out) and t_out[j] <= solver.t + 1e-12 * max(1.0, t_end):
+                j += 1
+            if j > k:
+                sol = solver.dense_output()
+                chunk = np.clip(t_out[k:j], t_old, solver.t)
+                values = sol(chunk)
+                ts.extend(t_out[k:j].tolist())
+                ys.extend(values.T)
+                k = j
+            if progress is not None:
+                progress(solver.t)
+    except CoopGVFError as err:
+        status, message = "failed", str(err)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
+    return ts, ys, status, message, fun.nfev
+
+
+def _run_rk4(system, t_end, t_out, *, step, every, progress):
+    rhs = system.rhs
+    y = system.initial_state()
+    ts, ys = [0.0], [y.copy()]
+    n_steps = int(np.floor(t_end / step + 1e-9))
+    rest = t_end - n_steps * step
+    status, message = "success", "the run reached t_end"
+    nfev = 0
+    t = 0.0
+    h = step
+    try:
+        for s in range(1, n_steps + (1 if rest > 1e-9 * step else 0) + 1):
+            if s > n_steps:
+                h = rest
+            k1 = rhs(t, y)
+            k2 = rhs(t + 0.5 * h, y + (0.5 * h) * k1)
+            k3 = rhs(t + 0.5 * h, y + (0.5 * h) * k2)
+            k4 = rhs(t + h, y + h * k3)
+            y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            nfev += 4
+            t = s * step if s <= n_steps else t_end
+            if not np.all(np.isfinite(y)):
+                status = "failed"
+                message = (
+                    f"the state became non-finite at t = {t:.6g} s ({_first_bad_agent(system, y)})"
+                )
+                break
+            if s % every == 0 or s > n_steps or s == n_steps:
+                ts.append(t)
+                ys.append(y)
+            if progress is not None:
+                progress(t)
+    except CoopGVFError as err:
+        status, message = "failed", str(err)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
+    return ts, ys, status, message, nfev
