@@ -55,8 +55,8 @@ _EXPORTS = {
     "lyapunov": "coopgvf.metrics",
     "coordination_error": "coopgvf.metrics",
     # simulation
-    "CooperativeSystem": "coopgvf.simulate",
-    "simulate": "coopgvf.simulate",
+    "CooperativeSystem": "coopgvf.simulation",
+    "simulate": "coopgvf.simulation",
     "SimulationResult": "coopgvf.result",
     # errors
     "CoopGVFError": "coopgvf.errors",

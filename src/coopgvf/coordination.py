@@ -230,7 +230,7 @@ class Formation:
         return tuple(f"{i}-{j}" for i, j in self.edges)
 
     def incidence(self, sparse: bool = False):
-        """Incidence matrix ``D``, shape ``(N, E)``: ``+1`` at the edge's tail, ``-1`` at its head."""
+        """Incidence matrix ``D`` (N, E): ``+1`` at an edge's tail, ``-1`` at its head."""
         return self._incidence.copy() if sparse else self._incidence.toarray()
 
     def laplacian(self, sparse: bool = False):

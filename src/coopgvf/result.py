@@ -12,10 +12,10 @@ if TYPE_CHECKING:  # pragma: no cover
     import xarray
 
     from coopgvf.paths.base import AbstractPath
-    from coopgvf.simulate import CooperativeSystem
+    from coopgvf.simulation import CooperativeSystem
     from coopgvf.transforms import AbstractTransform
 
-__all__ = ["SimulationResult", "build_result", "AXES", "ATTITUDE_NAMES"]
+__all__ = ["ATTITUDE_NAMES", "AXES", "SimulationResult", "build_result"]
 
 AXES = ("x", "y", "z")
 ATTITUDE_NAMES = {2: ("psi",), 3: ("roll", "pitch", "yaw")}
@@ -27,9 +27,9 @@ class SimulationResult:
 
     Shapes (``n_t`` samples, ``N`` agents, ``n`` dimensions, ``E`` edges, ``m`` target state):
 
-    ============================  ====================  =============================================
+    ============================  ====================  =======================================
     attribute                     shape                 meaning
-    ============================  ====================  =============================================
+    ============================  ====================  =======================================
     ``t``                         ``(n_t,)``            time, s
     ``position``                  ``(n_t, N, n)``       agents in ``{I}``, m
     ``position_moving``           ``(n_t, N, n)``       agents in ``{P}``, m
@@ -38,7 +38,7 @@ class SimulationResult:
     ``path_error``                ``(n_t, N)``          ``|P X_i - f(theta_i)|``, m
     ``coordination_error``        ``(n_t, E)``          ``theta_i - theta_j - Delta_ij``
     ``field_norm``                ``(n_t, N)``          ``|chi_P|`` (all ``n + 1`` components)
-    ============================  ====================  =============================================
+    ============================  ====================  =======================================
 
     ``status`` is ``"success"``, ``"failed"`` or ``"interrupted"``; ``message`` says why;
     ``success`` is ``status == "success"``. A failed run holds every sample computed before

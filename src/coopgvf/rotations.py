@@ -17,12 +17,12 @@ from scipy.spatial.transform import Rotation
 from coopgvf.errors import AttitudeSingularityError
 
 __all__ = [
+    "PITCH_MARGIN",
+    "body_rates_from_euler_rates",
     "body_to_inertial_zyx",
+    "euler_rates_zyx",
     "rotation_2d",
     "skew",
-    "euler_rates_zyx",
-    "body_rates_from_euler_rates",
-    "PITCH_MARGIN",
 ]
 
 #: Distance in radians from pitch = +-pi/2 at which the Euler-rate equations are refused.
@@ -77,7 +77,10 @@ def skew(w: ArrayLike) -> NDArray[np.float64]:
 
 
 def _check_pitch(pitch: float) -> None:
-    if abs(np.cos(pitch)) < np.sin(PITCH_MARGIN):
+    # Z-Y-X pitch lives in [-pi/2, pi/2]: beyond it (after wrapping) the attitude has passed
+    # through the singularity between two samples, which a step of an ODE solver can do.
+    wrapped = np.arctan2(np.sin(pitch), np.cos(pitch))
+    if abs(wrapped) > np.pi / 2 - PITCH_MARGIN:
         raise AttitudeSingularityError(
             f"pitch = {pitch:.6g} rad is within {PITCH_MARGIN} rad of +-pi/2, where Z-Y-X Euler "
             "angles are singular (gimbal lock); keep |pitch| < pi/2 or reduce the body rates"

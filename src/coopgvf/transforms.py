@@ -24,12 +24,12 @@ from coopgvf.formula import Formula
 from coopgvf.rotations import body_rates_from_euler_rates, body_to_inertial_zyx, rotation_2d
 
 __all__ = [
+    "DEFAULT_MAX_CONDITION",
     "AbstractTransform",
-    "Rigid2D",
-    "Rigid3D",
     "CallableTransform",
     "ExpressionTransform",
-    "DEFAULT_MAX_CONDITION",
+    "Rigid2D",
+    "Rigid3D",
 ]
 
 #: Largest condition number of ``J`` accepted before a transformation counts as singular.
@@ -311,9 +311,9 @@ class CallableTransform(AbstractTransform):
             h = 1e-6 * max(1.0, float(np.max(np.abs(zeta)))) / max(
                 1e-300, float(np.max(np.abs(zetadot))) or 1.0
             )
-            out = (self.forward(x, zeta + h * zetadot, t) - self.forward(x, zeta - h * zetadot, t)) / (
-                2 * h
-            )
+            ahead = self.forward(x, zeta + h * zetadot, t)
+            behind = self.forward(x, zeta - h * zetadot, t)
+            out = (ahead - behind) / (2 * h)
         else:
             out = np.zeros_like(x)
         if self._dt is not None:

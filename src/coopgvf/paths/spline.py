@@ -58,7 +58,9 @@ class SplinePath(AbstractPath):
         seg = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
         if np.any(seg <= 1e-12):
             i = int(np.argmax(seg <= 1e-12))
-            raise PathError(f"waypoints {i + 1} and {i + 2} coincide; consecutive points must differ")
+            raise PathError(
+                f"waypoints {i + 1} and {i + 2} coincide; consecutive points must differ"
+            )
         knots = np.concatenate([[0.0], np.cumsum(seg)])
         self._length = float(knots[-1])
         self._spline = CubicSpline(knots, nodes, bc_type="periodic" if closed else "natural")

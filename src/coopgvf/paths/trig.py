@@ -20,15 +20,15 @@ from coopgvf.errors import PathError
 from coopgvf.paths.base import AbstractPath, _check_order
 
 __all__ = [
-    "TrigPath",
-    "Line",
     "Circle",
     "Ellipse",
-    "Lissajous",
-    "Trefoil",
-    "Lemniscate",
     "FigureEight",
     "Helix",
+    "Lemniscate",
+    "Line",
+    "Lissajous",
+    "Trefoil",
+    "TrigPath",
 ]
 
 _HALF_PI = np.pi / 2

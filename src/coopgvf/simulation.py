@@ -23,7 +23,7 @@ from coopgvf.kinematics import AbstractKinematics
 from coopgvf.result import SimulationResult, build_result
 from coopgvf.transforms import AbstractTransform
 
-__all__ = ["CooperativeSystem", "simulate", "ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES"]
+__all__ = ["ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES", "CooperativeSystem", "simulate"]
 
 #: The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`.
 ADAPTIVE_METHODS: dict[str, type[integrate.OdeSolver]] = {
@@ -282,7 +282,8 @@ def simulate(
         if fixed
         else {"method": ADAPTIVE_METHODS[method], "rtol": rtol, "atol": atol, "max_step": max_step}
     )
-    ts, ys, status, message, nfev = runner(system, t_end, t_out, progress=progress, **kwargs)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        ts, ys, status, message, nfev = runner(system, t_end, t_out, progress=progress, **kwargs)
     wall = _time.perf_counter() - start
     return build_result(
         system,
@@ -304,7 +305,13 @@ class _Counter:
 
     def __call__(self, t, y):
         self.nfev += 1
-        return self.system.rhs(t, y)
+        dy = self.system.rhs(t, y)
+        if not np.all(np.isfinite(dy)):
+            raise SimulationError(
+                f"the right-hand side became non-finite at t = {t:.6g} s "
+                f"({_first_bad_agent(self.system, dy)})"
+            )
+        return dy
 
 
 def _run_adaptive(system, t_end, t_out, *, method, rtol, atol, max_step, progress):
@@ -349,13 +356,13 @@ def _run_adaptive(system, t_end, t_out, *, method, rtol, atol, max_step, progres
 
 
 def _run_rk4(system, t_end, t_out, *, step, every, progress):
-    rhs = system.rhs
+    counter = _Counter(system)
+    rhs = counter
     y = system.initial_state()
     ts, ys = [0.0], [y.copy()]
     n_steps = int(np.floor(t_end / step + 1e-9))
     rest = t_end - n_steps * step
     status, message = "success", "the run reached t_end"
-    nfev = 0
     t = 0.0
     h = step
     try:
@@ -367,7 +374,6 @@ def _run_rk4(system, t_end, t_out, *, step, every, progress):
             k3 = rhs(t + 0.5 * h, y + (0.5 * h) * k2)
             k4 = rhs(t + h, y + h * k3)
             y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            nfev += 4
             t = s * step if s <= n_steps else t_end
             if not np.all(np.isfinite(y)):
                 status = "failed"
@@ -384,4 +390,4 @@ def _run_rk4(system, t_end, t_out, *, step, every, progress):
         status, message = "failed", str(err)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
-    return ts, ys, status, message, nfev
+    return ts, ys, status, message, counter.nfev

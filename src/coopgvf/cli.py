@@ -1,0 +1,234 @@
+"""The ``coopgvf`` command line: load a scenario, call the library, write the results.
+
+It stays thin: every computation lives in the library. Errors the user can act on
+(:class:`~coopgvf.errors.CoopGVFError`, unreadable files) are printed as one line on stderr
+with a non-zero exit code; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["build_parser", "main"]
+
+EXIT_ERROR = 2
+EXIT_FAILED_RUN = 1
+EXIT_INTERRUPTED = 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from coopgvf import __version__
+
+    p = argparse.ArgumentParser(
+        prog="coopgvf",
+        description="Non-singular cooperative guiding vector fields for paths on moving targets.",
+    )
+    p.add_argument("--version", action="version", version=f"coopgvf {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser("run", help="run a scenario (a TOML file or a built-in name)")
+    r.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
+    r.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
+    r.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value, e.g. --set t_end=30 --set solver.method=rk4",
+    )
+    r.add_argument("--no-figures", action="store_true", help="skip the figures")
+    r.add_argument("--force", action="store_true", help="replace results already in DIR")
+    r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+
+    s = sub.add_parser("show", help="print a built-in scenario as TOML")
+    s.add_argument("name", metavar="NAME")
+
+    v = sub.add_parser("validate", help="check a scenario file without running it")
+    v.add_argument("scenario", metavar="FILE")
+    v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+
+    pl = sub.add_parser("plot", help="redraw the figures of a saved run")
+    pl.add_argument("directory", metavar="DIR")
+    return p
+
+
+def _cmd_scenarios(args) -> int:
+    from coopgvf.scenario import builtin_description, builtin_names
+
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {builtin_description(name)}")
+    return 0
+
+
+def _cmd_show(args) -> int:
+    from coopgvf.scenario import builtin_text
+
+    sys.stdout.write(builtin_text(args.name))
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from coopgvf.scenario import load_scenario
+
+    sc = load_scenario(args.scenario, args.overrides)
+    system = sc.build_system()
+    print(
+        f"{args.scenario}: valid scenario {sc.name!r} ({sc.dimension}-D, "
+        f"{system.n_agents} agents, t_end = {sc.simulate_kwargs()['t_end']:g} s)"
+    )
+    return 0
+
+
+def _progress(t_end: float, enabled: bool):
+    """A rich progress bar over simulated time (a no-op when not enabled)."""
+    if not enabled:
+        return None, None
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(
+        TextColumn("simulating"),
+        BarColumn(),
+        TextColumn("t = {task.completed:.2f} / {task.total:.2f} s"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    )
+    task = bar.add_task("run", total=t_end)
+    last = [0.0]
+
+    def update(t: float) -> None:
+        if t - last[0] >= t_end / 200 or t >= t_end:
+            last[0] = t
+            bar.update(task, completed=min(t, t_end))
+
+    return bar, update
+
+
+def _print_table(result) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    summary = result.summary()
+    table = Table(title=f"{result.name}: final errors at t = {summary['t_final']:g} s")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    pe = result.path_error[-1]
+    ce = abs(result.coordination_error[-1]) if result.coordination_error.shape[1] else None
+    shown = min(len(pe), 8)
+    for i in range(shown):
+        table.add_row(f"path error, agent {i + 1} (m)", f"{pe[i]:.3e}")
+    if len(pe) > shown:
+        table.add_row(f"max path error, {len(pe)} agents (m)", f"{pe.max():.3e}")
+    if ce is not None:
+        labels = result.edge_labels
+        for k in range(min(len(ce), 8)):
+            table.add_row(f"coordination error, edge {labels[k]} (rad)", f"{ce[k]:.3e}")
+        if len(ce) > 8:
+            table.add_row(f"max coordination error, {len(ce)} edges (rad)", f"{ce.max():.3e}")
+    settle = summary["path_error_below_1e-3_after"]
+    table.add_row("path errors < 1e-3 after (s)", "never" if settle is None else f"{settle:.3g}")
+    table.add_row("min field norm", f"{summary['min_field_norm']:.3g}")
+    table.add_row("wall time (s)", f"{result.wall_time:.3g}")
+    Console().print(table)
+
+
+def _cmd_run(args) -> int:
+    from coopgvf.io import prepare_output, write_results
+    from coopgvf.scenario import load_scenario
+
+    sc = load_scenario(args.scenario, args.overrides)
+    system = sc.build_system()
+    kwargs = sc.simulate_kwargs()
+    out = prepare_output(Path(args.out) if args.out else Path("out") / sc.name, force=args.force)
+    from coopgvf.simulation import simulate
+
+    show = not args.quiet and sys.stderr.isatty()
+    bar, update = _progress(kwargs["t_end"], show)
+    if bar is not None:
+        with bar:
+            result = simulate(system, progress=update, **kwargs)
+    else:
+        result = simulate(system, **kwargs)
+    result.attrs["scenario_source"] = str(args.scenario)
+    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures)
+    if not args.quiet:
+        _print_table(result)
+        print(f"results written to {out}")
+    if result.status == "interrupted":
+        print(f"coopgvf: {result.message}; partial results written to {out}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not result.success:
+        print(f"coopgvf: run failed: {result.message}; partial results written to {out}",
+              file=sys.stderr)
+        return EXIT_FAILED_RUN
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from coopgvf.io import read_results
+    from coopgvf.plots import save_figures
+    from coopgvf.result import SimulationResult
+    from coopgvf.scenario import load_text
+
+    ds = read_results(args.directory)
+    text = str(ds.attrs.get("scenario", ""))
+    path = transform = None
+    if text:
+        system = load_text(text, source=f"{args.directory}/results.nc").build_system()
+        path, transform = system.field.path, system.transform
+    result = SimulationResult.from_xarray(ds, path=path, transform=transform)
+    written = save_figures(result, Path(args.directory) / "figures")
+    print(f"{len(written)} figure files written to {Path(args.directory) / 'figures'}")
+    return 0
+
+
+_COMMANDS = {
+    "run": _cmd_run,
+    "scenarios": _cmd_scenarios,
+    "show": _cmd_show,
+    "validate": _cmd_validate,
+    "plot": _cmd_plot,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``coopgvf`` command; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    import warnings
+
+    from coopgvf.errors import CoopGVFError
+
+    def _one_line(message, category, filename, lineno, file=None, line=None):
+        print(f"coopgvf: warning: {message}", file=sys.stderr)
+
+    if not args.debug:
+        warnings.showwarning = _one_line
+
+    try:
+        return _COMMANDS[args.command](args)
+    except CoopGVFError as err:
+        if args.debug:
+            raise
+        print(f"coopgvf: error: {err}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as err:
+        if args.debug:
+            raise
+        print(f"coopgvf: error: {err}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("coopgvf: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,67 @@
+"""Shared fixtures: the paper's two systems built from the Python API."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coopgvf import (
+    Aircraft,
+    CooperativeSystem,
+    Ellipse,
+    Formation,
+    GuidingField,
+    Lissajous,
+    Unicycle,
+)
+
+
+def paper2d_system(**overrides) -> CooperativeSystem:
+    kw = dict(
+        field=GuidingField(Ellipse(2.0, 1.0), k=[1.0, 1.0], g=1.0),
+        kinematics=Unicycle([0.0, 0.0], np.pi / 4, speed=1.0, turn_rate="0.5*sin(t)"),
+        positions=[[2.0, 1.0], [1.0, -2.0]],
+        thetas=[0.0, 0.0],
+        formation=Formation(2, [(1, 2)], [np.pi / 4]),
+        k_c=1.0,
+    )
+    kw.update(overrides)
+    return CooperativeSystem(**kw)
+
+
+def paper3d_system(**overrides) -> CooperativeSystem:
+    rate = "0.01*pi/180*sin(t)"
+    kw = dict(
+        field=GuidingField(Lissajous.paper_3d(), k=[1.0, 1.0, 1.0]),
+        kinematics=Aircraft(
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, np.pi / 4],
+            ["1 + 0.1*sin(t)", "0.1*cos(t)", "0.1*sin(t)"],
+            [rate, rate, rate],
+        ),
+        positions=[[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 2.0]],
+        thetas=[0.0] * 4,
+        formation=Formation.chain(4, np.pi / 6),
+        k_c=5.0,
+    )
+    kw.update(overrides)
+    return CooperativeSystem(**kw)
+
+
+@pytest.fixture
+def paper2d():
+    return paper2d_system()
+
+
+@pytest.fixture
+def paper3d():
+    return paper3d_system()
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import sys
+
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close("all")
