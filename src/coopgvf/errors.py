@@ -8,15 +8,15 @@ command line can turn them into one clear line.
 from __future__ import annotations
 
 __all__ = [
+    "AttitudeSingularityError",
     "CoopGVFError",
     "FormulaError",
-    "PathError",
-    "TransformError",
-    "SingularJacobianError",
-    "AttitudeSingularityError",
     "GraphError",
+    "PathError",
     "ScenarioError",
     "SimulationError",
+    "SingularJacobianError",
+    "TransformError",
 ]
 
 

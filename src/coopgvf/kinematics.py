@@ -25,11 +25,11 @@ from coopgvf.transforms import AbstractTransform, Rigid2D, Rigid3D
 
 __all__ = [
     "AbstractKinematics",
-    "TimeFunction",
-    "Static",
-    "Unicycle",
     "Aircraft",
     "Prescribed",
+    "Static",
+    "TimeFunction",
+    "Unicycle",
 ]
 
 TimeLike = float | int | str | Formula | Callable[[float], float]

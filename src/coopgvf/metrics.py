@@ -9,7 +9,7 @@ from coopgvf.coordination import Formation
 from coopgvf.field import GuidingField
 from coopgvf.paths.base import AbstractPath
 
-__all__ = ["path_error", "field_norm", "lyapunov", "coordination_error"]
+__all__ = ["coordination_error", "field_norm", "lyapunov", "path_error"]
 
 
 def path_error(path: AbstractPath, x_p: ArrayLike, theta: ArrayLike) -> NDArray[np.float64]:
