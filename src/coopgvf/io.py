@@ -66,14 +66,27 @@ def prepare_output(directory: str | os.PathLike, *, force: bool = False) -> Path
     return out
 
 
+def _file_mode() -> int:
+    """The mode a newly created file gets under the current umask."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write(target: str | os.PathLike, writer: Callable[[Path], Any]) -> Path:
-    """Call ``writer(tmp_path)`` then move the temporary file onto ``target``."""
+    """Call ``writer(tmp_path)`` on a temporary file beside ``target``, then move it there.
+
+    The temporary file gets the usual permissions (``mkstemp`` makes 0600 files) and is
+    removed if ``writer`` fails or is interrupted, so ``target`` is either the old file or
+    the complete new one.
+    """
     target = Path(target)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         writer(tmp_path)
+        os.chmod(tmp_path, _file_mode())
         os.replace(tmp_path, target)
     except BaseException:
         tmp_path.unlink(missing_ok=True)
