@@ -199,8 +199,10 @@ class Formation:
         array([ 2.094395,  2.094395, -4.18879 ])
         """
         n = _as_int(n_agents, "n_agents")
+        if n < 1:
+            raise GraphError(f"a ring needs at least 1 agent, got n_agents = {n}")
         if n < 3:
-            return cls.chain(max(n, 1), period / max(n, 1))
+            return cls.chain(n, period / n)
         edges = [(i, i + 1) for i in range(1, n)] + [(n, 1)]
         d = period / n
         return cls(n, edges, [d] * (n - 1) + [d - period])
@@ -250,6 +252,8 @@ class Formation:
         if theta.shape[-1] != self.n_agents:
             raise GraphError(f"theta must have {self.n_agents} entries (one per agent), got "
                              f"shape {theta.shape}")
+        if self.n_edges == 0:
+            return np.zeros(theta.shape)
         e = self.edge_errors(theta)
         flat = e.reshape(-1, self.n_edges)
         c = -(self._dw @ flat.T).T

@@ -62,8 +62,8 @@ class GuidingField:
 
     >>> from coopgvf.paths import Ellipse
     >>> fld = GuidingField(Ellipse(2.0, 1.0), k=1.0)
-    >>> np.round(fld.extended([2.0, 0.0], 0.0), 12)   # on the path: pure tangent
-    array([-0.,  1.,  1.])
+    >>> np.round(fld.extended([2.0, 0.0], 0.0), 12) + 0.0   # on the path: pure tangent
+    array([0., 1., 1.])
     """
 
     def __init__(
@@ -206,7 +206,7 @@ def inertial_command(
     >>> from coopgvf.transforms import Rigid2D
     >>> u, w = inertial_command(GuidingField(Ellipse(2, 1)), Rigid2D(), [2.0, 0.0], 0.0,
     ...                         [0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
-    >>> np.round(u, 12), float(w)   # tangent plus the target's own velocity
+    >>> np.round(u, 12) + 0.0, round(float(w), 12)   # tangent plus the target's velocity
     (array([1., 1.]), 1.0)
     """
     x = np.asarray(x, dtype=float)

@@ -284,7 +284,7 @@ class Prescribed(AbstractKinematics):
     A target circling the origin once every 2 pi seconds, facing along its motion:
 
     >>> tgt = Prescribed(["5*cos(t)", "5*sin(t)", "t + pi/2"])
-    >>> np.round(tgt.derivative(0.0, tgt.initial_state()), 12)
+    >>> np.round(tgt.derivative(0.0, tgt.initial_state()), 12) + 0.0
     array([0., 5., 1.])
     """
 

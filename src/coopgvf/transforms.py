@@ -131,8 +131,8 @@ class Rigid2D(AbstractTransform):
     Examples
     --------
     >>> fr = Rigid2D()
-    >>> np.round(fr.forward([1.0, 1.0], [1.0, 0.0, np.pi / 2]), 12)
-    array([ 1., -0.])
+    >>> np.round(fr.forward([1.0, 1.0], [1.0, 0.0, np.pi / 2]), 12) + 0.0
+    array([1., 0.])
     """
 
     dim = 2
@@ -186,8 +186,8 @@ class Rigid3D(AbstractTransform):
     --------
     >>> fr = Rigid3D()
     >>> zeta = [0.0, 0.0, 1.0, 0.0, 0.0, np.pi / 2]
-    >>> np.round(fr.forward([0.0, 1.0, 1.0], zeta), 12)
-    array([ 1., -0.,  0.])
+    >>> np.round(fr.forward([0.0, 1.0, 1.0], zeta), 12) + 0.0
+    array([1., 0., 0.])
     """
 
     dim = 3

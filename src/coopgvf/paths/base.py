@@ -8,6 +8,7 @@ unrolled, which is what removes the singular points of the guiding vector field.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from math import comb
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -102,6 +103,10 @@ def finite_difference_derivative(func, theta: ArrayLike, order: int, h: float | 
     if order == 2:
         h = 1e-4 if h is None else h
         return (func(theta + h) - 2 * func(theta) + func(theta - h)) / h**2
-    return finite_difference_derivative(
-        lambda t: finite_difference_derivative(func, t, 2), theta, order - 2
-    )
+    # central n-th difference: h^-n sum_k (-1)^k C(n, k) f(x + (n/2 - k) h), error O(h^2),
+    # with the step balancing truncation against round-off (eps / h^n)
+    h = np.finfo(float).eps ** (1.0 / (order + 2)) * 2 if h is None else h
+    total = 0.0
+    for k in range(order + 1):
+        total = total + (-1) ** k * comb(order, k) * func(theta + (order / 2 - k) * h)
+    return total / h**order

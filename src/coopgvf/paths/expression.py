@@ -30,8 +30,8 @@ class ExpressionPath(AbstractPath):
     Examples
     --------
     >>> p = ExpressionPath("2*cos(theta)", "sin(theta)")
-    >>> np.round(p.derivative(0.0), 12)
-    array([-0.,  1.])
+    >>> np.round(p.derivative(0.0), 12) + 0.0
+    array([0., 1.])
     """
 
     def __init__(self, *components: str, variable: str = "theta", period: float | None = None):

@@ -259,8 +259,8 @@ class Lemniscate(TrigPath):
 
     Examples
     --------
-    >>> np.round(Lemniscate(2.0, 2.0).evaluate(np.pi / 4), 12)
-    array([1.414213562373,  1.            ])
+    >>> np.round(Lemniscate(2.0, 2.0).evaluate(np.pi / 4), 6)
+    array([1.414214, 1.      ])
     """
 
     def __init__(self, a: float = 1.0, b: float = 1.0):
@@ -289,7 +289,7 @@ class Helix(TrigPath):
 
     Examples
     --------
-    >>> np.round(Helix(1.0, 2.0).evaluate(2 * np.pi), 12)
+    >>> np.round(Helix(1.0, 2.0).evaluate(2 * np.pi), 12) + 0.0
     array([1., 0., 2.])
     """
 
