@@ -589,10 +589,10 @@ def test_bad_derivative_order(bad):
             r"frequency must have shape \(2, K\) like amplitude",
         ),
         (lambda: SplinePath([1.0, 2.0, 3.0]), r"waypoints must be an \(m, n\) array"),
-        (lambda: SplinePath([[0.0, 0.0]]), "open spline needs at least 2 waypoints, got 1"),
+        (lambda: SplinePath([[0.0, 0.0]]), "open spline needs at least 2 distinct waypoints, got 1"),
         (
             lambda: SplinePath([[0.0, 0.0], [1.0, 0.0]], closed=True),
-            "a closed spline needs at least 3 waypoints, got 2",
+            "a closed spline needs at least 3 distinct waypoints, got 2",
         ),
         (
             lambda: SplinePath([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 1.0]]),
@@ -620,3 +620,8 @@ def test_path_error_is_a_value_error():
 def test_expression_path_unknown_symbol_is_refused():
     with pytest.raises(CoopGVFError, match="unknown symbol 'x'"):
         ExpressionPath("cos(x)")
+
+
+def test_closed_spline_repeated_end_point_counts_once():
+    with pytest.raises(PathError, match="at least 3 distinct waypoints, got 2"):
+        SplinePath([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]], closed=True)
