@@ -589,7 +589,7 @@ def test_bad_derivative_order(bad):
             r"frequency must have shape \(2, K\) like amplitude",
         ),
         (lambda: SplinePath([1.0, 2.0, 3.0]), r"waypoints must be an \(m, n\) array"),
-        (lambda: SplinePath([[0.0, 0.0]]), "open spline needs at least 2 distinct waypoints, got 1"),
+        (lambda: SplinePath([[0.0, 0.0]]), "spline needs at least 2 distinct waypoints, got 1"),
         (
             lambda: SplinePath([[0.0, 0.0], [1.0, 0.0]], closed=True),
             "a closed spline needs at least 3 distinct waypoints, got 2",

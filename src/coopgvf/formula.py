@@ -595,15 +595,34 @@ def _real_value(expr: sympy.Expr, text: str) -> float:
     return value
 
 
-def _float_big_numbers(expr: sympy.Expr) -> sympy.Expr:
-    """Replace exact numbers beyond 2**53 by floats, which numpy can handle (maybe as inf)."""
+_STEP_NAME = "_coopgvf_heaviside"
+_STEP = sympy.Function(_STEP_NAME)
+
+
+def _heaviside(u: Any, at_zero: Any = 0.5) -> Any:
+    """Numpy Heaviside step (the value at 0 defaults to 1/2, as in sympy)."""
+    return np.heaviside(u, at_zero)
+
+
+def _numeric_form(expr: sympy.Expr) -> sympy.Expr:
+    """Prepare an expression for :func:`sympy.lambdify` with numpy.
+
+    Exact numbers beyond 2**53 become floats (numpy cannot take huge Python integers; they
+    may become inf), and Heaviside steps (from derivatives of min, max) are evaluated with
+    :func:`numpy.heaviside`: sympy would print them as a Piecewise whose conditions do not
+    broadcast arrays of different shapes.
+    """
     limit = 2**53
     big = {
         n: sympy.Float(n, 17)
         for n in expr.atoms(sympy.Rational)
         if abs(int(n.p)) > limit or int(n.q) > limit
     }
-    return expr.xreplace(big) if big else expr
+    if big:
+        expr = expr.xreplace(big)
+    if expr.has(sympy.Heaviside):
+        expr = expr.replace(sympy.Heaviside, lambda *args: _STEP(*args))
+    return expr
 
 
 class Formula:
@@ -739,7 +758,10 @@ class Formula:
         if self._func is None:
             try:
                 self._func = sympy.lambdify(
-                    self.symbols, _float_big_numbers(self.expr), modules="numpy", dummify=True
+                    self.symbols,
+                    _numeric_form(self.expr),
+                    modules=[{_STEP_NAME: _heaviside}, "numpy"],
+                    dummify=True,
                 )
             except Exception as exc:
                 raise FormulaError(
