@@ -16,6 +16,22 @@ from coopgvf import (
 )
 
 
+def rot_zyx(att):
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` written out by hand (independent of the library)."""
+    roll, pitch, yaw = att
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1.0]])
+    ry = np.array([[cp, 0, sp], [0, 1.0, 0], [-sp, 0, cp]])
+    rx = np.array([[1.0, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def hand_skew(w):
+    """``[w]x`` written out by hand."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
 def paper2d_system(**overrides) -> CooperativeSystem:
     kw = dict(
         field=GuidingField(Ellipse(2.0, 1.0), k=[1.0, 1.0], g=1.0),

@@ -382,8 +382,8 @@ def test_derivative_of_max_broadcasts():
     # sympy prints these Heaviside steps as a Piecewise that does not broadcast
     f = Formula("-max(max(1e-300, t), -x) + min(x, t)", ["x", "t"])
     x = np.array([-1.0, 0.3, 2.0])
-    np.testing.assert_array_equal(f.derivative("x")(x, 0.6), [1.0, 1.0, 1.0])
-    np.testing.assert_array_equal(f.derivative("t")(x, 0.6), [-1.0, -1.0, 0.0])
+    np.testing.assert_array_equal(f.derivative("x")(x, 0.6), [2.0, 1.0, 0.0])
+    np.testing.assert_array_equal(f.derivative("t")(x, 0.6), [0.0, -1.0, 0.0])
     g = Formula("max(x, t)", ["x", "t"]).derivative("x")
     np.testing.assert_array_equal(g(np.array([0.0, 0.5, 1.0]), 0.5), [0.0, 0.5, 1.0])
     assert pickle.loads(pickle.dumps(g))(1.0, 0.5) == 1.0

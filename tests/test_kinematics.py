@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from conftest import hand_skew, rot_zyx
 from coopgvf.errors import AttitudeSingularityError, CoopGVFError, TransformError
 from coopgvf.formula import Formula
 from coopgvf.kinematics import Aircraft, Prescribed, Static, TimeFunction, Unicycle
@@ -23,20 +24,6 @@ time = st.floats(0.0, 20.0, allow_nan=False, allow_infinity=False)
 
 def vec(elem, n):
     return st.lists(elem, min_size=n, max_size=n).map(np.array)
-
-
-def rot_zyx(att):
-    roll, pitch, yaw = att
-    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
-                              np.cos(yaw), np.sin(yaw))
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1.0]])
-    ry = np.array([[cp, 0, sp], [0, 1.0, 0], [-sp, 0, cp]])
-    rx = np.array([[1.0, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    return rz @ ry @ rx
-
-
-def hand_skew(w):
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 # --- Unicycle --------------------------------------------------------------------------------

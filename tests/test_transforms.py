@@ -16,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import hand_skew, rot_zyx
 from coopgvf.errors import CoopGVFError, SingularJacobianError, TransformError
 from coopgvf.field import GuidingField, inertial_command
 from coopgvf.paths import Ellipse, Lissajous
@@ -43,20 +44,6 @@ def vec(elem, n):
 def rot2(psi):
     c, s = np.cos(psi), np.sin(psi)
     return np.array([[c, -s], [s, c]])
-
-
-def rot_zyx(att):
-    roll, pitch, yaw = att
-    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
-                              np.cos(yaw), np.sin(yaw))
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1.0]])
-    ry = np.array([[cp, 0, sp], [0, 1.0, 0], [-sp, 0, cp]])
-    rx = np.array([[1.0, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    return rz @ ry @ rx
-
-
-def hand_skew(w):
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 # --- the transformations under test ----------------------------------------------------------
