@@ -55,7 +55,43 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plot", help="redraw the figures of a saved run")
     pl.add_argument("directory", metavar="DIR")
+
+    f = sub.add_parser("field", help="draw field portraits (ordinary vs non-singular field)")
+    f.add_argument("source", metavar="SCENARIO_OR_PATH",
+                   help="a scenario file, a built-in scenario, or a path kind (e.g. circle)")
+    f.add_argument("--out", metavar="FILE", help="image file to write (PNG or PDF)")
+    f.add_argument("--theta", type=float, default=None,
+                   help="the value of theta at which to draw the field in {P}")
+    f.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+
+    a = sub.add_parser("animate", help="animate a saved run in {I} and {P}")
+    a.add_argument("directory", metavar="DIR")
+    a.add_argument("--format", choices=("gif", "mp4"), default="gif")
+    a.add_argument("--fps", type=int, default=20)
+    a.add_argument("--out", metavar="FILE", help="file to write (default DIR/animation.FORMAT)")
+
+    w = sub.add_parser("view", help="write an interactive 3-D view of a run as one HTML file")
+    w.add_argument("directory", metavar="DIR")
+    w.add_argument("--out", metavar="FILE", help="file to write (default DIR/view.html)")
+
+    sw = sub.add_parser("sweep", help="run a parameter sweep on Dask")
+    sw.add_argument("sweep", metavar="SWEEP", help="sweep file or built-in sweep name")
+    sw.add_argument("--workers", type=int, default=None, help="local Dask workers")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="address of an existing scheduler")
+    sw.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
+    sw.add_argument("--force", action="store_true", help="start again, discarding earlier runs")
     return p
+
+
+def _delegate(module: str):
+    """A command implemented by ``cli_main(args) -> int`` in a library module."""
+
+    def command(args) -> int:
+        import importlib
+
+        return importlib.import_module(module).cli_main(args)
+
+    return command
 
 
 def _cmd_scenarios(args) -> int:
@@ -197,6 +233,10 @@ _COMMANDS = {
     "show": _cmd_show,
     "validate": _cmd_validate,
     "plot": _cmd_plot,
+    "field": _delegate("coopgvf.portraits"),
+    "animate": _delegate("coopgvf.animation"),
+    "view": _delegate("coopgvf.view"),
+    "sweep": _delegate("coopgvf.sweep"),
 }
 
 
