@@ -57,6 +57,7 @@ _EXPORTS = {
     # simulation
     "CooperativeSystem": "coopgvf.simulation",
     "simulate": "coopgvf.simulation",
+    "simulate_batch": "coopgvf.simulation",
     "SimulationResult": "coopgvf.result",
     # errors
     "CoopGVFError": "coopgvf.errors",

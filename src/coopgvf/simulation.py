@@ -9,7 +9,7 @@ vectorised over agents.
 from __future__ import annotations
 
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,6 +158,95 @@ class CooperativeSystem:
         return np.concatenate([zetadot, u.ravel(), thetadot])
 
 
+def _fast_possible(system: CooperativeSystem, t_end: float, step: float, engine: str) -> bool:
+    from coopgvf.kernels import supports
+
+    whole = abs(t_end / step - round(t_end / step)) <= 1e-9 * max(1.0, t_end / step)
+    ok = whole and supports(system)
+    if engine == "compiled" and not ok:
+        raise SimulationError(
+            "engine 'compiled' needs a closed-form path on a rigid frame and t_end a whole "
+            "number of steps"
+        )
+    if engine not in ("auto", "compiled"):
+        raise SimulationError(f"unknown engine {engine!r}; use 'auto', 'compiled' or 'numpy'")
+    return ok
+
+
+def simulate_batch(
+    systems: Sequence[CooperativeSystem],
+    t_end: float,
+    *,
+    step: float,
+    output_interval: float | None = None,
+    progress: Callable[[float], None] | None = None,
+    names: Sequence[str] | None = None,
+) -> list[SimulationResult]:
+    """Integrate many systems together with fixed-step RK4, as one vectorised system.
+
+    Runs that share the step (a parameter study, random starts) cost far less together than
+    one by one: the agents of every run go through one compiled loop, and runs with the same
+    target share its kinematics. Each result equals :func:`simulate` of that system with
+    ``method="rk4"`` (to round-off).
+
+    Parameters
+    ----------
+    systems : sequence of CooperativeSystem
+        All of one dimension, each with a closed-form path on a rigid frame.
+    t_end, step, output_interval :
+        As for :func:`simulate`; ``t_end`` must be a whole number of steps.
+    progress : callable, optional
+        Called with the simulated time after every step.
+    names : sequence of str, optional
+        Labels of the results.
+
+    Returns
+    -------
+    list of SimulationResult
+        One per system, in order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coopgvf import Circle, GuidingField, Static
+    >>> runs = [CooperativeSystem(GuidingField(Circle(1.0), k=k), Static([0.0, 0.0]),
+    ...                           positions=[[3.0, 0.0]], thetas=[0.0]) for k in (0.5, 1, 2)]
+    >>> results = simulate_batch(runs, 5.0, step=0.01, output_interval=0.5)
+    >>> [bool(r.path_error[-1, 0] < r.path_error[0, 0]) for r in results]
+    [True, True, True]
+    """
+    from coopgvf.kernels import FastRK4
+
+    systems = list(systems)
+    t_end = float(t_end)
+    step = float(step)
+    if not np.isfinite(t_end) or t_end <= 0:
+        raise SimulationError(f"t_end must be a finite number > 0 seconds, got {t_end!r}")
+    if not np.isfinite(step) or step <= 0 or step > t_end:
+        raise SimulationError(f"step must be in (0, t_end], got {step!r}")
+    if abs(t_end / step - round(t_end / step)) > 1e-9 * max(1.0, t_end / step):
+        raise SimulationError(f"t_end = {t_end:g} s must be a whole number of steps of {step:g} s")
+    output_interval = step if output_interval is None else float(output_interval)
+    every = round(output_interval / step)
+    if every < 1 or abs(output_interval / step - every) > 1e-6 * every:
+        raise SimulationError(
+            f"output_interval = {output_interval:g} s must be a whole multiple of the "
+            f"step = {step:g} s"
+        )
+    names = list(names) if names is not None else [""] * len(systems)
+    if len(names) != len(systems):
+        raise SimulationError(f"names must have {len(systems)} entries, got {len(names)}")
+    start = _time.perf_counter()
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        raw = FastRK4(systems).run(t_end, step, every, progress)
+    wall = (_time.perf_counter() - start) / len(systems)
+    return [
+        build_result(sys_, ts, ys, status=st, message=msg, nfev=nfev, wall_time=wall,
+                     method="rk4", name=nm)
+        for sys_, (ts, ys, st, msg, nfev), nm in zip(systems, raw, names, strict=True)
+    ]
+
+
 def _output_times(t_end: float, interval: float) -> NDArray[np.float64]:
     n = int(np.floor(t_end / interval + 1e-9))
     times = np.arange(n + 1) * interval
@@ -188,6 +277,7 @@ def simulate(
     max_step: float = np.inf,
     progress: Callable[[float], None] | None = None,
     name: str = "",
+    engine: str = "auto",
 ) -> SimulationResult:
     """Integrate ``system`` from ``t = 0`` to ``t_end`` and return one result object.
 
@@ -215,6 +305,11 @@ def simulate(
         Called with the current simulated time after every accepted step.
     name : str
         Label stored in the result.
+    engine : {"auto", "compiled", "numpy"}
+        For RK4: ``"auto"`` uses the compiled loop of :mod:`coopgvf.kernels` when the system
+        allows it (closed-form path on a rigid frame, ``t_end`` a whole number of steps) and
+        numpy otherwise; ``"compiled"`` requires it; ``"numpy"`` never uses it. Both compute
+        the same numbers (to round-off).
 
     Returns
     -------
@@ -276,6 +371,17 @@ def simulate(
     t_out = _output_times(t_end, output_interval)
 
     start = _time.perf_counter()
+    if fixed and engine != "numpy" and _fast_possible(system, t_end, step, engine):
+        from coopgvf.kernels import FastRK4
+
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            ((ts, ys, status, message, nfev),) = FastRK4([system]).run(
+                t_end, step, every, progress
+            )
+        return build_result(
+            system, ts, ys, status=status, message=message, nfev=nfev,
+            wall_time=_time.perf_counter() - start, method=method, name=name,
+        )
     runner = _run_rk4 if fixed else _run_adaptive
     kwargs = (
         {"step": step, "every": every}
