@@ -328,6 +328,8 @@ def test_complex_numeric_result_refused():
     f = Formula("sqrt(-1)*x", ["x"])
     with pytest.raises(FormulaError, match="complex"):
         f(np.ones(3))
+    with pytest.raises(FormulaError, match="cannot evaluate formula 'atan2"):
+        Formula("atan2(t, log(-1))", ["t"])(1.0)
 
 
 # --- derivatives ----------------------------------------------------------------------------
@@ -726,7 +728,7 @@ def _expressions():
     return st.recursive(leaves, extend, max_leaves=12)
 
 
-@FUZZ
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_expressions())
 def test_fuzz_valid_formulas_match_numpy(pair):
     text, reference = pair

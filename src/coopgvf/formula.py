@@ -282,7 +282,7 @@ class _Builder:
         if mag is None:
             raise self.fail(f"cannot estimate the size of the argument of {name}()")
         if mag > math.log10(MAX_LOG10 / _LOG10_E) + _TOLERANCE:
-            raise self.fail(f"constant too large: {name}() of a number beyond 1e{MAX_LOG10}")
+            raise self.fail(f"constant too large: {name}() beyond 1e{MAX_LOG10}")
 
     def check_power(self, base: sympy.Expr, exponent: sympy.Expr) -> None:
         if not exponent.is_number:
@@ -302,6 +302,27 @@ class _Builder:
         magnitude = 10.0**exp_mag * abs(base_mag)
         if magnitude > MAX_LOG10 * (1 + _TOLERANCE):
             raise self.fail(f"constant too large (about 1e{magnitude:.0f}; at most 1e{MAX_LOG10})")
+
+    def eager_argument(self, name: str, arg: sympy.Expr) -> sympy.Expr:
+        """A numeric argument of floor, sign, min, ... evaluated to a float beforehand.
+
+        Given an exact numeric expression, sympy decides integer parts, signs and
+        comparisons symbolically, which can take unbounded time (``floor(log(10**399) *
+        10**300)`` makes it simplify ``(10**399)**(10**300)``). A float with 30 significant
+        digits beyond the integer part decides them at once.
+        """
+        if not arg.is_number or isinstance(arg, sympy.Number):
+            return arg
+        mag = _log10_abs(arg)
+        if mag is None:
+            raise self.fail(f"cannot evaluate the argument of {name}()")
+        if mag > _MAX_NUMBER_LOG10:
+            raise self.fail(f"constant too large in the argument of {name}()")
+        approx = arg.evalf(int(max(mag, 0.0)) + 30)
+        re_part, im_part = approx.as_real_imag()
+        if not (isinstance(re_part, sympy.Number) and isinstance(im_part, sympy.Number)):
+            raise self.fail(f"cannot evaluate the argument of {name}()")
+        return approx
 
     def power(self, base: sympy.Expr, exponent: sympy.Expr) -> sympy.Expr:
         self.check_power(base, exponent)
@@ -342,7 +363,7 @@ class _Builder:
         elif isinstance(op, ast.Mult):
             result = left * right
         elif isinstance(op, ast.Div):
-            if right.is_zero:
+            if right.is_Number and right == 0:  # other zeros give zoo, refused below
                 raise self.fail("division by zero")
             result = left / right
         else:
@@ -354,13 +375,7 @@ class _Builder:
         if name in _EXPONENTIAL:
             self.check_exponential(name, args[0])
         if name in _EAGER:
-            for arg in args:
-                if arg.is_number:
-                    mag = _log10_abs(arg)
-                    if mag is None:
-                        raise self.fail(f"cannot evaluate the argument of {name}()")
-                    if mag > _MAX_NUMBER_LOG10:
-                        raise self.fail(f"constant too large in the argument of {name}()")
+            args = [self.eager_argument(name, arg) for arg in args]
         if name == "sqrt":
             result = self.power(args[0], sympy.S.Half)
         else:
@@ -579,7 +594,9 @@ def _real_value(expr: sympy.Expr, text: str) -> float:
     try:
         re_part, im_part = expr.evalf(20).as_real_imag()
     except Exception as exc:
-        raise FormulaError(f"cannot evaluate formula {_quote(text)}: {exc}") from None
+        raise FormulaError(
+            f"cannot evaluate formula {_quote(text)}: {type(exc).__name__}: {exc}"
+        ) from None
     if not isinstance(re_part, sympy.Number) or not isinstance(im_part, sympy.Number):
         raise FormulaError(f"cannot evaluate formula {_quote(text)} to a number")
     if im_part != 0 and not abs(im_part) <= _IMAG_NOISE * abs(re_part):
@@ -788,7 +805,13 @@ class Formula:
             )
         arrays = [np.asarray(arg, dtype=float) for arg in args]
         shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else ()
-        out = np.asarray(self._compiled()(*arrays))
+        function = self._compiled()
+        try:
+            out = np.asarray(function(*arrays))
+        except (TypeError, ValueError) as exc:  # e.g. atan2 of a complex constant
+            raise FormulaError(
+                f"cannot evaluate formula {_quote(self.text)}: {type(exc).__name__}: {exc}"
+            ) from None
         if np.iscomplexobj(out):
             if np.any(out.imag != 0):
                 raise FormulaError(f"formula {_quote(self.text)} gave a complex value")
