@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import paper2d_system, paper3d_system
 
+from conftest import paper2d_system, paper3d_system
 from coopgvf import (
     Aircraft,
     Circle,
