@@ -18,10 +18,17 @@ EXIT_FAILED_RUN = 1
 EXIT_INTERRUPTED = 130
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr, like every other error."""
+
+    def error(self, message: str):
+        self.exit(EXIT_ERROR, f"coopgvf: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from coopgvf import __version__
 
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="coopgvf",
         description="Non-singular cooperative guiding vector fields for paths on moving targets.",
     )
@@ -177,7 +184,28 @@ def _print_table(result) -> None:
     Console().print(table)
 
 
+def _not_started(system, kwargs):
+    """The result of a run interrupted before ``simulate`` returned one: the initial state."""
+    import numpy as np
+
+    from coopgvf.result import build_result
+
+    return build_result(
+        system,
+        np.zeros(1),
+        system.initial_state()[None, :],
+        status="interrupted",
+        message="interrupted by the user at t = 0 s, before the first stored step",
+        nfev=0,
+        wall_time=0.0,
+        method=kwargs["method"],
+        name=kwargs["name"],
+    )
+
+
 def _cmd_run(args) -> int:
+    import numpy as np
+
     from coopgvf.io import prepare_output, write_results
     from coopgvf.scenario import load_scenario
 
@@ -189,11 +217,17 @@ def _cmd_run(args) -> int:
 
     show = not args.quiet and sys.stderr.isatty()
     bar, update = _progress(kwargs["t_end"], show)
-    if bar is not None:
-        with bar:
-            result = simulate(system, progress=update, **kwargs)
-    else:
-        result = simulate(system, **kwargs)
+    # numpy's floating-point warnings would add lines to the one-line answer: a run whose
+    # state stops being finite is detected and reported as failed instead
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            if bar is not None:
+                with bar:
+                    result = simulate(system, progress=update, **kwargs)
+            else:
+                result = simulate(system, **kwargs)
+    except KeyboardInterrupt:  # Ctrl-C before the integration loop caught it (set-up)
+        result = _not_started(system, kwargs)
     result.attrs["scenario_source"] = str(args.scenario)
     write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures)
     if not args.quiet:

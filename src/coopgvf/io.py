@@ -47,9 +47,14 @@ def prepare_output(directory: str | os.PathLike, *, force: bool = False) -> Path
         writable.
     """
     out = Path(directory)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"output path {str(out)!r} exists and is not a directory")
-    existing = [f for f in (*RESULT_FILES, "figures") if (out / f).exists()]
+    try:  # probing can fail too, e.g. EACCES under /proc: refuse it as one clear error
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"output path {str(out)!r} exists and is not a directory")
+        existing = [f for f in (*RESULT_FILES, "figures") if (out / f).exists()]
+    except OSError as err:
+        raise OutputError(
+            f"output directory {str(out)!r} cannot be used: {err.strerror or err}"
+        ) from err
     if existing and not force:
         raise OutputError(
             f"output directory {str(out)!r} already holds results ({', '.join(existing)}); "

@@ -34,6 +34,10 @@ __all__ = ["FastRK4", "supports"]
 
 def supports(system) -> bool:
     """Whether ``system`` can use the compiled RK4 (closed-form path, rigid frame)."""
+    from coopgvf.simulation import CooperativeSystem
+
+    if type(system) is not CooperativeSystem:  # subclasses change the dynamics
+        return False
     return isinstance(system.field.path, TrigPath) and type(system.transform) in (
         Rigid2D,
         Rigid3D,

@@ -236,8 +236,8 @@ def load_scenario(source: str | os.PathLike, overrides: Sequence[str] = ()) -> S
     if path.exists():
         raise ScenarioError(f"{path}: is not a file")
     raise ScenarioError(
-        f"no scenario file {name!r} and no built-in of that name; "
-        f"built-ins: {', '.join(builtin_names())}"
+        f"no scenario file {name!r} and no built-in of that name"
+        f"{_suggest(name, builtin_names())}; built-ins: {', '.join(builtin_names())}"
     )
 
 

@@ -55,6 +55,7 @@ __all__ = [
     "MAX_OUTPUT_SAMPLES",
     "METHODS",
     "AgentSpec",
+    "CommunicationSpec",
     "EdgeSpec",
     "FieldSpec",
     "PathSpec",
@@ -561,6 +562,125 @@ class SolverSpec(_Model):
     output_interval: PositiveNumber | None = None
 
 
+# ----------------------------------------------------------------------------- [communication]
+
+
+def _rate(value: Any) -> float | str:
+    if isinstance(value, str) and value.strip().lower() == "continuous":
+        return "continuous"
+    try:
+        rate = _number(value)
+    except ValueError:
+        raise ValueError(f"must be a number of Hz or \"continuous\", got {_show(value)}") from None
+    if not rate > 0:
+        raise ValueError(f"must be > 0 Hz, or \"continuous\", got {_show(value)}")
+    return rate
+
+
+def _probability(value: float) -> float:
+    if not 0 <= value <= 1:
+        raise ValueError(f"must be a probability between 0 and 1, got {_show(value)}")
+    return value
+
+
+class DropoutSpec(_Model):
+    """Agent ``agent`` (numbered from 1) stops moving and broadcasting from ``leave`` (s) on,
+    until ``rejoin`` (s; never if absent)."""
+
+    agent: Annotated[int, Field(strict=True, ge=1)]
+    leave: NonNegativeNumber
+    rejoin: NonNegativeNumber | None = None
+
+    @model_validator(mode="after")
+    def _order(self) -> DropoutSpec:
+        if self.rejoin is not None and not self.rejoin > self.leave:
+            raise ValueError(
+                f"rejoin = {self.rejoin:g} s must be after leave = {self.leave:g} s"
+            )
+        return self
+
+
+class TopologySpec(_Model):
+    """From ``time`` (s) on, only ``edges`` (``[[i, j], ...]``, edges of ``[[edges]]``) are on."""
+
+    time: NonNegativeNumber
+    edges: list[Annotated[list[StrictInt], AfterValidator(_pair)]]
+
+
+class CommunicationSpec(_Model):
+    """Sampled, delayed, lossy exchange of theta (:mod:`coopgvf.communication`)."""
+
+    rate: Annotated[float | Literal["continuous"], BeforeValidator(_rate)]
+    delay: NonNegativeNumber = 0.0
+    jitter: NonNegativeNumber = 0.0
+    loss: Annotated[float, BeforeValidator(_number), AfterValidator(_probability)] = 0.0
+    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+    estimator: Literal["extrapolate", "hold"] = "extrapolate"
+    thetadot: Literal["guidance", "total"] = "guidance"
+    timeout: PositiveNumber = 1.0
+    stagger: Annotated[bool, Field(strict=True)] = False
+    dropouts: list[DropoutSpec] = []
+    topology: list[TopologySpec] = []
+
+    def check(self, scenario: Scenario) -> None:
+        """Checks against the rest of the scenario (solver, agents, edges)."""
+        s = scenario.solver
+        if s.method != "rk4":
+            raise ScenarioError(
+                f"solver.method: [communication] is a sampled process simulated with fixed "
+                f"steps; set solver.method = \"rk4\" and solver.step (got {s.method!r})"
+            )
+        if self.rate == "continuous" and (self.delay or self.jitter or self.loss):
+            raise ScenarioError(
+                "communication.rate: continuous communication has no delay, jitter or loss; "
+                "give a broadcast rate in Hz to model them"
+            )
+        n = scenario.ring.agents if scenario.ring is not None else len(scenario.agents)
+        for k, d in enumerate(self.dropouts):
+            if d.agent > n:
+                raise ScenarioError(
+                    f"communication.dropouts.{k}.agent: there is no agent {d.agent}; agents "
+                    f"are numbered 1..{n}"
+                )
+        times = [sw.time for sw in self.topology]
+        for k in range(1, len(times)):
+            if not times[k] > times[k - 1]:
+                raise ScenarioError(
+                    f"communication.topology.{k}.time: switch times must increase, got "
+                    f"{times[k]:g} s after {times[k - 1]:g} s"
+                )
+        system = scenario.build_system()
+        edges = set(system.formation.edges) if system.formation is not None else set()
+        for k, sw in enumerate(self.topology):
+            for i, j in sw.edges:
+                if (i, j) not in edges and (j, i) not in edges:
+                    raise ScenarioError(
+                        f"communication.topology.{k}.edges: {i}-{j} is not one of the edges; "
+                        "list it in [[edges]] (with its delta) and leave it out of the first "
+                        "topology entry"
+                    )
+        with _section("communication"):
+            self.build().check(system, s.step)  # type: ignore[arg-type]
+
+    def build(self):
+        """The :class:`coopgvf.communication.Communication` this section describes."""
+        from coopgvf.communication import Communication, Dropout, TopologySwitch
+
+        return Communication(
+            self.rate,
+            self.delay,
+            jitter=self.jitter,
+            loss=self.loss,
+            seed=self.seed,
+            estimator=self.estimator,
+            thetadot=self.thetadot,
+            timeout=self.timeout,
+            dropouts=[Dropout(d.agent, d.leave, d.rejoin) for d in self.dropouts],
+            topology=[TopologySwitch(t.time, [tuple(e) for e in t.edges]) for t in self.topology],
+            stagger=self.stagger,
+        )
+
+
 def _ring_positions(ring: RingSpec, center: np.ndarray) -> np.ndarray:
     """Seeded positions uniform in the disk (2-D) or ball (3-D) of ``ring.radius``."""
     rng = np.random.default_rng(ring.seed)
@@ -599,6 +719,7 @@ class Scenario(_Model):
     edges: list[EdgeSpec] = []
     ring: RingSpec | None = None
     solver: SolverSpec = SolverSpec()
+    communication: CommunicationSpec | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
@@ -614,6 +735,12 @@ class Scenario(_Model):
         self._check_agents()
         self._check_solver()
         self.build_system()  # the library's own checks (graph, path, transform)
+        return self
+
+    @model_validator(mode="after")
+    def _check_communication(self) -> Scenario:
+        if self.communication is not None:
+            self.communication.check(self)
         return self
 
     def _check_agents(self) -> None:
@@ -749,7 +876,15 @@ class Scenario(_Model):
         }
 
     def run(self, progress=None) -> SimulationResult:
-        """Build the system and simulate it (``progress`` as in ``simulate``)."""
+        """Build the system and simulate it (``progress`` as in ``simulate``).
+
+        With a ``[communication]`` section the run goes through
+        :func:`coopgvf.communication.run_scenario` (which also returns the message log).
+        """
+        if self.communication is not None:
+            from coopgvf.communication import run_scenario
+
+            return run_scenario(self, progress=progress)[0]
         from coopgvf.simulation import simulate
 
         return simulate(self.build_system(), **self.simulate_kwargs(), progress=progress)
