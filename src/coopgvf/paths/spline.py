@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
 from coopgvf.errors import PathError
 from coopgvf.paths.base import AbstractPath, _check_order
@@ -61,6 +60,8 @@ class SplinePath(AbstractPath):
             raise PathError(
                 f"waypoints {i + 1} and {i + 2} coincide; consecutive points must differ"
             )
+        from scipy.interpolate import CubicSpline  # here: importing it costs start-up time
+
         knots = np.concatenate([[0.0], np.cumsum(seg)])
         self._length = float(knots[-1])
         self._spline = CubicSpline(knots, nodes, bc_type="periodic" if closed else "natural")
