@@ -114,13 +114,9 @@ def write_results(
     from coopgvf import __version__
 
     out = Path(directory)
-    ds = result.to_xarray()
-    ds.attrs["scenario"] = scenario_text
-    ds.attrs["coopgvf_version"] = __version__
-    ds.attrs["solver_status"] = result.status
-    written = [
-        atomic_write(out / "results.nc", lambda p: ds.to_netcdf(p, engine="netcdf4")),
-    ]
+    extra = {"scenario": scenario_text, "coopgvf_version": __version__,
+             "solver_status": result.status}
+    written = [atomic_write(out / "results.nc", lambda p: write_netcdf(result, p, extra))]
     summary = result.summary()
     summary["coopgvf_version"] = __version__
     text = json.dumps(summary, indent=2) + "\n"
@@ -132,6 +128,46 @@ def write_results(
 
         written.extend(save_figures(result, out / "figures"))
     return written
+
+
+def _netcdf_attr(value):
+    if isinstance(value, bool):
+        return int(value)
+    if value is None:
+        return ""
+    if isinstance(value, int | float | str):
+        return value
+    return str(value)
+
+
+def write_netcdf(result: SimulationResult, path: str | os.PathLike, attrs: dict) -> None:
+    """Write ``result`` as NetCDF-4 with the layout of :meth:`SimulationResult.variables`.
+
+    Written with the netCDF4 library directly (importing xarray, pandas and dask for one file
+    would triple the start-up time of a small run); ``xarray.open_dataset`` reads it back.
+    """
+    import netCDF4
+    import numpy as np
+
+    coords, data, global_attrs = result.variables()
+    with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
+        for name, (dim, values, *rest) in coords.items():
+            values = np.asarray(values)
+            nc.createDimension(dim, len(values))
+            kind = str if values.dtype.kind in "US" or values.dtype == object else values.dtype
+            var = nc.createVariable(name, kind, (dim,))
+            var[:] = values.astype(object) if kind is str else values
+            for key, val in (rest[0] if rest else {}).items():
+                var.setncattr(key, _netcdf_attr(val))
+        for name, (dims, values, *rest) in data.items():
+            values = np.asarray(values)
+            var = nc.createVariable(name, values.dtype, dims)
+            if values.size:
+                var[:] = values
+            for key, val in (rest[0] if rest else {}).items():
+                var.setncattr(key, _netcdf_attr(val))
+        for key, val in {**global_attrs, **attrs}.items():
+            nc.setncattr(key, _netcdf_attr(val))
 
 
 def read_results(directory: str | os.PathLike):

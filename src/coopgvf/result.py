@@ -135,6 +135,15 @@ class SimulationResult:
         """An :class:`xarray.Dataset` with labelled coordinates (see the README)."""
         import xarray as xr
 
+        coords, data, attrs = self.variables()
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def variables(self) -> tuple[dict, dict, dict]:
+        """``(coords, data_vars, attrs)``: the labelled layout of ``results.nc``.
+
+        Each coordinate and variable is ``(dims, values, attrs)``; :meth:`to_xarray` and the
+        NetCDF writer of :mod:`coopgvf.io` both build from it.
+        """
         n = self.dim
         coords = {
             "time": ("time", self.t, {"units": "s"}),
@@ -172,7 +181,7 @@ class SimulationResult:
             "wall_time_s": float(self.wall_time),
         }
         attrs.update(self.attrs)
-        return xr.Dataset(data, coords=coords, attrs=attrs)
+        return coords, data, attrs
 
     @classmethod
     def from_xarray(
