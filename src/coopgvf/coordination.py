@@ -98,6 +98,7 @@ class Formation:
             seen[key] = (i, j)
             edge_list.append((i, j))
         self.edges: tuple[Edge, ...] = tuple(edge_list)
+        self._edge_set = frozenset(edge_list)
         m = len(edge_list)
         self.offsets = self._offsets(offsets, m)
         if weights is None:
@@ -160,11 +161,7 @@ class Formation:
     def oriented_offset(self, i: int, j: int) -> float:
         """``Delta_ij`` for the edge between ``i`` and ``j`` in the orientation ``i -> j``."""
         d = self.graph.edges[i, j]["delta"]
-        return d if (i, j) in self._edge_index else -d
-
-    @property
-    def _edge_index(self) -> dict[Edge, int]:
-        return {e: k for k, e in enumerate(self.edges)}
+        return d if (i, j) in self._edge_set else -d
 
     def _check_cycles(self, tol: float) -> None:
         scale = 1.0 + float(np.sum(np.abs(self.offsets)))

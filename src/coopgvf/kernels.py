@@ -392,6 +392,15 @@ class FastRK4:
             self.ptr = np.zeros(n_total + 1, dtype=np.int64)
         self.ptr = self.ptr.astype(np.int64)
 
+    def _interrupted_at_start(self, n: int):
+        """Ctrl-C while the target's stages were computed: the initial state only."""
+        out = []
+        for s in self.systems:
+            y0 = s.initial_state()[None, :]
+            out.append((np.zeros(1), y0, "interrupted",
+                        "interrupted by the user at t = 0 s (while preparing the run)", 0))
+        return out
+
     def run(
         self,
         t_end: float,
@@ -408,8 +417,13 @@ class FastRK4:
         n = self.dim
         stages, states, done = [], [], []
         first_error = None
-        for kin in self.targets:
-            par, st, n_done, err = target_stages(kin, n, step, n_steps)
+        try:
+            computed = [target_stages(kin, n, step, n_steps) for kin in self.targets]
+        except KeyboardInterrupt:
+            computed = None
+        if computed is None:
+            return self._interrupted_at_start(n)
+        for par, st, n_done, err in computed:
             stages.append(par)
             states.append(st)
             done.append(n_done)
@@ -419,6 +433,12 @@ class FastRK4:
         tp_all = np.zeros((n_run, 4, len(self.targets), stages[0].shape[-1]))
         for j, par in enumerate(stages):
             tp_all[:, :, j, :] = par[:n_run]
+        finite = np.all(np.isfinite(tp_all.reshape(n_run, -1)), axis=1)
+        if not np.all(finite):
+            n_run = int(np.argmin(finite))
+            tp_all = tp_all[:n_run]
+            first_error = (n_run, CoopGVFError(
+                f"the target's state became non-finite at t = {(n_run + 1) * step:.6g} s"))
         n_total = int(self.offsets_agents[-1])
         y = np.empty((n_total, n + 1))
         for k, s in enumerate(self.systems):
@@ -458,7 +478,11 @@ class FastRK4:
             status = "interrupted"
             message = f"interrupted by the user at t = {samples[-1] * h:.6g} s"
         if status == "success" and first_error is not None:
-            status, message = "failed", str(first_error[1])
+            n_done, err = first_error
+            text = str(err)
+            if "t = " not in text:
+                text = f"after t = {n_done * h:.6g} s (the target): {text}"
+            status, message = "failed", text
         out = []
         ts = np.array(samples, dtype=float) * h
         stack = np.stack(ys)

@@ -404,6 +404,17 @@ def simulate(
     )
 
 
+def _located(err: CoopGVFError, t: float) -> str:
+    """The error's message, with the time and the target named when it does not say them."""
+    from coopgvf.errors import TransformError
+
+    text = str(err)
+    if "t = " not in text:
+        who = " (the target)" if isinstance(err, TransformError) else ""
+        text = f"after t = {t:.6g} s{who}: {text}"
+    return text
+
+
 class _Counter:
     def __init__(self, system: CooperativeSystem):
         self.system = system
@@ -455,7 +466,7 @@ def _run_adaptive(system, t_end, t_out, *, method, rtol, atol, max_step, progres
             if progress is not None:
                 progress(solver.t)
     except CoopGVFError as err:
-        status, message = "failed", str(err)
+        status, message = "failed", _located(err, ts[-1])
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
     return ts, ys, status, message, fun.nfev
@@ -493,7 +504,7 @@ def _run_rk4(system, t_end, t_out, *, step, every, progress):
             if progress is not None:
                 progress(t)
     except CoopGVFError as err:
-        status, message = "failed", str(err)
+        status, message = "failed", _located(err, t)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
     return ts, ys, status, message, counter.nfev

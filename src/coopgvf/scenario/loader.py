@@ -63,7 +63,7 @@ def builtin_names() -> list[str]:
     Examples
     --------
     >>> builtin_names()
-    ['paper-2d', 'paper-3d', 'ring-2d']
+    ['paper-2d', 'paper-2d-unicycle', 'paper-3d', 'paper-3d-fixed-wing', 'ring-2d']
     """
     return sorted(_builtin_files())
 

@@ -1,0 +1,641 @@
+"""Bad inputs at the command line: one row of ``docs/bad-inputs.md`` per row of ``ROWS``.
+
+Every row runs ``python -m coopgvf.cli`` in a subprocess, as a user would, and checks what the
+user gets: the exit code (2 bad input, 1 failed run, 130 interrupted), exactly one line on
+stderr holding the expected text, and no traceback. Rows that fail while running also check
+that the partial results are written and marked failed. The library-level refusals behind
+these rows (the exact messages, many more variants) are tested in ``tests/test_scenario.py``,
+``tests/test_formula.py`` and ``tests/test_cli.py``; this file does not repeat them, it checks
+that each reaches the user as documented.
+
+Also here: Ctrl-C during a run, a run into a directory with earlier results (left
+byte-identical), and property-based fuzzing of the loader with structured TOML (the text
+fuzzing is in ``tests/test_scenario.py`` and ``tests/test_formula.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+import typing
+import warnings
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+import tomli_w
+import xarray as xr
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pydantic import BaseModel
+
+from coopgvf.errors import CoopGVFError
+from coopgvf.scenario import Scenario, builtin_text, load_text
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Seconds a single command may take before the test calls it a hang.
+TIMEOUT = 60.0
+#: Seconds within which the refusals that must come "at once" return (Python start-up and
+#: the imports take 1-2 s of it on an idle machine).
+QUICK = 15.0
+#: Commands of the table run at the same time.
+WORKERS = max(2, min(6, 2 * (os.cpu_count() or 1)))
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        p for p in (str(ROOT / "src"), env.get("PYTHONPATH", "")) if p
+    )
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def edit(name: str, *pairs: tuple[str, str]) -> str:
+    """The text of built-in ``name`` with each ``(old, new)`` replaced once (``old`` must occur)."""
+    text = builtin_text(name)
+    for old, new in pairs:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return text
+
+
+# ----------------------------------------------------------------------------- scenarios
+
+#: paper-2d without its agents and edges (the graph rows add their own).
+HEAD_2D = builtin_text("paper-2d").split("[[agents]]")[0]
+
+
+def graph(n_agents: int, edges: list[tuple[int, int, float]]) -> str:
+    agents = "".join(f"\n[[agents]]\nposition = [{k}.0, 1.0]\n" for k in range(n_agents))
+    links = "".join(f"\n[[edges]]\nbetween = [{i}, {j}]\ndelta = {d}\n" for i, j, d in edges)
+    return HEAD_2D + agents + links
+
+
+#: A transformation whose Jacobian diag(1 - t, 1) becomes singular at t = 1 s (as in
+#: tests/test_cli.py, with a coarser step).
+SINGULAR = """\
+name = "singular"
+dimension = 2
+t_end = 2.0
+[path]
+kind = "circle"
+radius = 1.0
+[target]
+kind = "static"
+position = [0.0, 0.0]
+[transform]
+kind = "expression"
+components = ["x*(1 - t)", "y"]
+[field]
+k = 1.0
+[[agents]]
+position = [2.0, 0.0]
+[solver]
+method = "rk4"
+step = 0.01
+output_interval = 0.05
+"""
+
+#: A frame whose feed-forward 1/(1 - t)**2 is infinite at t = 1 s: every agent's velocity is.
+NON_FINITE = SINGULAR.replace('"x*(1 - t)"', '"x + 1/(1 - t)"').replace("singular", "blow-up")
+
+AIRCRAFT_IN_2D = edit(
+    "paper-2d",
+    (
+        'kind = "unicycle"\nposition = [0.0, 0.0]\nheading = "pi/4"\nspeed = "1"\n'
+        'turn_rate = "0.5*sin(t)"',
+        'kind = "aircraft"\nposition = [0.0, 0.0, 1.0]\nbody_velocity = [1.0, 0.0, 0.0]',
+    ),
+)
+
+
+def turn_rate(formula: str) -> str:
+    """paper-2d with ``target.turn_rate`` set to ``formula`` in the file (TOML-quoted)."""
+    return edit("paper-2d", ('turn_rate = "0.5*sin(t)"', f"turn_rate = {json.dumps(formula)}"))
+
+
+# ----------------------------------------------------------------------------- the table
+
+
+@dataclass
+class Row:
+    """One bad input: what the user runs, and what they must get back.
+
+    ``scenario`` is TOML text (str with a newline, or bytes) written to ``{tmp}/scenario.toml``
+    and passed as SCENARIO, else passed as SCENARIO verbatim (a built-in name or a path).
+    ``args`` follow ``run SCENARIO``; ``--out {out} --quiet --no-figures`` is added unless
+    ``--out`` is there; ``--debug`` is moved in front of ``run``. Placeholders ``{tmp}``,
+    ``{out}`` and ``{marker}`` (a file that must never be created) are filled in everywhere.
+    """
+
+    id: str
+    scenario: str | bytes
+    args: list[str]
+    code: int
+    needle: str
+    agent: str = ""  # run failures: the agent (or "target") the message must name
+    seconds: float = TIMEOUT  # the command must return within this
+    setup: Callable[[Path], None] | None = None  # called with {tmp} before the command
+    refused_at_load: bool = True  # exit 2 before the output directory is even created
+    marks: tuple = ()
+
+
+def earlier_results(tmp: Path) -> None:
+    out = tmp / "out"
+    out.mkdir()
+    (out / "results.nc").write_bytes(b"earlier results.nc\x00\x01")
+    (out / "summary.json").write_text('{"status": "success"}\n')
+
+
+def a_regular_file(tmp: Path) -> None:
+    (tmp / "file").write_text("a regular file, not a directory\n")
+
+
+NOT_YET = "defect outside the CLI (see docs/bad-inputs.md, 'Known gaps')"
+
+ROWS = [
+    # --- the scenario file ------------------------------------------------------------------
+    Row("toml-syntax", edit("paper-2d", ("b = 1.0", "b = = 1.0")), [], 2,
+        "scenario.toml: invalid TOML: Invalid value (at line 9, column 5)"),
+    Row("missing-key", edit("paper-2d", ("a = 2.0\n", "")), [], 2,
+        "missing required key 'a' in path (kind 'ellipse')"),
+    Row("unknown-key", edit("paper-2d", ('speed = "1"', 'speeed = "1"')), [], 2,
+        "unknown key 'speeed' in target (did you mean 'speed'?)"),
+    Row("wrong-type", edit("paper-2d", ("t_end = 15.0", "t_end = [15.0]")), [], 2,
+        "t_end: expected a number or a formula string, got a list"),
+    Row("wrong-length", edit("paper-3d", ("position = [0.0, 0.0, 1.0]", "position = [0.0, 0.0]")),
+        [], 2, "target.position: must have 3 entries in a 3-D scenario, got 2"),
+    Row("2d-path-3d-target", AIRCRAFT_IN_2D, [], 2,
+        "target: kind 'aircraft' is 3-D only, but the scenario is 2-D (dimension = 2)"),
+    Row("not-utf8", b"name = \"\xff\xfe\"\n", [], 2, "cannot read the scenario file"),
+    # --- numbers ----------------------------------------------------------------------------
+    Row("gain-inf", edit("paper-2d", ("k = [1.0, 1.0]", "k = [inf, 1.0]")), [], 2,
+        "field.k: entry 0: must be a finite number, got inf"),
+    Row("gain-nan", edit("paper-2d", ("g = 1.0", "g = nan")), [], 2,
+        "field.g: must be a finite number, got nan"),
+    Row("gain-negative", "paper-2d", ["--set", "field.k=-1"], 2,
+        "field.k: must be positive (> 0), got -1"),
+    Row("k_c-negative", "paper-3d", ["--set", "field.k_c=-5"], 2,
+        "field.k_c: must be >= 0, got -5"),
+    Row("t_end-zero", "paper-2d", ["--set", "t_end=0"], 2, "t_end: must be positive (> 0), got 0"),
+    Row("t_end-negative", edit("paper-2d", ("t_end = 15.0", "t_end = -15.0")), [], 2,
+        "t_end: must be positive (> 0), got -15"),
+    Row("step-larger-than-run", "paper-2d",
+        ["--set", "solver.method=rk4", "--set", "solver.step=20"], 2,
+        "solver.step: 20 s is larger than the run (t_end = 15 s)"),
+    Row("output-too-many-samples", "paper-2d",
+        ["--set", "t_end=1e9", "--set", "solver.output_interval=1e-3"], 2,
+        "would store 1e+12 samples, more than 1e+06; set solver.output_interval >= 1000",
+        seconds=QUICK),
+    Row("output-interval-too-small", "paper-2d", ["--set", "solver.output_interval=1e-9"], 2,
+        "would store 1.5e+10 samples", seconds=QUICK),
+    Row("output-too-much-data", "ring-2d",
+        ["--set", "ring.agents=2000", "--set", "t_end=1000", "--set",
+         "solver.output_interval=0.01"], 2,
+        "output_interval = 0.01 s would store 100002 samples of 6003 numbers (4.8 GB)",
+        seconds=QUICK + 10, refused_at_load=False),
+    # --- the communication graph ------------------------------------------------------------
+    Row("graph-disconnected", graph(4, [(1, 2, 0), (3, 4, 0)]), [], 2,
+        "edges: the communication graph is disconnected: 2 components {1, 2}; {3, 4}"),
+    Row("graph-self-loop", graph(2, [(1, 2, 0), (2, 2, 0)]), [], 2, "self-loop"),
+    Row("graph-unknown-agent", graph(2, [(1, 3, 0)]), [], 2,
+        "edges: edge 1-3 names unknown agent 3"),
+    Row("graph-inconsistent-cycle", graph(3, [(1, 2, 1), (2, 3, 1), (3, 1, 1)]), [], 2,
+        "not 0, so no formation can satisfy them"),
+    Row("no-agents", HEAD_2D, [], 2, "agents: no agents; add [[agents]] tables or a [ring]"),
+    Row("ring-zero-agents", "ring-2d", ["--set", "ring.agents=0"], 2,
+        "ring.agents: must be greater than or equal to 1, got 0"),
+    # --- formulas ---------------------------------------------------------------------------
+    Row("formula-unknown-function", turn_rate("0.5*sinus(t)"), [], 2,
+        "target.turn_rate: unknown function 'sinus' in formula '0.5*sinus(t)'"),
+    Row("formula-unknown-symbol", turn_rate("0.5*sin(tau)"), [], 2,
+        "target.turn_rate: unknown symbol 'tau' in formula '0.5*sin(tau)'; allowed: t, pi, e"),
+    Row("formula-syntax", "paper-2d", ["--set", "target.turn_rate=0.5*sin(t"], 2,
+        "target.turn_rate: syntax error in formula '0.5*sin(t' at column 8"),
+    Row("formula-os-system", turn_rate("__import__('os').system('touch {marker}')"), [], 2,
+        "target.turn_rate: attribute access is not allowed"),
+    Row("formula-open", "paper-2d", ["--set", "target.heading=open('{marker}', 'w')"], 2,
+        "target.heading: unknown function 'open'"),
+    Row("formula-in-transform",
+        "paper-2d",
+        ["--set", "transform={kind = 'expression', components = "
+                  "['x', \"__import__('os').system('touch {marker}')\"]}"], 2,
+        "transform: attribute access is not allowed"),
+    Row("formula-attribute", turn_rate("().__class__.__bases__[0].__subclasses__()"), [], 2,
+        "attribute access is not allowed"),
+    Row("formula-lambda", turn_rate("(lambda: 1)()"), [], 2, "only calls of named functions"),
+    Row("formula-lambda-bare", "paper-2d", ["--set", "target.speed=lambda t: t"], 2,
+        "target.speed: lambda expressions are not allowed"),
+    Row("formula-9**9**9", turn_rate("9**9**9"), [], 2,
+        "target.turn_rate: exponent too large (at most 1000 in absolute value)", seconds=QUICK),
+    Row("formula-huge-constant", "paper-2d", ["--set", "target.heading=exp(exp(exp(exp(5))))"],
+        2, "target.heading: constant too large", seconds=QUICK),
+    # --- failures during the run ------------------------------------------------------------
+    Row("singular-jacobian", SINGULAR, [], 1,
+        "the Jacobian of the transformation is singular at t = 1 s", agent="agent 1"),
+    Row("pitch-pi/2", "paper-3d", ["--set", "target.body_rates=[0, 1, 0]", "--set", "t_end=5"],
+        1, "pitch", agent="target", marks=(pytest.mark.xfail(strict=True, reason=NOT_YET),)),
+    Row("non-finite-state", NON_FINITE, [], 1, "became non-finite at t = 1 s", agent="agent 1"),
+    Row("non-finite-state-compiled", "ring-2d",
+        ["--set", "field.k=1e50", "--set", "t_end=1", "--set", "solver.output_interval=0.01"],
+        1, "the state became non-finite at t = 0.02 s", agent="agent 1"),
+    Row("non-finite-state-adaptive", NON_FINITE,
+        ["--set", "solver.method=DOP853", "--set", "solver.rtol=1e-6"], 1, "at t = 1 s",
+        agent="agent 1", marks=(pytest.mark.xfail(strict=True, reason=NOT_YET),)),
+    # --- the output directory ---------------------------------------------------------------
+    Row("out-has-results", "paper-2d", ["--set", "t_end=1"], 2,
+        "already holds results (results.nc, summary.json); choose another --out or pass "
+        "--force", setup=earlier_results),
+    Row("out-parent-is-a-file", "paper-2d", ["--out", "{tmp}/file/out"], 2,
+        "output directory '{tmp}/file/out' is not writable: Not a directory",
+        setup=a_regular_file),
+    Row("out-under-proc", "paper-2d", ["--out", "/proc/coopgvf-bad-inputs/out"], 2,
+        "output directory '/proc/coopgvf-bad-inputs/out' is not writable"),
+    Row("out-unreadable-proc", "paper-2d", ["--out", "/proc/1/fdinfo"], 2,
+        "output directory '/proc/1/fdinfo' cannot be used: Permission denied"),
+    # --- the command line -------------------------------------------------------------------
+    Row("set-without-equals", "paper-2d", ["--set", "t_end"], 2,
+        "bad override 't_end': expected KEY=VALUE, e.g. t_end=30"),
+    Row("set-bad-index", "paper-2d", ["--set", "agents.2.theta=1"], 2,
+        "bad override 'agents.2.theta=1': agents has 2 entries (indices 0..1)"),
+    Row("unknown-builtin", "paper-2e", [], 2,
+        "no scenario file 'paper-2e' and no built-in of that name (did you mean 'paper-2d'?)"),
+    Row("missing-file", "{tmp}/missing.toml", [], 2,
+        "no scenario file '{tmp}/missing.toml' and no built-in of that name"),
+    Row("scenario-is-a-directory", "{tmp}", [], 2, "{tmp}: is not a file"),
+    Row("unknown-option", "paper-2d", ["--sett", "t_end=1"], 2,
+        "unrecognized arguments: --sett t_end=1"),
+    Row("debug-shows-traceback", "paper-2d", ["--debug", "--set", "t_end=0"], 1,
+        "ScenarioError: paper-2d: t_end: must be positive (> 0), got 0"),
+]
+
+
+def _fill(text: str, tmp: Path) -> str:
+    return (
+        text.replace("{tmp}", str(tmp))
+        .replace("{out}", str(tmp / "out"))
+        .replace("{marker}", str(tmp / "marker"))
+    )
+
+
+def command(row: Row, tmp: Path) -> list[str]:
+    if isinstance(row.scenario, bytes) or "\n" in row.scenario:
+        source = tmp / "scenario.toml"
+        if isinstance(row.scenario, bytes):
+            source.write_bytes(row.scenario)
+        else:
+            source.write_text(_fill(row.scenario, tmp), encoding="utf-8")
+        scenario = str(source)
+    else:
+        scenario = _fill(row.scenario, tmp)
+    args = [_fill(a, tmp) for a in row.args]
+    debug = ["--debug"] if "--debug" in args else []
+    args = [a for a in args if a != "--debug"]
+    if "--out" not in args:
+        args += ["--out", str(tmp / "out")]
+    return [sys.executable, "-m", "coopgvf.cli", *debug, "run", scenario, *args, "--quiet",
+            "--no-figures"]
+
+
+def _snapshot(directory: Path) -> dict[str, tuple[bytes, int]]:
+    return {
+        str(p.relative_to(directory)): (p.read_bytes(), p.stat().st_mtime_ns)
+        for p in sorted(directory.rglob("*"))
+        if p.is_file()
+    }
+
+
+def _check_partial_results(out: Path, status: str) -> xr.Dataset:
+    """``results.nc`` and ``summary.json`` of a run that stopped early, marked ``status``."""
+    assert not list(out.rglob("*.part")), "a half-written file was left behind"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == status
+    with xr.open_dataset(out / "results.nc", engine="netcdf4") as ds:
+        ds = ds.load()
+    assert ds.attrs["solver_status"] == status
+    assert ds.sizes["time"] >= 1 and float(ds["time"][0]) == 0.0
+    assert summary["t_final"] == pytest.approx(float(ds["time"][-1]))
+    return ds
+
+
+@dataclass
+class Outcome:
+    tmp: Path
+    before: dict[str, tuple[bytes, int]]  # the output directory before the command
+    proc: subprocess.CompletedProcess | None = None
+    elapsed: float = 0.0
+    error: BaseException | None = None  # e.g. subprocess.TimeoutExpired: a hang
+
+
+@pytest.fixture(scope="module")
+def outcomes(request, tmp_path_factory) -> dict[str, Outcome]:
+    """Every selected row's command, run a few at a time (they are independent processes,
+    and mostly wait on start-up), so that the table takes seconds rather than minutes."""
+    rows = [
+        item.callspec.params["row"]
+        for item in request.session.items
+        if getattr(item, "originalname", "") == "test_bad_input"
+    ]
+    done: dict[str, Outcome] = {}
+    for row in rows:
+        tmp = tmp_path_factory.mktemp(re.sub(r"\W", "_", row.id))
+        if row.setup is not None:
+            row.setup(tmp)
+        out = tmp / "out"
+        done[row.id] = Outcome(tmp, _snapshot(out) if out.is_dir() else {})
+
+    def launch(row: Row) -> None:
+        outcome = done[row.id]
+        start = time.perf_counter()
+        try:
+            outcome.proc = subprocess.run(
+                command(row, outcome.tmp), cwd=outcome.tmp, env=_env(), capture_output=True,
+                text=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL,
+            )
+        except BaseException as err:  # reported by the row's test
+            outcome.error = err
+        outcome.elapsed = time.perf_counter() - start
+
+    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
+        list(pool.map(launch, rows))
+    return done
+
+
+@pytest.mark.parametrize("row", [pytest.param(r, id=r.id, marks=r.marks) for r in ROWS])
+def test_bad_input(row: Row, outcomes: dict[str, Outcome]):
+    outcome = outcomes[row.id]
+    if outcome.error is not None:
+        raise outcome.error
+    tmp_path, proc, elapsed, before = outcome.tmp, outcome.proc, outcome.elapsed, outcome.before
+    out = tmp_path / "out"
+    needle = _fill(row.needle, tmp_path)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == row.code, proc.stderr
+    assert not (tmp_path / "marker").exists(), "a formula was executed"
+    assert elapsed < row.seconds, f"took {elapsed:.1f} s"
+    if "--debug" in row.args:
+        assert "Traceback (most recent call last)" in proc.stderr
+        assert needle in lines[-1], proc.stderr
+        return
+    assert "Traceback" not in proc.stderr
+    assert len(lines) == 1, proc.stderr
+    line = lines[0]
+    assert needle in line, line
+    if row.code == 2:
+        assert line.startswith("coopgvf: error: "), line
+        if row.setup is None and row.refused_at_load:
+            assert not out.exists(), "the output directory was created"
+        if out.is_dir():
+            assert _snapshot(out) == before, "the output directory was changed"
+        return
+    # the run started and failed: one line naming the time and the agent, partial results
+    assert line.startswith("coopgvf: run failed: "), line
+    assert "t = " in line and row.agent in line, line
+    assert line.endswith(f"; partial results written to {out}"), line
+    ds = _check_partial_results(out, "failed")
+    t_failed = float(re.search(r"t = ([0-9.e+-]+) s", line).group(1))
+    assert 0 < float(ds["time"][-1]) <= t_failed  # every sample up to the failure, no more
+    assert t_failed < tomllib.loads((out / "scenario.toml").read_text())["t_end"]
+
+
+def test_every_documented_row_is_tested():
+    """docs/bad-inputs.md lists each row's id, and lists no id that is not tested."""
+    text = (ROOT / "docs" / "bad-inputs.md").read_text(encoding="utf-8")
+    documented = set(re.findall(r"^\| `([\w*/.-]+)` \|", text, flags=re.M))
+    assert documented == {r.id for r in ROWS}
+
+
+# ----------------------------------------------------------------------------- earlier results
+
+
+def test_existing_results_are_left_byte_identical(tmp_path):
+    """A real earlier run (with figures), then a second run without --force: refused, every
+    file untouched (contents and modification times). tests/test_cli.py checks the same
+    in-process for results.nc and that --force then replaces it."""
+    out = tmp_path / "run"
+    base = [sys.executable, "-m", "coopgvf.cli", "run", "paper-2d", "--out", str(out),
+            "--quiet", "--set", "t_end=0.5"]
+    first = subprocess.run(base, cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                           timeout=TIMEOUT, stdin=subprocess.DEVNULL)
+    assert first.returncode == 0, first.stderr
+    before = _snapshot(out)
+    assert {"results.nc", "summary.json", "scenario.toml", "figures/summary.png"} <= set(before)
+    for extra in (["--set", "t_end=1"], ["--set", "t_end=1", "--no-figures"]):
+        again = subprocess.run(base + extra, cwd=tmp_path, env=_env(), capture_output=True,
+                               text=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
+        assert again.returncode == 2
+        assert again.stderr.count("\n") == 1 and "already holds results" in again.stderr
+        assert _snapshot(out) == before
+
+
+# ----------------------------------------------------------------------------- Ctrl-C
+
+
+@pytest.mark.parametrize(
+    ("args", "samples"),
+    [
+        # the issue's case: the compiled RK4 engine, 2000 agents; its first seconds are set-up
+        (["ring-2d", "--set", "ring.agents=2000", "--set", "t_end=1000",
+          "--set", "solver.output_interval=1"], 1),
+        # the adaptive solver's loop is running within a fraction of a second
+        (["paper-2d", "--set", "t_end=10000"], 2),
+    ],
+    ids=["ring-2000-rk4", "paper-2d-adaptive"],
+)
+def test_ctrl_c_writes_partial_results(args, samples, tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "coopgvf.cli", "run", *args, "--out", str(out), "--quiet",
+         "--no-figures"],
+        cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdin=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while not out.is_dir():  # made once the scenario is loaded, just before the run
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the run never started"
+            time.sleep(0.05)
+        time.sleep(3.0)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("coopgvf: interrupted by the user at t = "), lines[0]
+    assert lines[0].endswith(f"; partial results written to {out}"), lines[0]
+    ds = _check_partial_results(out, "interrupted")
+    assert ds.sizes["time"] >= samples
+    assert float(ds["time"][-1]) < 1000.0
+    assert (out / "scenario.toml").is_file()
+
+
+# ----------------------------------------------------------------------------- fuzzing
+
+
+def _models(annotation: Any) -> tuple[list[type[BaseModel]], bool]:
+    """The pydantic models an annotation refers to, and whether it is a list of them."""
+    origin = typing.get_origin(annotation)
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation], False
+    if origin is typing.Annotated:
+        return _models(typing.get_args(annotation)[0])
+    if origin is list:
+        models, _ = _models(typing.get_args(annotation)[0])
+        return models, bool(models)
+    found: list[type[BaseModel]] = []
+    is_list = False
+    for arg in typing.get_args(annotation):
+        models, listed = _models(arg)
+        found += [m for m in models if m not in found]
+        is_list = is_list or listed
+    return found, is_list
+
+
+def _literals(annotation: Any) -> list[Any]:
+    if typing.get_origin(annotation) is typing.Literal:
+        return list(typing.get_args(annotation))
+    out: list[Any] = []
+    for arg in typing.get_args(annotation):
+        out += _literals(arg)
+    return out
+
+
+FORMULAS = st.sampled_from([
+    "pi/4", "0.5*sin(t)", "2*cos(theta)", "sin(theta)", "x - x_d", "y*cos(psi)", "t", "1/0",
+    "__import__('os').system('true')", "9**9**9", "exp(1000)", "sqrt(-1)", "log(0)", "theta",
+    "continuous", "rigid", "expression", "rk4", "DOP853", "hold", "x", "y", "z", "",
+])
+SCALARS = st.one_of(
+    st.integers(-3, 40),
+    st.sampled_from([0, 1, 2, 3, -1, 10**6, 2**63 - 1, -(2**63), 10**30]),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, -0.0, 1e-300, 1e300, 0.001, 15.0, 1e9]),
+    st.booleans(),
+    FORMULAS,
+    st.text(max_size=10),
+)
+VALUES = st.recursive(
+    SCALARS,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4),
+        st.dictionaries(st.sampled_from(["kind", "a", "x", "zz"]), inner, max_size=2),
+    ),
+    max_leaves=6,
+)
+
+
+def _value(info: Any, depth: int) -> st.SearchStrategy[Any]:
+    """Values for a field: its literals (kinds, methods), tables of its models, anything."""
+    if info is None:  # a key the model does not have
+        return VALUES
+    choices = [VALUES]
+    literals = _literals(info.annotation)
+    if literals:
+        choices.insert(0, st.sampled_from(literals))
+    nested, is_list = _models(info.annotation)
+    if nested and depth < 3:
+        inner = st.one_of([_table(m, depth + 1) for m in nested])
+        choices.insert(0, st.lists(inner, max_size=3) if is_list else inner)
+    return st.one_of(choices)
+
+
+def _table(model: type[BaseModel], depth: int) -> st.SearchStrategy[dict]:
+    """Tables with keys of ``model`` (and an occasional unknown key), random values."""
+    names = [*model.model_fields, "zzz", "kindd"]
+    return st.sets(st.sampled_from(names), max_size=6).flatmap(
+        lambda chosen: st.fixed_dictionaries(
+            {k: _value(model.model_fields.get(k), depth) for k in sorted(chosen)}
+        )
+    )
+
+
+def _kinds(model: type[BaseModel]) -> list[Any]:
+    info = model.model_fields.get("kind")
+    return _literals(info.annotation) if info is not None else []
+
+
+@st.composite
+def scenarios(draw) -> dict:
+    """Whole scenarios: mostly a built-in with one to three keys (anywhere) set to random
+    values, random tables or removed; sometimes a table built from the models' keys alone."""
+    if draw(st.integers(0, 4)) == 0:
+        return draw(_table(Scenario, 0))
+    data = tomllib.loads(builtin_text(draw(st.sampled_from(["paper-2d", "paper-3d", "ring-2d"]))))
+    sections = [k for k, v in Scenario.model_fields.items() if _models(v.annotation)[0]]
+    for _ in range(draw(st.integers(1, 3))):
+        key = draw(st.sampled_from(sections) | st.sampled_from(list(Scenario.model_fields)))
+        info = Scenario.model_fields[key]
+        models, is_list = _models(info.annotation)
+        action = draw(st.sampled_from(["set", "delete", "edit", "edit"] if models else
+                                      ["set", "delete"]))
+        if action == "delete":
+            data.pop(key, None)
+            continue
+        if action == "set":
+            data[key] = draw(_value(info, 0))
+            continue
+        node = data.get(key)  # edit one key of the section (or of one of its tables)
+        if is_list:
+            if not isinstance(node, list) or not node:
+                node = data[key] = [{}]
+            node = node[draw(st.integers(0, len(node) - 1))]
+        elif not isinstance(node, dict):
+            node = data[key] = {}
+        if not isinstance(node, dict):
+            continue
+        matching = [m for m in models if not _kinds(m) or node.get("kind") in _kinds(m)]
+        model = matching[0] if matching else draw(st.sampled_from(models))
+        sub = draw(st.sampled_from([*model.model_fields, "zzz"]))
+        if sub in node and draw(st.booleans()):
+            del node[sub]
+        else:
+            node[sub] = draw(_value(model.model_fields.get(sub), 1))
+    return data
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_fuzz_structured_toml_loads_or_raises_coopgvf_error(data):
+    text = tomli_w.dumps(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # field.g > 1 warns, on purpose
+        try:
+            scenario = load_text(text)
+        except CoopGVFError as err:
+            message = str(err)
+            assert message.startswith("<text>: ") and "\n" not in message, message
+            return
+        assert isinstance(scenario, Scenario)
+        assert math.isfinite(scenario.t_end) and scenario.t_end > 0
+        assert load_text(scenario.source_text) == scenario  # the text stored with results
+
+
+def test_fuzz_strategy_reaches_every_section():
+    """The strategy draws every top-level key of the real model (so a new section is fuzzed
+    without editing this file)."""
+    seen: set[str] = set()
+
+    @settings(max_examples=200, deadline=None, database=None)
+    @given(_table(Scenario, 0))
+    def collect(table):
+        seen.update(table)
+
+    collect()
+    assert set(Scenario.model_fields) <= seen
