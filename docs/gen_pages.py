@@ -580,14 +580,7 @@ def scenario_reference() -> str:
 #: option without help that another command documents (``--set``) borrows that help. The
 #: tests check that every entry still names an argument without its own help, so an entry
 #: is deleted once the parser documents the argument itself.
-FALLBACK_HELP: dict[tuple[str, str], str] = {
-    ("show", "name"): "name of a built-in scenario (see `coopgvf scenarios`)",
-    ("validate", "scenario"): "scenario file or built-in name",
-    ("plot", "directory"): "output directory of a run (the `--out` of `coopgvf run`)",
-    ("animate", "directory"): "output directory of a run (the `--out` of `coopgvf run`)",
-    ("animate", "format"): "file format of the animation",
-    ("animate", "fps"): "frames per second",
-}
+FALLBACK_HELP: dict[tuple[str, str], str] = {}
 
 
 def _usage(parser: argparse.ArgumentParser) -> str:

@@ -54,14 +54,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("scenarios", help="list the built-in scenarios")
 
     s = sub.add_parser("show", help="print a built-in scenario as TOML")
-    s.add_argument("name", metavar="NAME")
+    s.add_argument("name", metavar="NAME", help="a built-in scenario name")
 
     v = sub.add_parser("validate", help="check a scenario file without running it")
-    v.add_argument("scenario", metavar="FILE")
-    v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    v.add_argument("scenario", metavar="FILE", help="scenario file (or built-in name)")
+    v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value before validating")
 
     pl = sub.add_parser("plot", help="redraw the figures of a saved run")
-    pl.add_argument("directory", metavar="DIR")
+    pl.add_argument("directory", metavar="DIR", help="output directory of a run")
 
     f = sub.add_parser("field", help="draw field portraits (ordinary vs non-singular field)")
     f.add_argument("source", metavar="SCENARIO_OR_PATH",
@@ -69,16 +70,18 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", metavar="FILE", help="image file to write (PNG or PDF)")
     f.add_argument("--theta", type=float, default=None,
                    help="the value of theta at which to draw the field in {P}")
-    f.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    f.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value (or a path parameter)")
 
     a = sub.add_parser("animate", help="animate a saved run in {I} and {P}")
-    a.add_argument("directory", metavar="DIR")
-    a.add_argument("--format", choices=("gif", "mp4"), default="gif")
-    a.add_argument("--fps", type=int, default=20)
+    a.add_argument("directory", metavar="DIR", help="output directory of a run")
+    a.add_argument("--format", choices=("gif", "mp4"), default="gif",
+                   help="GIF (no ffmpeg needed) or MP4 (packaged ffmpeg)")
+    a.add_argument("--fps", type=int, default=20, help="frames per second of the video")
     a.add_argument("--out", metavar="FILE", help="file to write (default DIR/animation.FORMAT)")
 
     w = sub.add_parser("view", help="write an interactive 3-D view of a run as one HTML file")
-    w.add_argument("directory", metavar="DIR")
+    w.add_argument("directory", metavar="DIR", help="output directory of a run")
     w.add_argument("--out", metavar="FILE", help="file to write (default DIR/view.html)")
 
     sw = sub.add_parser("sweep", help="run a parameter sweep on Dask")
@@ -123,10 +126,10 @@ def _cmd_validate(args) -> int:
 
     sc = load_scenario(args.scenario, args.overrides)
     system = sc.build_system()
-    print(
-        f"{args.scenario}: valid scenario {sc.name!r} ({sc.dimension}-D, "
-        f"{system.n_agents} agents, t_end = {sc.simulate_kwargs()['t_end']:g} s)"
-    )
+    agents = f"{system.n_agents} agent{'s' if system.n_agents != 1 else ''}"
+    t_end = sc.simulate_kwargs()["t_end"]
+    print(f"{args.scenario}: valid scenario {sc.name!r} ({sc.dimension}-D, {agents}, "
+          f"t_end = {t_end:g} s)")
     return 0
 
 

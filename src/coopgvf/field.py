@@ -181,14 +181,18 @@ def inertial_command(
 
     Parameters
     ----------
-    field, transform :
-        The field in ``{P}`` and the map ``{I} -> {P}``.
+    field : GuidingField
+        The field in ``{P}``.
+    transform : AbstractTransform
+        The map ``{I} -> {P}``.
     x : array_like, shape (..., n)
         Robot positions in ``{I}``.
     theta : array_like, shape (...)
         Their virtual coordinates.
     zeta, zetadot : array_like, shape (m,)
         The target's state and its time derivative.
+    t : float
+        Time, seconds (used by transformations that depend on time explicitly).
     coordination : array_like, shape (...), optional
         The consensus term ``c_i`` (see :meth:`coopgvf.coordination.Formation.consensus`).
     k_c : float
@@ -199,6 +203,7 @@ def inertial_command(
     velocity : ndarray, shape (..., n)
         ``I Xdot``.
     thetadot : ndarray, shape (...)
+        ``chi_theta`` plus the coordination term.
 
     Examples
     --------

@@ -25,8 +25,8 @@ __all__ = [
     "skew",
 ]
 
-#: Distance in radians from pitch = +-pi/2 at which the Euler-rate equations are refused.
 PITCH_MARGIN = 1e-3
+"""Distance in radians from pitch = +-pi/2 at which the Euler-rate equations are refused."""
 
 
 def body_to_inertial_zyx(attitude: ArrayLike) -> NDArray[np.float64]:

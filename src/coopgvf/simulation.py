@@ -25,7 +25,6 @@ from coopgvf.transforms import AbstractTransform
 
 __all__ = ["ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES", "CooperativeSystem", "simulate"]
 
-#: The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`.
 ADAPTIVE_METHODS: dict[str, type[integrate.OdeSolver]] = {
     "RK23": integrate.RK23,
     "RK45": integrate.RK45,
@@ -34,9 +33,10 @@ ADAPTIVE_METHODS: dict[str, type[integrate.OdeSolver]] = {
     "BDF": integrate.BDF,
     "LSODA": integrate.LSODA,
 }
+"""The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`."""
 
-#: Refuse runs whose output would exceed this many stored numbers (time x state size).
 MAX_OUTPUT_SAMPLES = 2_000_000_000 // 8
+"""Refuse runs whose output would exceed this many stored numbers (time x state size)."""
 
 
 @dataclass
@@ -193,8 +193,12 @@ def simulate_batch(
     ----------
     systems : sequence of CooperativeSystem
         All of one dimension, each with a closed-form path on a rigid frame.
-    t_end, step, output_interval :
-        As for :func:`simulate`; ``t_end`` must be a whole number of steps.
+    t_end : float
+        Final time, seconds; a whole number of steps.
+    step : float
+        RK4 step, seconds.
+    output_interval : float, optional
+        Sampling of the results, a whole multiple of ``step`` (default: every step).
     progress : callable, optional
         Called with the simulated time after every step.
     names : sequence of str, optional

@@ -32,8 +32,8 @@ __all__ = [
     "Rigid3D",
 ]
 
-#: Largest condition number of ``J`` accepted before a transformation counts as singular.
 DEFAULT_MAX_CONDITION = 1e8
+"""Largest condition number of ``J`` accepted before a transformation counts as singular."""
 
 
 class AbstractTransform(ABC):
@@ -243,8 +243,10 @@ class CallableTransform(AbstractTransform):
     ----------
     forward : callable
         ``forward(x, zeta, t) -> P X`` for ``x`` of shape ``(..., n)``.
-    dim, zeta_names :
-        Dimension ``n`` and the names of the entries of ``zeta``.
+    dim : int
+        Dimension ``n``.
+    zeta_names : sequence of str
+        The names of the entries of ``zeta``.
     jacobian, dzeta, dt : callable, optional
         ``jacobian(x, zeta, t) -> (..., n, n)``; ``dzeta(x, zeta, t) -> (..., n, m)``
         (``dF/dzeta``); ``dt(x, zeta, t) -> (..., n)`` (explicit time dependence). Each one
