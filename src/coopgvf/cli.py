@@ -222,17 +222,31 @@ def _cmd_run(args) -> int:
     bar, update = _progress(kwargs["t_end"], show)
     # numpy's floating-point warnings would add lines to the one-line answer: a run whose
     # state stops being finite is detected and reported as failed instead
+    def integrate(progress):
+        if sc.communication is not None:  # messages, delays and losses between agents
+            from coopgvf.communication import run_scenario
+
+            return run_scenario(sc, progress=progress)
+        return simulate(system, progress=progress, **kwargs), None
+
+    log = None
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if bar is not None:
                 with bar:
-                    result = simulate(system, progress=update, **kwargs)
+                    result, log = integrate(update)
             else:
-                result = simulate(system, **kwargs)
+                result, log = integrate(None)
     except KeyboardInterrupt:  # Ctrl-C before the integration loop caught it (set-up)
         result = _not_started(system, kwargs)
     result.attrs["scenario_source"] = str(args.scenario)
     write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures)
+    if log is not None:
+        from coopgvf.communication import communication_log_to_xarray
+        from coopgvf.io import atomic_write
+
+        ds = communication_log_to_xarray(log)
+        atomic_write(out / "communication.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")

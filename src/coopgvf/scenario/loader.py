@@ -42,7 +42,9 @@ __all__ = [
     "parse_override",
 ]
 
-_SECTIONS = ("path", "target", "transform", "field", "agents", "edges", "ring", "solver")
+_SECTIONS = (
+    "path", "target", "transform", "field", "agents", "edges", "ring", "solver", "communication"
+)
 
 
 # ----------------------------------------------------------------------------- built-ins
@@ -426,6 +428,9 @@ def _describe_errors(err: ValidationError) -> str:
 
 
 def _value(value: Any) -> str:
+    if isinstance(value, dict):  # inline table, e.g. communication.dropouts entries
+        items = (f"{k} = {_value(v)}" for k, v in value.items() if v is not None)
+        return "{" + ", ".join(items) + "}"
     if isinstance(value, list):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     return tomli_w.dumps({"v": value})[len("v = ") : -1]
