@@ -112,12 +112,26 @@ def agent2(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc
     d0 = slo[p, 0]
     d1 = slo[p, 1]
     for m in range(n_terms):
-        a0 = frq[p, 0, m] * w_t + pha[p, 0, m]
-        a1 = frq[p, 1, m] * w_t + pha[p, 1, m]
-        f0 += amp[p, 0, m] * np.cos(a0)
-        f1 += amp[p, 1, m] * np.cos(a1)
-        d0 -= amp[p, 0, m] * frq[p, 0, m] * np.sin(a0)
-        d1 -= amp[p, 1, m] * frq[p, 1, m] * np.sin(a1)
+        # cos/sin of (w theta) once per frequency, phases by angle addition (the paper's
+        # ellipse then costs one sincos per agent and stage, as the C yardstick)
+        w0 = frq[p, 0, m]
+        w1 = frq[p, 1, m]
+        u0 = np.cos(w0 * w_t)
+        v0 = np.sin(w0 * w_t)
+        if w1 == w0:
+            u1 = u0
+            v1 = v0
+        else:
+            u1 = np.cos(w1 * w_t)
+            v1 = np.sin(w1 * w_t)
+        cp0 = pha[p, 0, m, 0]
+        sp0 = pha[p, 0, m, 1]
+        cp1 = pha[p, 1, m, 0]
+        sp1 = pha[p, 1, m, 1]
+        f0 += amp[p, 0, m] * (u0 * cp0 - v0 * sp0)
+        f1 += amp[p, 1, m] * (u1 * cp1 - v1 * sp1)
+        d0 -= amp[p, 0, m] * w0 * (v0 * cp0 + u0 * sp0)
+        d1 -= amp[p, 1, m] * w1 * (v1 * cp1 + u1 * sp1)
     kp0 = kk[p, 0] * (px - f0)
     kp1 = kk[p, 1] * (py - f1)
     cx = sg[p] * d0 - gx[p, 0] * kp0
@@ -154,15 +168,38 @@ def agent3(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc
     e1 = slo[p, 1]
     e2 = slo[p, 2]
     for m in range(n_terms):
-        a0 = frq[p, 0, m] * w_t + pha[p, 0, m]
-        a1 = frq[p, 1, m] * w_t + pha[p, 1, m]
-        a2 = frq[p, 2, m] * w_t + pha[p, 2, m]
-        f0 += amp[p, 0, m] * np.cos(a0)
-        f1 += amp[p, 1, m] * np.cos(a1)
-        f2 += amp[p, 2, m] * np.cos(a2)
-        e0 -= amp[p, 0, m] * frq[p, 0, m] * np.sin(a0)
-        e1 -= amp[p, 1, m] * frq[p, 1, m] * np.sin(a1)
-        e2 -= amp[p, 2, m] * frq[p, 2, m] * np.sin(a2)
+        w0 = frq[p, 0, m]
+        w1 = frq[p, 1, m]
+        w2 = frq[p, 2, m]
+        u0 = np.cos(w0 * w_t)
+        v0 = np.sin(w0 * w_t)
+        if w1 == w0:
+            u1 = u0
+            v1 = v0
+        else:
+            u1 = np.cos(w1 * w_t)
+            v1 = np.sin(w1 * w_t)
+        if w2 == w0:
+            u2 = u0
+            v2 = v0
+        elif w2 == w1:
+            u2 = u1
+            v2 = v1
+        else:
+            u2 = np.cos(w2 * w_t)
+            v2 = np.sin(w2 * w_t)
+        cp0 = pha[p, 0, m, 0]
+        sp0 = pha[p, 0, m, 1]
+        cp1 = pha[p, 1, m, 0]
+        sp1 = pha[p, 1, m, 1]
+        cp2 = pha[p, 2, m, 0]
+        sp2 = pha[p, 2, m, 1]
+        f0 += amp[p, 0, m] * (u0 * cp0 - v0 * sp0)
+        f1 += amp[p, 1, m] * (u1 * cp1 - v1 * sp1)
+        f2 += amp[p, 2, m] * (u2 * cp2 - v2 * sp2)
+        e0 -= amp[p, 0, m] * w0 * (v0 * cp0 + u0 * sp0)
+        e1 -= amp[p, 1, m] * w1 * (v1 * cp1 + u1 * sp1)
+        e2 -= amp[p, 2, m] * w2 * (v2 * cp2 + u2 * sp2)
     kp0 = kk[p, 0] * (p0 - f0)
     kp1 = kk[p, 1] * (p1 - f1)
     kp2 = kk[p, 2] * (p2 - f2)
@@ -293,9 +330,11 @@ def _path_arrays(path: TrigPath, k_max: int):
     n = path.dim
     amp = np.zeros((n, k_max))
     frq = np.zeros((n, k_max))
-    pha = np.zeros((n, k_max))
+    pha = np.zeros((n, k_max, 2))  # cos and sin of the phases
+    pha[..., 0] = 1.0
     kk = path._amp.shape[1]
-    amp[:, :kk], frq[:, :kk], pha[:, :kk] = path._amp, path._freq, path._phase
+    amp[:, :kk], frq[:, :kk] = path._amp, path._freq
+    pha[:, :kk, 0], pha[:, :kk, 1] = np.cos(path._phase), np.sin(path._phase)
     return amp, frq, pha, path._offset, path._slope
 
 
