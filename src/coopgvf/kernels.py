@@ -94,17 +94,17 @@ def target_stages(kinematics, dim: int, step: float, n_steps: int):
 # ----------------------------------------------------------------------------------------
 # One compiled (numba, cached on disk) serial loop per dimension. The C yardstick is serial too;
 # a threaded version is possible but compiles several times slower.
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def agent2(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
            ptr, nbr, dlt, wts, out):
     n_terms = amp.shape[2]
-    q = tp[tgt[i]]
+    ti = tgt[i]
     p = pset[i]
     w_t = th[i]
-    dx = xs[i, 0] - q[0]
-    dy = xs[i, 1] - q[1]
-    c = q[2]
-    s = q[3]
+    dx = xs[i, 0] - tp[ti, 0]
+    dy = xs[i, 1] - tp[ti, 1]
+    c = tp[ti, 2]
+    s = tp[ti, 3]
     px = c * dx + s * dy
     py = -s * dx + c * dy
     f0 = off[p, 0] + slo[p, 0] * w_t
@@ -140,27 +140,27 @@ def agent2(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc
     cons = 0.0
     for e in range(ptr[i], ptr[i + 1]):
         cons -= wts[e] * (w_t - th[nbr[e]] - dlt[e])
-    wz = q[6]
+    wz = tp[ti, 6]
     vx = cx - wz * py
     vy = cy + wz * px
-    out[i, 0] = q[4] + c * vx - s * vy
-    out[i, 1] = q[5] + s * vx + c * vy
+    out[i, 0] = tp[ti, 4] + c * vx - s * vy
+    out[i, 1] = tp[ti, 5] + s * vx + c * vy
     out[i, 2] = ct + kc[p] * cons
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def agent3(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
            ptr, nbr, dlt, wts, out):
     n_terms = amp.shape[2]
-    q = tp[tgt[i]]
+    ti = tgt[i]
     p = pset[i]
     w_t = th[i]
-    d0 = xs[i, 0] - q[0]
-    d1 = xs[i, 1] - q[1]
-    d2 = xs[i, 2] - q[2]
-    # P X = C^T (X - X_d), C stored row-major in q[3:12]
-    p0 = q[3] * d0 + q[6] * d1 + q[9] * d2
-    p1 = q[4] * d0 + q[7] * d1 + q[10] * d2
-    p2 = q[5] * d0 + q[8] * d1 + q[11] * d2
+    d0 = xs[i, 0] - tp[ti, 0]
+    d1 = xs[i, 1] - tp[ti, 1]
+    d2 = xs[i, 2] - tp[ti, 2]
+    # P X = C^T (X - X_d), C stored row-major in tp[ti, 3:12]
+    p0 = tp[ti, 3] * d0 + tp[ti, 6] * d1 + tp[ti, 9] * d2
+    p1 = tp[ti, 4] * d0 + tp[ti, 7] * d1 + tp[ti, 10] * d2
+    p2 = tp[ti, 5] * d0 + tp[ti, 8] * d1 + tp[ti, 11] * d2
     f0 = off[p, 0] + slo[p, 0] * w_t
     f1 = off[p, 1] + slo[p, 1] * w_t
     f2 = off[p, 2] + slo[p, 2] * w_t
@@ -204,15 +204,15 @@ def agent3(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc
     kp1 = kk[p, 1] * (p1 - f1)
     kp2 = kk[p, 2] * (p2 - f2)
     ct = sg[p] + gg[p] * (kp0 * e0 + kp1 * e1 + kp2 * e2)
-    wx = q[15]
-    wy = q[16]
-    wz = q[17]
+    wx = tp[ti, 15]
+    wy = tp[ti, 16]
+    wz = tp[ti, 17]
     v0 = sg[p] * e0 - gx[p, 0] * kp0 + wy * p2 - wz * p1
     v1 = sg[p] * e1 - gx[p, 1] * kp1 + wz * p0 - wx * p2
     v2 = sg[p] * e2 - gx[p, 2] * kp2 + wx * p1 - wy * p0
-    out[i, 0] = q[12] + q[3] * v0 + q[4] * v1 + q[5] * v2
-    out[i, 1] = q[13] + q[6] * v0 + q[7] * v1 + q[8] * v2
-    out[i, 2] = q[14] + q[9] * v0 + q[10] * v1 + q[11] * v2
+    out[i, 0] = tp[ti, 12] + tp[ti, 3] * v0 + tp[ti, 4] * v1 + tp[ti, 5] * v2
+    out[i, 1] = tp[ti, 13] + tp[ti, 6] * v0 + tp[ti, 7] * v1 + tp[ti, 8] * v2
+    out[i, 2] = tp[ti, 14] + tp[ti, 9] * v0 + tp[ti, 10] * v1 + tp[ti, 11] * v2
     cons = 0.0
     for e in range(ptr[i], ptr[i + 1]):
         cons -= wts[e] * (w_t - th[nbr[e]] - dlt[e])
@@ -230,29 +230,33 @@ def advance2(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
             for a in range(n):
                 xs[i, a] = y[i, a]
             th[i] = y[i, n]
+        tpk = tps[st, 0]
         for i in range(n_agents):
-            agent2(i, xs, th, tps[st, 0], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k1)
         for i in range(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k1[i, a]
             th[i] = y[i, n] + 0.5 * h * k1[i, n]
+        tpk = tps[st, 1]
         for i in range(n_agents):
-            agent2(i, xs, th, tps[st, 1], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k2)
         for i in range(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k2[i, a]
             th[i] = y[i, n] + 0.5 * h * k2[i, n]
+        tpk = tps[st, 2]
         for i in range(n_agents):
-            agent2(i, xs, th, tps[st, 2], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k3)
         for i in range(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + h * k3[i, a]
             th[i] = y[i, n] + h * k3[i, n]
+        tpk = tps[st, 3]
         for i in range(n_agents):
-            agent2(i, xs, th, tps[st, 3], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k4)
         bad = 0
         for i in range(n_agents):
@@ -281,29 +285,33 @@ def advance3(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
             for a in range(n):
                 xs[i, a] = y[i, a]
             th[i] = y[i, n]
+        tpk = tps[st, 0]
         for i in range(n_agents):
-            agent3(i, xs, th, tps[st, 0], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k1)
         for i in range(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k1[i, a]
             th[i] = y[i, n] + 0.5 * h * k1[i, n]
+        tpk = tps[st, 1]
         for i in range(n_agents):
-            agent3(i, xs, th, tps[st, 1], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k2)
         for i in range(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k2[i, a]
             th[i] = y[i, n] + 0.5 * h * k2[i, n]
+        tpk = tps[st, 2]
         for i in range(n_agents):
-            agent3(i, xs, th, tps[st, 2], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k3)
         for i in range(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + h * k3[i, a]
             th[i] = y[i, n] + h * k3[i, n]
+        tpk = tps[st, 3]
         for i in range(n_agents):
-            agent3(i, xs, th, tps[st, 3], tgt, pset, amp, frq, pha, off, slo, kk, gx,
+            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k4)
         bad = 0
         for i in range(n_agents):
