@@ -194,11 +194,13 @@ def test_ring_positions_in_a_ball_around_the_target():
 
 
 def test_builtin_names_and_descriptions():
-    assert builtin_names() == ["paper-2d", "paper-3d", "ring-2d"]
+    assert builtin_names() == [
+        "paper-2d", "paper-2d-unicycle", "paper-3d", "paper-3d-fixed-wing", "ring-2d"
+    ]
     for name in builtin_names():
         assert builtin_description(name)
         assert "\n" not in builtin_description(name)
-    with pytest.raises(ScenarioError, match=r"paper-2d, paper-3d, ring-2d") as info:
+    with pytest.raises(ScenarioError, match=r"paper-2d, paper-2d-unicycle, paper-3d, ") as info:
         builtin_text("paper-4d")
     assert "did you mean 'paper-2d'" in str(info.value) or "paper-3d" in str(info.value)
     with pytest.raises(ScenarioError, match="built-ins: paper-2d"):
@@ -758,7 +760,7 @@ def test_library_refusals_name_their_section():
     )
     refused(
         _scenario(2, {"kind": "spline", "waypoints": [[0, 0], [1, 1]], "closed": True}, STATIC_2D),
-        match=r"path: a closed spline needs at least 3 waypoints",
+        match=r"path: a closed spline needs at least 3 (distinct )?waypoints",
     )
     refused(
         _scenario(2, {"kind": "spline", "waypoints": [[0, 0], [1, 1, 1]]}, STATIC_2D),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -40,6 +41,9 @@ class SimulationResult:
     ``field_norm``                ``(n_t, N)``          ``|chi_P|`` (all ``n + 1`` components)
     ============================  ====================  =======================================
 
+    ``extra`` holds further labelled arrays, ``name -> (dims, array, attrs)`` (the headings,
+    speeds and commands of :mod:`coopgvf.vehicles`); they go to ``results.nc`` too.
+
     ``status`` is ``"success"``, ``"failed"`` or ``"interrupted"``; ``message`` says why;
     ``success`` is ``status == "success"``. A failed run holds every sample computed before
     the failure.
@@ -64,6 +68,9 @@ class SimulationResult:
     path: AbstractPath | None = field(default=None, repr=False)
     transform: AbstractTransform | None = field(default=None, repr=False)
     attrs: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: Labelled extra arrays, ``name -> (dims, array[, attrs])`` with dims among ``time``,
+    #: ``agent``, ``axis``, ``edge`` (e.g. the headings and commands of vehicle models).
+    extra: dict[str, tuple] = field(default_factory=dict, repr=False)
 
     # -- shapes and names -----------------------------------------------------------------
     @property
@@ -128,7 +135,27 @@ class SimulationResult:
             "wall_time_s": float(self.wall_time),
             "rhs_evaluations": int(self.nfev),
             "method": self.method,
+            **self._summary_extra(),
         }
+
+    def _summary_extra(self) -> dict[str, Any]:
+        """Feasibility flags and the largest magnitude of each extra array, per agent."""
+        out: dict[str, Any] = {}
+        for key in ("feasible", "infeasible_first", "infeasibilities", "vehicle_models"):
+            if key in self.attrs:
+                out[key] = self.attrs[key]
+        if self.extra:
+            peaks: dict[str, Any] = {}
+            for name, (dims, arr, *_) in self.extra.items():
+                if tuple(dims) != ("time", "agent"):
+                    continue
+                mags = np.abs(np.asarray(arr, dtype=float))
+                peaks[name] = {
+                    str(i + 1): (float(np.nanmax(col)) if np.any(np.isfinite(col)) else None)
+                    for i, col in enumerate(mags.T)
+                }
+            out["max_abs"] = peaks
+        return out
 
     # -- conversions ----------------------------------------------------------------------
     def to_xarray(self) -> xarray.Dataset:
@@ -180,7 +207,15 @@ class SimulationResult:
             "rhs_evaluations": int(self.nfev),
             "wall_time_s": float(self.wall_time),
         }
-        attrs.update(self.attrs)
+        for name, (dims, arr, *more) in self.extra.items():
+            data[name] = (tuple(dims), np.asarray(arr),
+                          {**(more[0] if more else {}), "coopgvf_extra": 1})
+        # values NetCDF cannot hold (flags, tables, None) are stored as JSON text
+        encoded = [k for k, v in self.attrs.items()
+                   if v is None or isinstance(v, bool | dict | list | tuple)]
+        attrs.update({k: json.dumps(v) if k in encoded else v for k, v in self.attrs.items()})
+        if encoded:
+            attrs["json_attrs"] = " ".join(encoded)
         return coords, data, attrs
 
     @classmethod
@@ -195,7 +230,9 @@ class SimulationResult:
             (int(a), int(b)) for a, b in zip(ds["edge_tail"].values, ds["edge_head"].values,
                                              strict=True)
         )
-        known = {"name", "status", "message", "method", "rhs_evaluations", "wall_time_s"}
+        known = {"name", "status", "message", "method", "rhs_evaluations", "wall_time_s",
+                 "json_attrs"}
+        encoded = set(str(ds.attrs.get("json_attrs", "")).split())
         return cls(
             t=ds["time"].values,
             position=ds["position"].values,
@@ -217,7 +254,13 @@ class SimulationResult:
             name=str(ds.attrs.get("name", "")),
             path=path,
             transform=transform,
-            attrs={k: v for k, v in ds.attrs.items() if k not in known},
+            attrs={k: json.loads(v) if k in encoded else v for k, v in ds.attrs.items()
+                   if k not in known},
+            extra={
+                name: (var.dims, var.values,
+                       {k: v for k, v in var.attrs.items() if k != "coopgvf_extra"})
+                for name, var in ds.data_vars.items() if var.attrs.get("coopgvf_extra")
+            },
         )
 
     def plot(self, **kwargs):
@@ -252,7 +295,7 @@ def build_result(
     else:
         coord = np.zeros((len(t), 0))
         edges, offsets = (), np.zeros(0)
-    return SimulationResult(
+    result = SimulationResult(
         t=np.asarray(t, dtype=float),
         position=np.ascontiguousarray(x),
         position_moving=x_p,
@@ -272,3 +315,7 @@ def build_result(
         path=fld.path,
         transform=tf,
     )
+    finish = getattr(system, "finish_result", None)  # e.g. vehicle models add their series
+    if finish is not None:
+        finish(result, y)
+    return result

@@ -529,9 +529,80 @@ class FieldSpec(_Model):
         return value
 
 
+#: The vehicle keys of ``[[agents]]`` each ``model`` accepts (:mod:`coopgvf.vehicles`).
+AGENT_MODEL_KEYS: dict[str, tuple[str, ...]] = {
+    "integrator": ("v_max", "grace"),
+    "unicycle": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "grace"),
+    "fixed-wing": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "bank_max",
+                   "climb_rate_max", "grace"),
+}
+_VEHICLE_KEYS = ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "bank_max",
+                 "climb_rate_max", "grace")
+
+
 class AgentSpec(_Model):
+    """One agent; ``model`` and the keys after it describe a vehicle (:mod:`coopgvf.vehicles`)."""
+
     position: Vector
     theta: Number = 0.0
+    model: Literal["integrator", "unicycle", "fixed-wing"] = Field(
+        "integrator",
+        description="`integrator` (the paper's `I Xdot = u`), `unicycle` (rover or boat, 2-D: "
+        "heading, speed range, turn limit) or `fixed-wing` (3-D: airspeed range, course, "
+        "climb-rate and bank limits). Keys that do not apply to the model are refused.",
+    )
+    heading: Number | None = Field(
+        None, description="rad. Initial heading (unicycle) or course (fixed-wing), from the "
+        "inertial x axis, counter-clockwise; along the field's direction at t = 0 when not "
+        "given.")
+    speed: PositiveNumber | None = Field(
+        None, description="m/s. A constant speed (airspeed) instead of a commanded one; "
+        "`thetadot` is then scaled by `speed / |u|`. Within [v_min, v_max].")
+    v_min: NonNegativeNumber | None = Field(
+        None, description="m/s. Least commanded speed: 0 for a unicycle, 12 for a fixed-wing "
+        "when not given (a fixed-wing needs v_min > 0).")
+    v_max: PositiveNumber | None = Field(
+        None, description="m/s. Largest speed: unlimited for an integrator or a unicycle, 25 "
+        "for a fixed-wing when not given.")
+    turn_rate_max: PositiveNumber | None = Field(
+        None, description="rad/s. Largest turn rate `|omega|` (unlimited when not given; a "
+        "fixed-wing is also limited by its bank).")
+    k_psi: PositiveNumber | None = Field(
+        None, description="1/s. Gain of the heading error (5 for a unicycle, 1 for a "
+        "fixed-wing when not given).")
+    bank_max: PositiveNumber | None = Field(
+        None, description="rad. Bank limit of a fixed-wing (below pi/2; pi/4 when not given): "
+        "the turn rate stays within `g0 tan(bank_max) / V`.")
+    climb_rate_max: PositiveNumber | None = Field(
+        None, description="m/s. Largest climb or sink rate of a fixed-wing (only its airspeed "
+        "when not given).")
+    grace: NonNegativeNumber | None = Field(
+        None, description="s. How long a demand may stay beyond a limit before the run is "
+        "reported infeasible (1 s when not given).")
+
+    @model_validator(mode="after")
+    def _keys_of_the_model(self) -> AgentSpec:
+        allowed = AGENT_MODEL_KEYS[self.model]
+        wrong = [k for k in _VEHICLE_KEYS if getattr(self, k) is not None and k not in allowed]
+        if wrong:
+            raise ValueError(
+                f"{', '.join(wrong)}: not a key of model = {self.model!r} (its keys: "
+                f"{', '.join(allowed)})"
+            )
+        return self
+
+    @property
+    def plain(self) -> bool:
+        """True for the paper's unlimited integrator."""
+        return self.model == "integrator" and self.v_max is None
+
+    def vehicle(self):
+        """The :class:`coopgvf.vehicles.VehicleModel` of this agent."""
+        from coopgvf.vehicles import MODELS
+
+        given = {k: getattr(self, k) for k in AGENT_MODEL_KEYS[self.model]
+                 if k != "heading" and getattr(self, k) is not None}
+        return MODELS[self.model](**given)
 
 
 class EdgeSpec(_Model):
@@ -756,6 +827,17 @@ class Scenario(_Model):
             raise ScenarioError("agents: no agents; add [[agents]] tables or a [ring] section")
         for k, agent in enumerate(self.agents):
             _check_length(agent.position, dim, key_path("agents", k, "position"), dim)
+            wanted = {"unicycle": 2, "fixed-wing": 3}.get(agent.model, dim)
+            if wanted != dim:
+                raise ScenarioError(
+                    f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
+                    f"only, but the scenario is {dim}-D (dimension = {dim})"
+                )
+            if not agent.plain and self.communication is not None:
+                raise ScenarioError(
+                    f"{key_path('agents', k, 'model')}: vehicle models and speed limits do not "
+                    "run with [communication] yet; remove one of them"
+                )
         if len(self.agents) > 1 and self.field.k_c > 0 and not self.edges:
             raise ScenarioError(
                 f"edges: {len(self.agents)} agents with field.k_c = {self.field.k_c:g} > 0 need "
@@ -851,6 +933,20 @@ class Scenario(_Model):
                         offsets=[e.delta for e in self.edges],
                         weights=[e.weight for e in self.edges],
                     )
+        if self.ring is None and not all(a.plain for a in self.agents):
+            from coopgvf.vehicles import VehicleSystem
+
+            vehicles = []
+            for k, agent in enumerate(self.agents):
+                with _section(key_path("agents", k)):
+                    vehicles.append(agent.vehicle())
+            headings = [math.nan if a.heading is None else a.heading for a in self.agents]
+            with _section("agents"):
+                return VehicleSystem(
+                    field, kinematics, positions=positions, thetas=thetas,
+                    formation=formation, k_c=f.k_c, transform=transform, vehicles=vehicles,
+                    headings=headings,
+                )
         with _section("scenario"):
             return CooperativeSystem(
                 field,
