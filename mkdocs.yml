@@ -19,6 +19,7 @@ nav:
   - Adding a path or a transformation: extending.md
   - Conventions: conventions.md
   - Bad inputs and their messages: bad-inputs.md
+  - Vehicles and the controller API: vehicles.md
   - Imperfect communication: communication.md
   - Studies:
       - The gain g: studies/gain-g.md

@@ -162,7 +162,6 @@ def a_regular_file(tmp: Path) -> None:
     (tmp / "file").write_text("a regular file, not a directory\n")
 
 
-NOT_YET = "defect outside the CLI (see docs/bad-inputs.md, 'Known gaps')"
 
 ROWS = [
     # --- the scenario file ------------------------------------------------------------------
@@ -245,14 +244,14 @@ ROWS = [
     Row("singular-jacobian", SINGULAR, [], 1,
         "the Jacobian of the transformation is singular at t = 1 s", agent="agent 1"),
     Row("pitch-pi/2", "paper-3d", ["--set", "target.body_rates=[0, 1, 0]", "--set", "t_end=5"],
-        1, "pitch", agent="target", marks=(pytest.mark.xfail(strict=True, reason=NOT_YET),)),
+        1, "pitch", agent="target"),
     Row("non-finite-state", NON_FINITE, [], 1, "became non-finite at t = 1 s", agent="agent 1"),
     Row("non-finite-state-compiled", "ring-2d",
         ["--set", "field.k=1e50", "--set", "t_end=1", "--set", "solver.output_interval=0.01"],
         1, "the state became non-finite at t = 0.02 s", agent="agent 1"),
     Row("non-finite-state-adaptive", NON_FINITE,
         ["--set", "solver.method=DOP853", "--set", "solver.rtol=1e-6"], 1, "at t = 1 s",
-        agent="agent 1", marks=(pytest.mark.xfail(strict=True, reason=NOT_YET),)),
+        agent="agent 1"),
     # --- the output directory ---------------------------------------------------------------
     Row("out-has-results", "paper-2d", ["--set", "t_end=1"], 2,
         "already holds results (results.nc, summary.json); choose another --out or pass "

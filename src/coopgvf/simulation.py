@@ -261,6 +261,18 @@ def _output_times(t_end: float, interval: float) -> NDArray[np.float64]:
     return times
 
 
+def _fastest_agent(system: CooperativeSystem, t: float, y: NDArray[np.float64]) -> str:
+    """Name the agent whose state changes fastest (where a stiff or diverging run fails)."""
+    with np.errstate(all="ignore"):
+        try:
+            dy = system.rhs(t, y)
+        except CoopGVFError:
+            return "the right-hand side cannot be evaluated there"
+    _, dx, dth = system.split(dy)
+    rate = np.nan_to_num(np.abs(dx).sum(axis=-1) + np.abs(dth), nan=np.inf)
+    return f"fastest-changing: agent {int(np.argmax(rate)) + 1}"
+
+
 def _first_bad_agent(system: CooperativeSystem, y: NDArray[np.float64]) -> str:
     zeta, x, theta = system.split(y)
     if not np.all(np.isfinite(zeta)):
@@ -448,7 +460,10 @@ def _run_adaptive(system, t_end, t_out, *, method, rtol, atol, max_step, progres
             msg = solver.step()
             if solver.status == "failed":
                 status = "failed"
-                message = f"the solver failed at t = {solver.t:.6g} s: {msg}"
+                message = (
+                    f"the solver failed at t = {solver.t:.6g} s: {msg} "
+                    f"({_fastest_agent(system, solver.t, solver.y)})"
+                )
                 break
             if not np.all(np.isfinite(solver.y)):
                 status = "failed"
