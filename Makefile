@@ -1,13 +1,14 @@
 # Two commands on a fresh machine with only Python:
 #   make run    set up .venv and run the paper's 2-D simulation (results and figures in out/paper-2d)
 #   make test   set up .venv (with the test tools) and run the linter and the whole test suite
+#   make figures  regenerate the paper's figures and animations under docs/figures
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
 
-.PHONY: run test lint clean
+.PHONY: run test lint figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +31,18 @@ lint: $(TSTAMP)
 test: $(TSTAMP)
 	$(BIN)/ruff check src tests
 	$(BIN)/python -m pytest
+
+# Regenerate the figures and animations of the paper's two cases committed under docs/figures
+figures: $(STAMP)
+	$(BIN)/coopgvf run paper-2d --out out/paper-2d --force --quiet
+	$(BIN)/coopgvf run paper-3d --out out/paper-3d --force --quiet
+	cp out/paper-2d/figures/summary.png docs/figures/paper-2d-summary.png
+	cp out/paper-3d/figures/summary.png docs/figures/paper-3d-summary.png
+	$(BIN)/coopgvf animate out/paper-2d --fps 10 --out docs/figures/paper-2d.gif
+	$(BIN)/coopgvf animate out/paper-3d --fps 10 --out docs/figures/paper-3d.gif
+	$(BIN)/coopgvf field circle --out docs/figures/field-figure1.png
+	$(BIN)/coopgvf field paper-2d --theta 0.7 --out docs/figures/field-paper-2d.png
+	$(BIN)/coopgvf field lemniscate --theta 0.7 --out docs/figures/field-lemniscate.png
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info
