@@ -16,6 +16,32 @@ from coopgvf import (
 )
 
 
+def singular_scenario(step: float, output_interval: float) -> str:
+    """A scenario whose transformation diag(1 - t, 1) becomes singular at t = 1 s."""
+    return f"""
+name = "singular"
+dimension = 2
+t_end = 2.0
+[path]
+kind = "circle"
+radius = 1.0
+[target]
+kind = "static"
+position = [0.0, 0.0]
+[transform]
+kind = "expression"
+components = ["x*(1 - t)", "y"]
+[field]
+k = 1.0
+[[agents]]
+position = [2.0, 0.0]
+[solver]
+method = "rk4"
+step = {step}
+output_interval = {output_interval}
+"""
+
+
 def rot_zyx(att):
     """``Rz(yaw) Ry(pitch) Rx(roll)`` written out by hand (independent of the library)."""
     roll, pitch, yaw = att

@@ -39,6 +39,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel
 
+from conftest import singular_scenario
 from coopgvf.errors import CoopGVFError
 from coopgvf.scenario import Scenario, builtin_text, load_text
 
@@ -84,28 +85,7 @@ def graph(n_agents: int, edges: list[tuple[int, int, float]]) -> str:
 
 #: A transformation whose Jacobian diag(1 - t, 1) becomes singular at t = 1 s (as in
 #: tests/test_cli.py, with a coarser step).
-SINGULAR = """\
-name = "singular"
-dimension = 2
-t_end = 2.0
-[path]
-kind = "circle"
-radius = 1.0
-[target]
-kind = "static"
-position = [0.0, 0.0]
-[transform]
-kind = "expression"
-components = ["x*(1 - t)", "y"]
-[field]
-k = 1.0
-[[agents]]
-position = [2.0, 0.0]
-[solver]
-method = "rk4"
-step = 0.01
-output_interval = 0.05
-"""
+SINGULAR = singular_scenario(step=0.01, output_interval=0.05)
 
 #: A frame whose feed-forward 1/(1 - t)**2 is infinite at t = 1 s: every agent's velocity is.
 NON_FINITE = SINGULAR.replace('"x*(1 - t)"', '"x + 1/(1 - t)"').replace("singular", "blow-up")

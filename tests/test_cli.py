@@ -11,31 +11,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from conftest import singular_scenario
 from coopgvf.cli import main
 from coopgvf.scenario import builtin_names, builtin_text, load_text
 
-FAILING = """
-name = "singular"
-dimension = 2
-t_end = 2.0
-[path]
-kind = "circle"
-radius = 1.0
-[target]
-kind = "static"
-position = [0.0, 0.0]
-[transform]
-kind = "expression"
-components = ["x*(1 - t)", "y"]
-[field]
-k = 1.0
-[[agents]]
-position = [2.0, 0.0]
-[solver]
-method = "rk4"
-step = 0.001
-output_interval = 0.01
-"""
+FAILING = singular_scenario(step=0.001, output_interval=0.01)
 
 
 def run(*args: str) -> int:
