@@ -100,6 +100,28 @@ def paper3d():
     return paper3d_system()
 
 
+def _saved_run(tmp_path_factory, scenario: str, t_end: float):
+    from coopgvf.cli import main
+
+    out = tmp_path_factory.mktemp(scenario) / "run"
+    code = main(["run", scenario, "--out", str(out), "--set", f"t_end={t_end}",
+                 "--no-figures", "--quiet"])
+    assert code == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def dir2d(tmp_path_factory):
+    """Output directory of a short saved paper-2d run (3 s)."""
+    return _saved_run(tmp_path_factory, "paper-2d", 3.0)
+
+
+@pytest.fixture(scope="session")
+def dir3d(tmp_path_factory):
+    """Output directory of a short saved paper-3d run (2 s)."""
+    return _saved_run(tmp_path_factory, "paper-3d", 2.0)
+
+
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield

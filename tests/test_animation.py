@@ -29,24 +29,6 @@ from coopgvf.errors import CoopGVFError
 from coopgvf.io import OutputError
 
 
-def _run(tmp_path_factory, scenario: str, t_end: float) -> Path:
-    out = tmp_path_factory.mktemp(scenario) / "run"
-    code = coopgvf_main(["run", scenario, "--out", str(out), "--set", f"t_end={t_end}",
-                         "--no-figures", "--quiet"])
-    assert code == 0
-    return out
-
-
-@pytest.fixture(scope="module")
-def dir2d(tmp_path_factory) -> Path:
-    return _run(tmp_path_factory, "paper-2d", 3.0)
-
-
-@pytest.fixture(scope="module")
-def dir3d(tmp_path_factory) -> Path:
-    return _run(tmp_path_factory, "paper-3d", 2.0)
-
-
 @pytest.fixture(scope="module")
 def run2d(dir2d):
     return load_run(dir2d)
