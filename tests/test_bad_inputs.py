@@ -439,6 +439,9 @@ def test_ctrl_c_writes_partial_results(args, samples, tmp_path):
          "--no-figures"],
         cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         stdin=subprocess.DEVNULL,
+        # a shell that runs the suite in the background ignores SIGINT, and the child would
+        # inherit that (Python then installs no KeyboardInterrupt handler): restore it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + TIMEOUT
