@@ -116,3 +116,21 @@ def test_compiled_failure_pitch_keeps_partial_results():
     n = min(len(fast.t), len(slow.t))
     assert abs(len(fast.t) - len(slow.t)) <= 1
     np.testing.assert_allclose(fast.position[:n], slow.position[:n], atol=1e-12)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_parallel_loop_for_large_swarms_equals_numpy(dim):
+    from coopgvf.kernels import PARALLEL_THRESHOLD
+
+    n = PARALLEL_THRESHOLD
+    rng = np.random.default_rng(3)
+    if dim == 2:
+        system = paper2d_system(positions=rng.uniform(-3, 3, (n, 2)), thetas=np.zeros(n),
+                                formation=Formation.ring(n))
+    else:
+        system = paper3d_system(positions=rng.uniform(-2, 2, (n, 3)), thetas=np.zeros(n),
+                                formation=Formation.chain(n, 0.01))
+    kw = {"method": "rk4", "step": 0.01, "output_interval": 0.1}
+    fast = simulate(system, 0.3, engine="compiled", **kw)
+    slow = simulate(system, 0.3, engine="numpy", **kw)
+    assert_same(fast, slow)

@@ -17,6 +17,7 @@ carries the index of its parameter set (gains, path) and of its target.
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -92,8 +93,8 @@ def target_stages(kinematics, dim: int, step: float, n_steps: int):
 # ----------------------------------------------------------------------------------------
 # compiled agent loops
 # ----------------------------------------------------------------------------------------
-# One compiled (numba, cached on disk) serial loop per dimension. The C yardstick is serial too;
-# a threaded version is possible but compiles several times slower.
+# One compiled (numba, cached on disk) loop per dimension, serial for small swarms and
+# threaded (prange) for large ones.
 @nb.njit(cache=True, inline="always")
 def agent2(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
            ptr, nbr, dlt, wts, out):
@@ -218,7 +219,6 @@ def agent3(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc
         cons -= wts[e] * (w_t - th[nbr[e]] - dlt[e])
     out[i, 3] = ct + kc[p] * cons
 
-@nb.njit(cache=True)
 def advance2(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
             ptr, nbr, dlt, wts, k1, k2, k3, k4, xs, th):
     """RK4 steps with the target stages ``tps (steps, 4, T, P)``; returns the
@@ -226,40 +226,40 @@ def advance2(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
     n_agents = y.shape[0]
     n = y.shape[1] - 1
     for st in range(tps.shape[0]):
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a]
             th[i] = y[i, n]
         tpk = tps[st, 0]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k1)
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k1[i, a]
             th[i] = y[i, n] + 0.5 * h * k1[i, n]
         tpk = tps[st, 1]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k2)
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k2[i, a]
             th[i] = y[i, n] + 0.5 * h * k2[i, n]
         tpk = tps[st, 2]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k3)
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + h * k3[i, a]
             th[i] = y[i, n] + h * k3[i, n]
         tpk = tps[st, 3]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k4)
         bad = 0
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n + 1):
                 v = y[i, a] + (h / 6.0) * (
                     k1[i, a] + 2.0 * k2[i, a] + 2.0 * k3[i, a] + k4[i, a]
@@ -273,7 +273,6 @@ def advance2(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
 
 
 
-@nb.njit(cache=True)
 def advance3(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
             ptr, nbr, dlt, wts, k1, k2, k3, k4, xs, th):
     """RK4 steps with the target stages ``tps (steps, 4, T, P)``; returns the
@@ -281,40 +280,40 @@ def advance3(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
     n_agents = y.shape[0]
     n = y.shape[1] - 1
     for st in range(tps.shape[0]):
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a]
             th[i] = y[i, n]
         tpk = tps[st, 0]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k1)
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k1[i, a]
             th[i] = y[i, n] + 0.5 * h * k1[i, n]
         tpk = tps[st, 1]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k2)
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + 0.5 * h * k2[i, a]
             th[i] = y[i, n] + 0.5 * h * k2[i, n]
         tpk = tps[st, 2]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k3)
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n):
                 xs[i, a] = y[i, a] + h * k3[i, a]
             th[i] = y[i, n] + h * k3[i, n]
         tpk = tps[st, 3]
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
                   gg, sg, kc, ptr, nbr, dlt, wts, k4)
         bad = 0
-        for i in range(n_agents):
+        for i in nb.prange(n_agents):
             for a in range(n + 1):
                 v = y[i, a] + (h / 6.0) * (
                     k1[i, a] + 2.0 * k2[i, a] + 2.0 * k3[i, a] + k4[i, a]
@@ -328,7 +327,30 @@ def advance3(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
 
 
 
-_ADVANCE = {2: advance2, 3: advance3}
+def _compiled(func, parallel: bool):
+    """``func`` compiled serially, or in parallel threads under its own cache name.
+
+    The parallel copy gets a distinct name so that numba's on-disk cache keeps the two
+    variants apart (it keys the cache by qualified name, not by compilation flags).
+    """
+    if not parallel:
+        return nb.njit(cache=True)(func)
+    name = f"{func.__name__}_parallel"
+    copy = types.FunctionType(func.__code__, func.__globals__, name, func.__defaults__)
+    copy.__qualname__ = name
+    return nb.njit(cache=True, parallel=True)(copy)
+
+
+#: Agents from which the RK4 loop runs in parallel threads (below, threads cost more than
+#: they save: measured 113 vs 125 ns/agent-step at 1,000 agents, 140 vs 72 at 10,000).
+PARALLEL_THRESHOLD = 5000
+
+_ADVANCE = {
+    (2, False): _compiled(advance2, False),
+    (3, False): _compiled(advance3, False),
+    (2, True): _compiled(advance2, True),
+    (3, True): _compiled(advance3, True),
+}
 
 
 # ----------------------------------------------------------------------------------------
@@ -492,7 +514,7 @@ class FastRK4:
             a, b = self.offsets_agents[k], self.offsets_agents[k + 1]
             y[a:b, :n] = s.positions
             y[a:b, n] = s.thetas
-        advance = _ADVANCE[n]
+        advance = _ADVANCE[(n, n_total >= PARALLEL_THRESHOLD)]
         k1, k2, k3, k4 = (np.empty_like(y) for _ in range(4))
         xs = np.empty((n_total, n))
         th = np.empty(n_total)
