@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from coopgvf.errors import AttitudeSingularityError
 
@@ -43,6 +42,8 @@ def body_to_inertial_zyx(attitude: ArrayLike) -> NDArray[np.float64]:
     att = np.asarray(attitude, dtype=float)
     flat = att.reshape(-1, 3)
     # intrinsic "ZYX" takes the angles in the order of the axes: yaw, pitch, roll
+    from scipy.spatial.transform import Rotation  # here: only 3-D frames need it
+
     mats = Rotation.from_euler("ZYX", flat[:, ::-1]).as_matrix()
     return mats.reshape(att.shape[:-1] + (3, 3))
 

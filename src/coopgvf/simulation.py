@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import integrate
 
 from coopgvf.coordination import Formation
 from coopgvf.errors import CoopGVFError, SimulationError
@@ -25,15 +24,9 @@ from coopgvf.transforms import AbstractTransform
 
 __all__ = ["ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES", "CooperativeSystem", "simulate"]
 
-ADAPTIVE_METHODS: dict[str, type[integrate.OdeSolver]] = {
-    "RK23": integrate.RK23,
-    "RK45": integrate.RK45,
-    "DOP853": integrate.DOP853,
-    "Radau": integrate.Radau,
-    "BDF": integrate.BDF,
-    "LSODA": integrate.LSODA,
-}
-"""The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`."""
+ADAPTIVE_METHODS: tuple[str, ...] = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
+"""The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`
+(imported only when used: scipy.integrate costs start-up time that RK4 runs do not need)."""
 
 MAX_OUTPUT_SAMPLES = 2_000_000_000 // 8
 """Refuse runs whose output would exceed this many stored numbers (time x state size)."""
@@ -156,6 +149,12 @@ class CooperativeSystem:
             self.field, self.transform, x, theta, zeta, zetadot, t, coord, self.k_c
         )
         return np.concatenate([zetadot, u.ravel(), thetadot])
+
+
+def _solver_class(method: str):
+    from scipy import integrate
+
+    return getattr(integrate, method)
 
 
 def _fast_possible(system: CooperativeSystem, t_end: float, step: float, engine: str) -> bool:
@@ -402,7 +401,7 @@ def simulate(
     kwargs = (
         {"step": step, "every": every}
         if fixed
-        else {"method": ADAPTIVE_METHODS[method], "rtol": rtol, "atol": atol, "max_step": max_step}
+        else {"method": _solver_class(method), "rtol": rtol, "atol": atol, "max_step": max_step}
     )
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         ts, ys, status, message, nfev = runner(system, t_end, t_out, progress=progress, **kwargs)
