@@ -35,6 +35,7 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
+    PrivateAttr,
     Tag,
     field_validator,
     model_validator,
@@ -778,6 +779,15 @@ class Scenario(_Model):
     2
     """
 
+    _system: Any = PrivateAttr(default=None)  # the objects built when validated
+
+    def __eq__(self, other: object) -> bool:  # the built objects are a cache, not content
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.__dict__ == other.__dict__
+
+    __hash__ = _Model.__hash__
+
     name: Annotated[str, Field(strict=True, min_length=1)]
     description: Annotated[str, Field(strict=True)] = ""
     dimension: Literal[2, 3]
@@ -805,7 +815,8 @@ class Scenario(_Model):
             _check_length(self.transform.components, dim, "transform.components", dim)
         self._check_agents()
         self._check_solver()
-        self.build_system()  # the library's own checks (graph, path, transform)
+        # the library's own checks (graph, path, transform); the objects are kept for the run
+        self._system = self._build_system()
         return self
 
     @model_validator(mode="after")
@@ -888,11 +899,18 @@ class Scenario(_Model):
     def build_system(self) -> CooperativeSystem:
         """The library objects this scenario describes, as one :class:`CooperativeSystem`.
 
+        They are built (and checked) once, when the scenario is validated; this returns them.
+
         Raises
         ------
         ScenarioError
             Naming the section whose objects the library refused.
         """
+        if self._system is None:
+            self._system = self._build_system()
+        return self._system
+
+    def _build_system(self) -> CooperativeSystem:
         from coopgvf.coordination import Formation
         from coopgvf.field import GuidingField
         from coopgvf.simulation import CooperativeSystem
