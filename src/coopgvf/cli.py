@@ -206,6 +206,43 @@ def _not_started(system, kwargs):
     )
 
 
+class _interruptible:
+    """Progress callback that turns Ctrl-C into a stop at the next step of the integration.
+
+    The first SIGINT only sets a flag, which the callback checks after every step: a signal
+    that arrives while numba compiles (inside a ctypes callback, where Python drops the
+    KeyboardInterrupt) or while the target's trajectory is prepared is not lost. A second
+    SIGINT interrupts at once. Nothing is installed where SIGINT is ignored (a background job).
+    """
+
+    def __init__(self, update):
+        import signal
+
+        self._update = update
+        self._hit = False
+        self._previous = None
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+
+    def _on_sigint(self, signum, frame):
+        if self._hit:
+            raise KeyboardInterrupt
+        self._hit = True
+
+    def __call__(self, t: float) -> None:
+        if self._hit:
+            raise KeyboardInterrupt
+        if self._update is not None:
+            self._update(t)
+
+    def restore(self) -> None:
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
 def _cmd_run(args) -> int:
     import numpy as np
 
@@ -220,6 +257,7 @@ def _cmd_run(args) -> int:
 
     show = not args.quiet and sys.stderr.isatty()
     bar, update = _progress(kwargs["t_end"], show)
+    update = _interruptible(update)
     # numpy's floating-point warnings would add lines to the one-line answer: a run whose
     # state stops being finite is detected and reported as failed instead
     def integrate(progress):
@@ -236,9 +274,11 @@ def _cmd_run(args) -> int:
                 with bar:
                     result, log = integrate(update)
             else:
-                result, log = integrate(None)
+                result, log = integrate(update)
     except KeyboardInterrupt:  # Ctrl-C before the integration loop caught it (set-up)
         result = _not_started(system, kwargs)
+    finally:
+        update.restore()
     result.attrs["scenario_source"] = str(args.scenario)
     write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures)
     if log is not None:
