@@ -829,6 +829,8 @@ def simulate_with_communication(
 
 
 def _run(system, net: _Network, rhs: _Rhs, t_end, step, every, progress):
+    from coopgvf.simulation import rk4_step
+
     y = system.initial_state()
     ts, ys = [0.0], [y.copy()]
     n_steps = int(np.floor(t_end / step + 1e-9))
@@ -860,10 +862,7 @@ def _run(system, net: _Network, rhs: _Rhs, t_end, step, every, progress):
                 net.update_mask(t)
                 k1 = rhs(t, y)
             # 4. one RK4 step with the estimates evaluated at the stage times
-            k2 = rhs(t + 0.5 * h, y + (0.5 * h) * k1)
-            k3 = rhs(t + 0.5 * h, y + (0.5 * h) * k2)
-            k4 = rhs(t + h, y + h * k3)
-            y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            y = rk4_step(rhs, t, y, h, k1)
             t = s * step if s <= n_steps else t_end
             if not np.all(np.isfinite(y)):
                 status = "failed"

@@ -151,6 +151,17 @@ class CooperativeSystem:
         return np.concatenate([zetadot, u.ravel(), thetadot])
 
 
+def rk4_step(fun, t: float, y: NDArray[np.float64], h: float,
+             k1: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """One classical RK4 step of ``y' = fun(t, y)`` (``k1`` may be given when already known)."""
+    if k1 is None:
+        k1 = fun(t, y)
+    k2 = fun(t + 0.5 * h, y + (0.5 * h) * k1)
+    k3 = fun(t + 0.5 * h, y + (0.5 * h) * k2)
+    k4 = fun(t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def _solver_class(method: str):
     from scipy import integrate
 
@@ -504,11 +515,7 @@ def _run_rk4(system, t_end, t_out, *, step, every, progress):
         for s in range(1, n_steps + (1 if rest > 1e-9 * step else 0) + 1):
             if s > n_steps:
                 h = rest
-            k1 = rhs(t, y)
-            k2 = rhs(t + 0.5 * h, y + (0.5 * h) * k1)
-            k3 = rhs(t + 0.5 * h, y + (0.5 * h) * k2)
-            k4 = rhs(t + h, y + h * k3)
-            y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            y = rk4_step(rhs, t, y, h)
             t = s * step if s <= n_steps else t_end
             if not np.all(np.isfinite(y)):
                 status = "failed"
