@@ -14,12 +14,16 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
+# the install also compiles the C kernel (src/coopgvf/_rk4.c, see setup.py) and byte-compiles
+# the sources, so that no command pays for compiling them (PYTHONDONTWRITEBYTECODE may be set)
+$(STAMP): pyproject.toml setup.py src/coopgvf/_rk4.c | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/python -m compileall -q src
 	touch $@
 
-$(TSTAMP): pyproject.toml | $(BIN)/python
+$(TSTAMP): pyproject.toml setup.py src/coopgvf/_rk4.c | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m compileall -q src
 	touch $@ $(STAMP)
 
 run: $(STAMP)
@@ -45,4 +49,4 @@ figures: $(STAMP)
 	$(BIN)/coopgvf field lemniscate --theta 0.7 --out docs/figures/field-lemniscate.png
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info
+	rm -rf $(VENV) out build src/*.egg-info src/coopgvf/*.so

@@ -354,3 +354,59 @@ def test_consensus_wrong_length():
 
 def test_graph_error_is_coopgvf_error():
     assert issubclass(GraphError, CoopGVFError)
+
+
+@SETTINGS
+@given(graphs(max_agents=10), st.data())
+def test_inconsistent_random_graphs_name_a_real_cycle_and_its_sum(g, data):
+    """Perturbing one offset that lies on a cycle: refused, naming a cycle of the graph that
+    goes through that edge, with the sum of its offsets equal to the perturbation."""
+    n, edges, weights, theta_star = g
+    offsets = [theta_star[i - 1] - theta_star[j - 1] for i, j in edges]
+    Formation(n, edges, offsets, weights)  # consistent: accepted
+    graph = nx.Graph(edges)
+    on_cycle = [k for k, e in enumerate(edges)
+                if nx.has_path(nx.restricted_view(graph, [], [e]), *e)]
+    if not on_cycle:
+        return  # a tree: every offset is consistent
+    k = data.draw(st.sampled_from(on_cycle))
+    bump = data.draw(st.sampled_from([-2.5, 0.75, 3.0]))
+    offsets[k] += bump
+    with pytest.raises(GraphError) as info:
+        Formation(n, edges, offsets, weights)
+    msg = str(info.value)
+    nodes = [int(v) for v in msg.split("cycle ")[1].split(" ")[0].split("-")]
+    assert nodes[0] == nodes[-1] and len(set(nodes[:-1])) == len(nodes) - 1 >= 3
+    steps = list(zip(nodes, nodes[1:], strict=False))
+    assert all(graph.has_edge(a, b) for a, b in steps)
+    assert frozenset(edges[k]) in {frozenset(s) for s in steps}
+    total = float(msg.split("add up to ")[1].split(",")[0])
+    sign = 1.0 if tuple(edges[k]) in steps else -1.0
+    assert total == pytest.approx(sign * bump, abs=1e-4)
+
+
+@SETTINGS
+@given(st.integers(2, 12), st.data())
+def test_components_named_like_networkx(n, data):
+    pairs = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
+    edges = data.draw(st.lists(st.sampled_from(pairs), unique=True, max_size=2 * n))
+    graph = nx.Graph()
+    graph.add_nodes_from(range(1, n + 1))
+    graph.add_edges_from(edges)
+    comps = sorted((sorted(c) for c in nx.connected_components(graph)), key=lambda c: c[0])
+    if len(comps) == 1:
+        Formation(n, edges)
+        return
+    text = "; ".join("{" + ", ".join(map(str, c)) + "}" for c in comps)
+    with pytest.raises(GraphError, match=f"disconnected: {len(comps)} components "
+                                         + text.replace("{", r"\{").replace("}", r"\}")):
+        Formation(n, edges)
+
+
+def test_graph_property_and_oriented_offsets():
+    fm = Formation(3, [(1, 2), (3, 2)], [0.5, 0.25])
+    assert fm.oriented_offset(1, 2) == 0.5 and fm.oriented_offset(2, 3) == -0.25
+    with pytest.raises(GraphError, match="1-3 is not an edge"):
+        fm.oriented_offset(1, 3)
+    assert sorted(fm.graph.edges) == [(1, 2), (2, 3)]
+    assert fm.graph.edges[3, 2]["delta"] == 0.25

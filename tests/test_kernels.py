@@ -119,10 +119,12 @@ def test_compiled_failure_pitch_keeps_partial_results():
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_parallel_loop_for_large_swarms_equals_numpy(dim):
-    from coopgvf.kernels import PARALLEL_THRESHOLD
+def test_parallel_loop_for_large_swarms_equals_numpy(dim, monkeypatch):
+    from coopgvf.kernels import PARALLEL_THRESHOLD, threads
 
+    monkeypatch.setenv("COOPGVF_THREADS", "3")  # threads even on a one-core machine
     n = PARALLEL_THRESHOLD
+    assert threads(n) == 3 and threads(n - 1) == 1
     rng = np.random.default_rng(3)
     if dim == 2:
         system = paper2d_system(positions=rng.uniform(-3, 3, (n, 2)), thetas=np.zeros(n),
@@ -134,3 +136,66 @@ def test_parallel_loop_for_large_swarms_equals_numpy(dim):
     fast = simulate(system, 0.3, engine="compiled", **kw)
     slow = simulate(system, 0.3, engine="numpy", **kw)
     assert_same(fast, slow)
+
+
+def test_general_trig_path_terms_sharing_and_mixing_frequencies():
+    """Terms of one frequency in one coordinate, a frequency shared by coordinates, a zero
+    frequency and a slope: the kernel gathers terms by frequency, the numpy engine does not."""
+    from coopgvf.paths import TrigPath
+
+    path = TrigPath([0.3, -0.2, 0.1], [0.0, 0.0, 0.05],
+                    [[1.0, 0.5, 0.2], [0.8, 0.0, 0.3], [0.4, 0.1, 0.0]],
+                    [[1.0, 1.0, 0.0], [1.0, 2.0, 3.0], [2.0, 0.0, 1.0]],
+                    [[0.0, 1.3, 0.4], [-1.0, 0.0, 0.2], [0.7, 0.5, 0.0]])
+    system = paper3d_system(field=GuidingField(path, k=[1.0, 2.0, 0.5], g=0.7))
+    fast = simulate(system, 2.0, engine="compiled", **KW)
+    slow = simulate(system, 2.0, engine="numpy", **KW)
+    assert_same(fast, slow)
+
+
+def test_frequency_groups_reproduce_the_path():
+    from coopgvf.kernels import _frequency_groups
+
+    path = Trefoil(dim=2)
+    theta = np.linspace(-3, 7, 41)
+    f = np.tile(path._offset[:, None], (1, theta.size)) + path._slope[:, None] * theta
+    d = np.tile(path._slope[:, None], (1, theta.size))
+    for w, coef in _frequency_groups(path):
+        u, v = np.cos(w * theta), np.sin(w * theta)
+        f += coef[:, :1] * u - coef[:, 1:2] * v
+        d -= coef[:, 2:3] * v + coef[:, 3:4] * u
+    np.testing.assert_allclose(f.T, path.evaluate(theta), atol=1e-13)
+    np.testing.assert_allclose(d.T, path.derivative(theta), atol=1e-13)
+
+
+def test_threads_setting_is_checked(monkeypatch):
+    from coopgvf.errors import CoopGVFError
+    from coopgvf.kernels import PARALLEL_THRESHOLD, threads
+
+    monkeypatch.setenv("COOPGVF_THREADS", "two")
+    with pytest.raises(CoopGVFError, match="COOPGVF_THREADS must be a whole number.*'two'"):
+        threads(PARALLEL_THRESHOLD)
+    monkeypatch.delenv("COOPGVF_THREADS")
+    assert threads(PARALLEL_THRESHOLD) >= 1
+
+
+def test_without_the_compiled_kernel_runs_fall_back_to_numpy(monkeypatch):
+    """A machine without a C compiler at install: the same results, from the numpy engine."""
+    from coopgvf import kernels
+
+    system = paper2d_system()
+    expected = simulate(system, 1.0, engine="numpy", **KW)
+    monkeypatch.setattr(kernels, "_KERNEL", [None])
+    assert not kernels.available()
+    assert_same(simulate(system, 1.0, **KW), expected, atol=0)
+    with pytest.raises(SimulationError, match="compiled kernel is not built"):
+        simulate(system, 1.0, engine="compiled", **KW)
+    (batch,) = simulate_batch([system], 1.0, step=0.01, output_interval=0.05)
+    assert_same(batch, expected, atol=0)
+
+
+def test_the_compiled_kernel_is_built():
+    """The install builds it (CI machines have a C compiler): without it, runs are slow."""
+    from coopgvf import kernels
+
+    assert kernels.available()

@@ -10,11 +10,14 @@ edge weights, and ``L = D W D^T`` the Laplacian. The coordination error of edge 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from functools import cached_property
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 from coopgvf.errors import GraphError
 
@@ -108,22 +111,18 @@ class Formation:
             if w.shape != (m,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
                 raise GraphError(f"weights must be {m} finite numbers > 0, got {weights!r}")
             self.weights = w
-        self.graph = nx.Graph()
-        self.graph.add_nodes_from(range(1, n + 1))
-        for (i, j), d, w in zip(self.edges, self.offsets, self.weights, strict=True):
-            self.graph.add_edge(i, j, delta=float(d), weight=float(w))
-        self._check_connected()
-        self._check_cycles(tol)
-        tails = np.array([e[0] - 1 for e in edge_list], dtype=np.intp)
-        heads = np.array([e[1] - 1 for e in edge_list], dtype=np.intp)
-        self._tails, self._heads = tails, heads
-        cols = np.arange(m)
-        self._incidence = sp.csr_matrix(
-            (np.concatenate([np.ones(m), -np.ones(m)]),
-             (np.concatenate([tails, heads]), np.concatenate([cols, cols]))),
-            shape=(n, m),
-        )
-        self._dw = (self._incidence @ sp.diags(self.weights)).tocsr()
+        # the checks walk a spanning forest of the graph (plain Python: importing networkx
+        # and scipy.sparse would cost more than checking a 10,000-agent ring)
+        self._delta = {e: float(d) for e, d in zip(self.edges, self.offsets, strict=True)}
+        self._adjacent: list[list[int]] = [[] for _ in range(n + 1)]
+        for i, j in edge_list:
+            self._adjacent[i].append(j)
+            self._adjacent[j].append(i)
+        parent, potential = self._spanning_forest()
+        self._check_connected(parent)
+        self._check_cycles(tol, parent, potential)
+        self._tails = np.array([e[0] - 1 for e in edge_list], dtype=np.intp)
+        self._heads = np.array([e[1] - 1 for e in edge_list], dtype=np.intp)
 
     # -- construction helpers -------------------------------------------------------------
     def _offsets(self, offsets, m: int) -> NDArray[np.float64]:
@@ -148,10 +147,42 @@ class Formation:
             raise GraphError(f"offsets must be finite, got {out.tolist()}")
         return out
 
-    def _check_connected(self) -> None:
-        comps = [sorted(c) for c in nx.connected_components(self.graph)]
-        if len(comps) > 1:
-            comps.sort(key=lambda c: c[0])
+    def _spanning_forest(self) -> tuple[list[int], list[float]]:
+        """Breadth-first spanning forest of agents ``1..N``.
+
+        Returns ``parent`` (0 at each tree's root) and the potential ``phi``: the values of
+        theta that satisfy every tree edge, ``phi_i - phi_j = Delta_ij``, with ``phi = 0``
+        at the roots.
+        """
+        n = self.n_agents
+        parent = [-1] * (n + 1)
+        potential = [0.0] * (n + 1)
+        for root in range(1, n + 1):
+            if parent[root] != -1:
+                continue
+            parent[root] = 0
+            queue = [root]
+            for v in queue:  # the list grows while it is walked: breadth-first order
+                for u in self._adjacent[v]:
+                    if parent[u] == -1:
+                        parent[u] = v
+                        # theta_v - theta_u = Delta_vu at the formation: phi_u = phi_v - Delta_vu
+                        potential[u] = potential[v] - self.oriented_offset(v, u)
+                        queue.append(u)
+        return parent, potential
+
+    def _root(self, parent: list[int], v: int) -> int:
+        while parent[v] != 0:
+            v = parent[v]
+        return v
+
+    def _check_connected(self, parent: list[int]) -> None:
+        roots = [v for v in range(1, self.n_agents + 1) if parent[v] == 0]
+        if len(roots) > 1:
+            members: dict[int, list[int]] = {r: [] for r in roots}
+            for v in range(1, self.n_agents + 1):
+                members[self._root(parent, v)].append(v)
+            comps = sorted(members.values(), key=lambda c: c[0])
             text = "; ".join("{" + ", ".join(map(str, c)) + "}" for c in comps)
             raise GraphError(
                 f"the communication graph is disconnected: {len(comps)} components {text}; "
@@ -160,21 +191,71 @@ class Formation:
 
     def oriented_offset(self, i: int, j: int) -> float:
         """``Delta_ij`` for the edge between ``i`` and ``j`` in the orientation ``i -> j``."""
-        d = self.graph.edges[i, j]["delta"]
-        return d if (i, j) in self._edge_set else -d
+        if (i, j) in self._delta:
+            return self._delta[(i, j)]
+        if (j, i) in self._delta:
+            return -self._delta[(j, i)]
+        raise GraphError(f"{i}-{j} is not an edge of the formation")
 
-    def _check_cycles(self, tol: float) -> None:
+    def _tree_path(self, parent: list[int], i: int, j: int) -> list[int]:
+        """Agents on the spanning-tree path from ``i`` to ``j``."""
+        up_i, up_j = [i], [j]
+        seen = {i: 0}
+        while parent[up_i[-1]] != 0:
+            up_i.append(parent[up_i[-1]])
+            seen[up_i[-1]] = len(up_i) - 1
+        while up_j[-1] not in seen:
+            up_j.append(parent[up_j[-1]])
+        return up_i[: seen[up_j[-1]] + 1] + up_j[-2::-1]
+
+    def _check_cycles(self, tol: float, parent: list[int], potential: list[float]) -> None:
+        """Offsets must add up to zero around every cycle: with the tree potentials, every
+        edge must satisfy ``Delta_ij = phi_i - phi_j``; an edge that does not closes a cycle
+        (its fundamental cycle) whose offsets add up to the residual."""
         scale = 1.0 + float(np.sum(np.abs(self.offsets)))
-        for cycle in nx.cycle_basis(self.graph):
-            ring = [*cycle, cycle[0]]
-            total = sum(self.oriented_offset(a, b) for a, b in zip(ring, ring[1:], strict=False))
+        for (i, j), d in self._delta.items():
+            if parent[j] == i or parent[i] == j:
+                continue  # tree edge: holds by construction
+            total = d - (potential[i] - potential[j])
             if abs(total) > tol * scale:
+                ring = [*self._tree_path(parent, j, i), j]  # j -> ... -> i, then the edge i -> j
+                total = sum(self.oriented_offset(a, b) for a, b in zip(ring, ring[1:],
+                                                                         strict=False))
                 path = "-".join(map(str, ring))
                 raise GraphError(
                     f"offsets around the cycle {path} add up to {total:.6g}, not 0, so no "
                     "formation can satisfy them; on a closed path of period T, subtract T from "
                     f"one edge of the cycle (e.g. 2*pi/N - 2*pi on the closing edge of a ring)"
                 )
+
+    @cached_property
+    def graph(self) -> nx.Graph:
+        """The graph as a networkx ``Graph`` (edges carry ``delta`` and ``weight``)."""
+        import networkx as nx
+
+        g = nx.Graph()
+        g.add_nodes_from(range(1, self.n_agents + 1))
+        for (i, j), d, w in zip(self.edges, self.offsets, self.weights, strict=True):
+            g.add_edge(i, j, delta=float(d), weight=float(w))
+        return g
+
+    @cached_property
+    def _incidence(self):
+        import scipy.sparse as sp
+
+        m = self.n_edges
+        cols = np.arange(m)
+        return sp.csr_matrix(
+            (np.concatenate([np.ones(m), -np.ones(m)]),
+             (np.concatenate([self._tails, self._heads]), np.concatenate([cols, cols]))),
+            shape=(self.n_agents, m),
+        )
+
+    @cached_property
+    def _dw(self):
+        import scipy.sparse as sp
+
+        return (self._incidence @ sp.diags(self.weights)).tocsr()
 
     @classmethod
     def chain(cls, n_agents: int, delta: float = 0.0) -> Formation:

@@ -5,7 +5,8 @@ costs tens of array passes per evaluation. For the case that covers the paper, s
 sweeps — a :class:`~coopgvf.paths.TrigPath` (line, circle, ellipse, Lissajous, trefoil,
 lemniscate, helix) on a :class:`~coopgvf.transforms.Rigid2D` or
 :class:`~coopgvf.transforms.Rigid3D` frame — this module fuses the whole RK4 step into one
-compiled loop over agents (numba, parallel over the machine's cores for large swarms).
+compiled loop over agents (C, ``_rk4.c``, built at install and called through ctypes;
+threads over the machine's cores for large swarms).
 
 It computes exactly the same equations as the generic engine (tests compare the two to
 round-off): the target's kinematics do not depend on the agents, so its RK4 stages are
@@ -17,11 +18,9 @@ carries the index of its parameter set (gains, path) and of its target.
 
 from __future__ import annotations
 
-import types
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -30,7 +29,7 @@ from coopgvf.paths.trig import TrigPath
 from coopgvf.rotations import body_rates_from_euler_rates, body_to_inertial_zyx
 from coopgvf.transforms import Rigid2D, Rigid3D
 
-__all__ = ["FastRK4", "supports"]
+__all__ = ["FastRK4", "available", "supports", "threads"]
 
 
 def supports(system) -> bool:
@@ -91,283 +90,114 @@ def target_stages(kinematics, dim: int, step: float, n_steps: int):
 
 
 # ----------------------------------------------------------------------------------------
-# compiled agent loops
+# the compiled kernel (_rk4.c, built at install, called through ctypes)
 # ----------------------------------------------------------------------------------------
-# One compiled (numba, cached on disk) loop per dimension, serial for small swarms and
-# threaded (prange) for large ones.
-@nb.njit(cache=True, inline="always")
-def agent2(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
-           ptr, nbr, dlt, wts, out):
-    n_terms = amp.shape[2]
-    ti = tgt[i]
-    p = pset[i]
-    w_t = th[i]
-    dx = xs[i, 0] - tp[ti, 0]
-    dy = xs[i, 1] - tp[ti, 1]
-    c = tp[ti, 2]
-    s = tp[ti, 3]
-    px = c * dx + s * dy
-    py = -s * dx + c * dy
-    f0 = off[p, 0] + slo[p, 0] * w_t
-    f1 = off[p, 1] + slo[p, 1] * w_t
-    d0 = slo[p, 0]
-    d1 = slo[p, 1]
-    for m in range(n_terms):
-        # cos/sin of (w theta) once per frequency, phases by angle addition (the paper's
-        # ellipse then costs one sincos per agent and stage, as the C yardstick)
-        w0 = frq[p, 0, m]
-        w1 = frq[p, 1, m]
-        u0 = np.cos(w0 * w_t)
-        v0 = np.sin(w0 * w_t)
-        if w1 == w0:
-            u1 = u0
-            v1 = v0
-        else:
-            u1 = np.cos(w1 * w_t)
-            v1 = np.sin(w1 * w_t)
-        cp0 = pha[p, 0, m, 0]
-        sp0 = pha[p, 0, m, 1]
-        cp1 = pha[p, 1, m, 0]
-        sp1 = pha[p, 1, m, 1]
-        f0 += amp[p, 0, m] * (u0 * cp0 - v0 * sp0)
-        f1 += amp[p, 1, m] * (u1 * cp1 - v1 * sp1)
-        d0 -= amp[p, 0, m] * w0 * (v0 * cp0 + u0 * sp0)
-        d1 -= amp[p, 1, m] * w1 * (v1 * cp1 + u1 * sp1)
-    kp0 = kk[p, 0] * (px - f0)
-    kp1 = kk[p, 1] * (py - f1)
-    cx = sg[p] * d0 - gx[p, 0] * kp0
-    cy = sg[p] * d1 - gx[p, 1] * kp1
-    ct = sg[p] + gg[p] * (kp0 * d0 + kp1 * d1)
-    cons = 0.0
-    for e in range(ptr[i], ptr[i + 1]):
-        cons -= wts[e] * (w_t - th[nbr[e]] - dlt[e])
-    wz = tp[ti, 6]
-    vx = cx - wz * py
-    vy = cy + wz * px
-    out[i, 0] = tp[ti, 4] + c * vx - s * vy
-    out[i, 1] = tp[ti, 5] + s * vx + c * vy
-    out[i, 2] = ct + kc[p] * cons
-
-@nb.njit(cache=True, inline="always")
-def agent3(i, xs, th, tp, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
-           ptr, nbr, dlt, wts, out):
-    n_terms = amp.shape[2]
-    ti = tgt[i]
-    p = pset[i]
-    w_t = th[i]
-    d0 = xs[i, 0] - tp[ti, 0]
-    d1 = xs[i, 1] - tp[ti, 1]
-    d2 = xs[i, 2] - tp[ti, 2]
-    # P X = C^T (X - X_d), C stored row-major in tp[ti, 3:12]
-    p0 = tp[ti, 3] * d0 + tp[ti, 6] * d1 + tp[ti, 9] * d2
-    p1 = tp[ti, 4] * d0 + tp[ti, 7] * d1 + tp[ti, 10] * d2
-    p2 = tp[ti, 5] * d0 + tp[ti, 8] * d1 + tp[ti, 11] * d2
-    f0 = off[p, 0] + slo[p, 0] * w_t
-    f1 = off[p, 1] + slo[p, 1] * w_t
-    f2 = off[p, 2] + slo[p, 2] * w_t
-    e0 = slo[p, 0]
-    e1 = slo[p, 1]
-    e2 = slo[p, 2]
-    for m in range(n_terms):
-        w0 = frq[p, 0, m]
-        w1 = frq[p, 1, m]
-        w2 = frq[p, 2, m]
-        u0 = np.cos(w0 * w_t)
-        v0 = np.sin(w0 * w_t)
-        if w1 == w0:
-            u1 = u0
-            v1 = v0
-        else:
-            u1 = np.cos(w1 * w_t)
-            v1 = np.sin(w1 * w_t)
-        if w2 == w0:
-            u2 = u0
-            v2 = v0
-        elif w2 == w1:
-            u2 = u1
-            v2 = v1
-        else:
-            u2 = np.cos(w2 * w_t)
-            v2 = np.sin(w2 * w_t)
-        cp0 = pha[p, 0, m, 0]
-        sp0 = pha[p, 0, m, 1]
-        cp1 = pha[p, 1, m, 0]
-        sp1 = pha[p, 1, m, 1]
-        cp2 = pha[p, 2, m, 0]
-        sp2 = pha[p, 2, m, 1]
-        f0 += amp[p, 0, m] * (u0 * cp0 - v0 * sp0)
-        f1 += amp[p, 1, m] * (u1 * cp1 - v1 * sp1)
-        f2 += amp[p, 2, m] * (u2 * cp2 - v2 * sp2)
-        e0 -= amp[p, 0, m] * w0 * (v0 * cp0 + u0 * sp0)
-        e1 -= amp[p, 1, m] * w1 * (v1 * cp1 + u1 * sp1)
-        e2 -= amp[p, 2, m] * w2 * (v2 * cp2 + u2 * sp2)
-    kp0 = kk[p, 0] * (p0 - f0)
-    kp1 = kk[p, 1] * (p1 - f1)
-    kp2 = kk[p, 2] * (p2 - f2)
-    ct = sg[p] + gg[p] * (kp0 * e0 + kp1 * e1 + kp2 * e2)
-    wx = tp[ti, 15]
-    wy = tp[ti, 16]
-    wz = tp[ti, 17]
-    v0 = sg[p] * e0 - gx[p, 0] * kp0 + wy * p2 - wz * p1
-    v1 = sg[p] * e1 - gx[p, 1] * kp1 + wz * p0 - wx * p2
-    v2 = sg[p] * e2 - gx[p, 2] * kp2 + wx * p1 - wy * p0
-    out[i, 0] = tp[ti, 12] + tp[ti, 3] * v0 + tp[ti, 4] * v1 + tp[ti, 5] * v2
-    out[i, 1] = tp[ti, 13] + tp[ti, 6] * v0 + tp[ti, 7] * v1 + tp[ti, 8] * v2
-    out[i, 2] = tp[ti, 14] + tp[ti, 9] * v0 + tp[ti, 10] * v1 + tp[ti, 11] * v2
-    cons = 0.0
-    for e in range(ptr[i], ptr[i + 1]):
-        cons -= wts[e] * (w_t - th[nbr[e]] - dlt[e])
-    out[i, 3] = ct + kc[p] * cons
-
-def advance2(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
-            ptr, nbr, dlt, wts, k1, k2, k3, k4, xs, th):
-    """RK4 steps with the target stages ``tps (steps, 4, T, P)``; returns the
-    number of steps done (fewer when the state became non-finite)."""
-    n_agents = y.shape[0]
-    n = y.shape[1] - 1
-    for st in range(tps.shape[0]):
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a]
-            th[i] = y[i, n]
-        tpk = tps[st, 0]
-        for i in nb.prange(n_agents):
-            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k1)
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a] + 0.5 * h * k1[i, a]
-            th[i] = y[i, n] + 0.5 * h * k1[i, n]
-        tpk = tps[st, 1]
-        for i in nb.prange(n_agents):
-            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k2)
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a] + 0.5 * h * k2[i, a]
-            th[i] = y[i, n] + 0.5 * h * k2[i, n]
-        tpk = tps[st, 2]
-        for i in nb.prange(n_agents):
-            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k3)
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a] + h * k3[i, a]
-            th[i] = y[i, n] + h * k3[i, n]
-        tpk = tps[st, 3]
-        for i in nb.prange(n_agents):
-            agent2(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k4)
-        bad = 0
-        for i in nb.prange(n_agents):
-            for a in range(n + 1):
-                v = y[i, a] + (h / 6.0) * (
-                    k1[i, a] + 2.0 * k2[i, a] + 2.0 * k3[i, a] + k4[i, a]
-                )
-                y[i, a] = v
-                if not np.isfinite(v):
-                    bad += 1
-        if bad > 0:
-            return st + 1
-    return tps.shape[0]
+_KERNEL: list = []  # [function or None], loaded on first use
 
 
+def _load_kernel():
+    """The ``coopgvf_rk4`` function of the compiled extension, or None when it is not built."""
+    if not _KERNEL:
+        import ctypes
+        import importlib.util
 
-def advance3(y, tps, h, tgt, pset, amp, frq, pha, off, slo, kk, gx, gg, sg, kc,
-            ptr, nbr, dlt, wts, k1, k2, k3, k4, xs, th):
-    """RK4 steps with the target stages ``tps (steps, 4, T, P)``; returns the
-    number of steps done (fewer when the state became non-finite)."""
-    n_agents = y.shape[0]
-    n = y.shape[1] - 1
-    for st in range(tps.shape[0]):
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a]
-            th[i] = y[i, n]
-        tpk = tps[st, 0]
-        for i in nb.prange(n_agents):
-            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k1)
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a] + 0.5 * h * k1[i, a]
-            th[i] = y[i, n] + 0.5 * h * k1[i, n]
-        tpk = tps[st, 1]
-        for i in nb.prange(n_agents):
-            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k2)
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a] + 0.5 * h * k2[i, a]
-            th[i] = y[i, n] + 0.5 * h * k2[i, n]
-        tpk = tps[st, 2]
-        for i in nb.prange(n_agents):
-            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k3)
-        for i in nb.prange(n_agents):
-            for a in range(n):
-                xs[i, a] = y[i, a] + h * k3[i, a]
-            th[i] = y[i, n] + h * k3[i, n]
-        tpk = tps[st, 3]
-        for i in nb.prange(n_agents):
-            agent3(i, xs, th, tpk, tgt, pset, amp, frq, pha, off, slo, kk, gx,
-                  gg, sg, kc, ptr, nbr, dlt, wts, k4)
-        bad = 0
-        for i in nb.prange(n_agents):
-            for a in range(n + 1):
-                v = y[i, a] + (h / 6.0) * (
-                    k1[i, a] + 2.0 * k2[i, a] + 2.0 * k3[i, a] + k4[i, a]
-                )
-                y[i, a] = v
-                if not np.isfinite(v):
-                    bad += 1
-        if bad > 0:
-            return st + 1
-    return tps.shape[0]
+        fn = None
+        try:
+            spec = importlib.util.find_spec("coopgvf._rk4")
+        except (ImportError, ValueError):
+            spec = None
+        if spec is not None and spec.origin is not None:
+            try:
+                fn = ctypes.CDLL(spec.origin).coopgvf_rk4
+            except (OSError, AttributeError):
+                fn = None
+        if fn is not None:
+            i64, f64, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
+            fn.restype = i64
+            fn.argtypes = [i64, i64, i64, f64, ptr, ptr, i64, i64, i64, i64] + [ptr] * 8
+        _KERNEL.append(fn)
+    return _KERNEL[0]
 
 
+def available() -> bool:
+    """Whether the compiled kernel was built at install (it needs a C compiler).
 
-def _compiled(func, parallel: bool):
-    """``func`` compiled serially, or in parallel threads under its own cache name.
-
-    The parallel copy gets a distinct name so that numba's on-disk cache keeps the two
-    variants apart (it keys the cache by qualified name, not by compilation flags).
+    Without it every run uses the numpy engine, which computes the same thing more slowly.
     """
-    if not parallel:
-        return nb.njit(cache=True)(func)
-    name = f"{func.__name__}_parallel"
-    copy = types.FunctionType(func.__code__, func.__globals__, name, func.__defaults__)
-    copy.__qualname__ = name
-    return nb.njit(cache=True, parallel=True)(copy)
+    return _load_kernel() is not None
 
 
-#: Agents from which the RK4 loop runs in parallel threads (below, threads cost more than
-#: they save: measured 113 vs 125 ns/agent-step at 1,000 agents, 140 vs 72 at 10,000).
-PARALLEL_THRESHOLD = 5000
+#: Agents from which the RK4 loop runs in threads (below, starting the threads at every step
+#: costs more than they save). Measured on 2 cores: see benchmarks/RESULTS.md.
+PARALLEL_THRESHOLD = 2000
 
-_ADVANCE = {
-    (2, False): _compiled(advance2, False),
-    (3, False): _compiled(advance3, False),
-    (2, True): _compiled(advance2, True),
-    (3, True): _compiled(advance3, True),
-}
+
+def threads(n_agents: int) -> int:
+    """Threads for a loop over ``n_agents`` agents.
+
+    One below :data:`PARALLEL_THRESHOLD`; otherwise ``COOPGVF_THREADS`` if set, else the
+    cores this process may run on.
+    """
+    import os
+
+    if n_agents < PARALLEL_THRESHOLD:
+        return 1
+    env = os.environ.get("COOPGVF_THREADS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            raise CoopGVFError(
+                f"COOPGVF_THREADS must be a whole number of threads, got {env!r}"
+            ) from None
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _frequency_groups(path: TrigPath) -> list[tuple[float, NDArray]]:
+    """The path's sinusoids gathered by frequency: ``[(W, coef (dim, 4))]``.
+
+    ``coef[a] = (C, S, W C, W S)`` with ``C = sum A cos(phi)`` and ``S = sum A sin(phi)`` over
+    the terms ``A cos(W theta + phi)`` of coordinate ``a`` with that frequency.
+    """
+    groups: dict[float, NDArray] = {}
+    for a in range(path.dim):
+        for amp, frq, pha in zip(path._amp[a], path._freq[a], path._phase[a], strict=True):
+            if amp == 0.0:
+                continue
+            coef = groups.setdefault(float(frq), np.zeros((path.dim, 4)))
+            coef[a, 0] += amp * np.cos(pha)
+            coef[a, 1] += amp * np.sin(pha)
+    for frq, coef in groups.items():
+        coef[:, 2:] = frq * coef[:, :2]
+    return list(groups.items())
+
+
+def _pack_sets(sets, dim: int) -> NDArray:
+    """Parameter sets in the layout of ``_rk4.c`` (``SET_*``): one row per set."""
+    grouped = [_frequency_groups(fld.path) for fld, _ in sets]
+    width = 1 + 4 * dim
+    head = 4 * dim + 4
+    rows = np.zeros((len(sets), head + width * max(1, max(len(g) for g in grouped))))
+    for row, (fld, k_c), groups in zip(rows, sets, grouped, strict=True):
+        path = fld.path
+        row[0:dim] = path._offset
+        row[dim:2 * dim] = path._slope
+        row[2 * dim:3 * dim] = fld.k
+        row[3 * dim:4 * dim] = fld.g_x
+        row[4 * dim:head] = fld.g, fld.sign, k_c, len(groups)
+        for k, (frq, coef) in enumerate(groups):
+            start = head + k * width
+            row[start] = frq
+            row[start + 1:start + width] = coef.ravel()
+    return rows
 
 
 # ----------------------------------------------------------------------------------------
 # the integrator
 # ----------------------------------------------------------------------------------------
-def _path_arrays(path: TrigPath, k_max: int):
-    n = path.dim
-    amp = np.zeros((n, k_max))
-    frq = np.zeros((n, k_max))
-    pha = np.zeros((n, k_max, 2))  # cos and sin of the phases
-    pha[..., 0] = 1.0
-    kk = path._amp.shape[1]
-    amp[:, :kk], frq[:, :kk] = path._amp, path._freq
-    pha[:, :kk, 0], pha[:, :kk, 1] = np.cos(path._phase), np.sin(path._phase)
-    return amp, frq, pha, path._offset, path._slope
-
-
 @dataclass
 class FastRK4:
     """The compiled RK4 of one system or of a batch of systems sharing dimension and step.
@@ -395,7 +225,6 @@ class FastRK4:
                 )
         self.systems = systems
         self.dim = dims.pop()
-        k_max = max(s.field.path._amp.shape[1] for s in systems)
         self.offsets_agents = np.cumsum([0] + [s.n_agents for s in systems])
         n_total = int(self.offsets_agents[-1])
         # parameter sets and targets, shared between runs that are identical
@@ -419,17 +248,7 @@ class FastRK4:
             pset[a:b] = pkeys[pkey]
             tgt[a:b] = tkeys[tkey]
         self.pset, self.tgt = pset, tgt
-        arrays = [_path_arrays(f.path, k_max) for f, _ in sets]
-        self.amp = np.ascontiguousarray([a[0] for a in arrays])
-        self.frq = np.ascontiguousarray([a[1] for a in arrays])
-        self.pha = np.ascontiguousarray([a[2] for a in arrays])
-        self.off = np.ascontiguousarray([a[3] for a in arrays])
-        self.slo = np.ascontiguousarray([a[4] for a in arrays])
-        self.kk = np.ascontiguousarray([f.k for f, _ in sets])
-        self.gx = np.ascontiguousarray([f.g_x for f, _ in sets])
-        self.gg = np.array([f.g for f, _ in sets])
-        self.sg = np.array([f.sign for f, _ in sets])
-        self.kc = np.array([kc for _, kc in sets])
+        self.sets = _pack_sets(sets, self.dim)
         self._adjacency(systems, n_total)
 
     def _adjacency(self, systems, n_total: int) -> None:
@@ -514,24 +333,36 @@ class FastRK4:
             a, b = self.offsets_agents[k], self.offsets_agents[k + 1]
             y[a:b, :n] = s.positions
             y[a:b, n] = s.thetas
-        advance = _ADVANCE[(n, n_total >= PARALLEL_THRESHOLD)]
-        k1, k2, k3, k4 = (np.empty_like(y) for _ in range(4))
-        xs = np.empty((n_total, n))
-        th = np.empty(n_total)
-        args = (self.tgt, self.pset, self.amp, self.frq, self.pha, self.off, self.slo,
-                self.kk, self.gx, self.gg, self.sg, self.kc, self.ptr, self.nbr, self.dlt,
-                self.wts, k1, k2, k3, k4, xs, th)
+        kernel = _load_kernel()
+        if kernel is None:
+            raise CoopGVFError(
+                "the compiled kernel is not built (it needs a C compiler when coopgvf is "
+                "installed); use engine='numpy'"
+            )
+        n_threads = threads(n_total)
+        work = np.empty(3 * y.size)
+        tp_all = np.ascontiguousarray(tp_all)
+        fixed = (n, n_threads)
+        sizes = (tp_all.shape[2], tp_all.shape[3], n_total, self.sets.shape[1])
+        arrays = [a.ctypes.data for a in (self.tgt, self.pset, self.sets, self.ptr, self.nbr,
+                                          self.dlt, self.wts, work)]
+        step_bytes = tp_all[0].nbytes if n_run else 0
         samples = [0]
         ys = [y.copy()]
         status, message = "success", "the run reached t_end"
         h = step
         s_done = 0
-        chunk = every  # one compiled call per output sample
+        # one compiled call per output sample, and at most about 0.1 s of work per call so
+        # that progress and Ctrl-C are seen between calls (the kernel runs without the
+        # interpreter)
+        chunk = max(1, min(every, int(2e6 // max(1, n_total))))
         try:
             while s_done < n_run:
-                upto = min(n_run, s_done + chunk)
-                done = advance(y, tp_all[s_done:upto], h, *args)
-                bad = done < upto - s_done
+                upto = min(n_run, s_done + chunk, (s_done // every + 1) * every)
+                m = upto - s_done
+                done = kernel(*fixed, m, h, y.ctypes.data,
+                              tp_all.ctypes.data + s_done * step_bytes, *sizes, *arrays)
+                bad = done < m
                 s_done += done
                 if bad or not np.all(np.isfinite(y)):
                     self._bad_agent = int(np.argmax(~np.all(np.isfinite(y), axis=1)))

@@ -169,8 +169,10 @@ def _solver_class(method: str):
 
 
 def _fast_possible(system: CooperativeSystem, t_end: float, step: float, engine: str) -> bool:
-    from coopgvf.kernels import supports
+    from coopgvf.kernels import available, supports
 
+    if engine not in ("auto", "compiled"):
+        raise SimulationError(f"unknown engine {engine!r}; use 'auto', 'compiled' or 'numpy'")
     whole = abs(t_end / step - round(t_end / step)) <= 1e-9 * max(1.0, t_end / step)
     ok = whole and supports(system)
     if engine == "compiled" and not ok:
@@ -178,9 +180,12 @@ def _fast_possible(system: CooperativeSystem, t_end: float, step: float, engine:
             "engine 'compiled' needs a closed-form path on a rigid frame and t_end a whole "
             "number of steps"
         )
-    if engine not in ("auto", "compiled"):
-        raise SimulationError(f"unknown engine {engine!r}; use 'auto', 'compiled' or 'numpy'")
-    return ok
+    if engine == "compiled" and not available():
+        raise SimulationError(
+            "engine 'compiled': the compiled kernel is not built (coopgvf needs a C compiler "
+            "when it is installed); reinstall with gcc or clang, or use engine 'numpy'"
+        )
+    return ok and available()
 
 
 def simulate_batch(
@@ -229,7 +234,7 @@ def simulate_batch(
     >>> [bool(r.path_error[-1, 0] < r.path_error[0, 0]) for r in results]
     [True, True, True]
     """
-    from coopgvf.kernels import FastRK4
+    from coopgvf.kernels import FastRK4, available
 
     systems = list(systems)
     t_end = float(t_end)
@@ -250,6 +255,12 @@ def simulate_batch(
     names = list(names) if names is not None else [""] * len(systems)
     if len(names) != len(systems):
         raise SimulationError(f"names must have {len(systems)} entries, got {len(names)}")
+    if not available():  # no compiled kernel: the same runs, one by one on the numpy engine
+        return [
+            simulate(sys_, t_end, method="rk4", step=step, output_interval=output_interval,
+                     engine="numpy", name=nm)
+            for sys_, nm in zip(systems, names, strict=True)
+        ]
     start = _time.perf_counter()
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         raw = FastRK4(systems).run(t_end, step, every, progress)
