@@ -738,3 +738,95 @@ def test_fuzz_valid_formulas_match_numpy(pair):
     y = 0.7
     expected = np.broadcast_to(np.asarray(reference(x, y), dtype=float), x.shape)
     np.testing.assert_allclose(f(x, y), expected, rtol=1e-9, atol=1e-6)
+
+
+# --- the sympy-free numeric form (coopgvf.formula_numeric) ----------------------------------
+
+
+def _sympy_only(text: str, names) -> Formula:
+    """The same formula through sympy alone (parse, then lambdify)."""
+    return Formula.from_expr(parse(text, names), names)
+
+
+@FUZZ
+@given(st.lists(st.sampled_from(TOKENS), max_size=40).map("".join))
+def test_fuzz_numeric_form_agrees_with_sympy(text):
+    """Where the numeric form is taken, sympy accepts the formula too, agrees on whether it is
+    constant, and gives the same values (to rounding)."""
+    from coopgvf.formula import _numeric
+
+    try:
+        numeric = _numeric(text, VARIABLES)
+    except FormulaError:
+        assert _parse_or_refuse(text) is None  # the same checks refuse it
+        return
+    if numeric is None:
+        return
+    reference = _sympy_only(text, VARIABLES)  # must not raise
+    assert numeric.is_constant == reference.is_constant
+    if numeric.is_constant:
+        assert numeric.value == pytest.approx(reference.value(), rel=1e-12, abs=1e-300)
+        return
+    x = np.array([-2.5, -0.4, 0.0, 0.3, 1.9, 7.0])
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        got = np.broadcast_to(np.asarray(numeric.evaluate(x, 0.6), dtype=float), x.shape)
+        try:
+            want = reference(x, 0.6)
+        except FormulaError:  # sympy's form gave a complex value where ours gives nan
+            assert not np.all(np.isfinite(got))
+            return
+    both = np.isfinite(got) & np.isfinite(want)
+    np.testing.assert_array_equal(np.isfinite(got), np.isfinite(want))
+    np.testing.assert_allclose(got[both], want[both], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("text", ["0.5*sin(t)", "1 + 0.2*t", "pi/4", "-2*cos(t)**2",
+                                  "exp(-t/10)*sqrt(2)", "3"])
+def test_simple_formulas_take_the_numeric_form(text):
+    f = Formula(text, ["t"])
+    assert f._numeric is not None and f._expr is None  # no sympy expression built
+    t = np.linspace(-1, 4, 6)
+    np.testing.assert_allclose(f(t), _sympy_only(text, ["t"])(t), rtol=1e-14)
+    assert f.expr == parse(text, ["t"])  # built on demand, the same expression
+
+
+@pytest.mark.parametrize("text", ["1/(t - t)", "log(t - t)", "floor(t)", "t**t", "min(t, 1)",
+                                  "sqrt(-1)", "10**400", "0*t + 1", "(-2)**0.5*t"])
+def test_formulas_needing_sympy_keep_the_sympy_form(text):
+    from coopgvf.formula import _numeric
+
+    assert _numeric(text, ("t",)) is None
+
+
+def test_numeric_formulas_pickle_and_differentiate():
+    import pickle
+
+    for f in (Formula("0.5*sin(t)", ["t"]), Formula(2.5, ["t"]), Formula("pi/4", ["t"])):
+        g = pickle.loads(pickle.dumps(f))
+        assert g._numeric is not None and g == f
+        assert g(1.0) == f(1.0)
+    assert Formula("0.5*sin(t)", ["t"]).derivative("t")(0.0) == 0.5
+    assert Formula(2.5, ["t"]).expr == sympy.Float(2.5)
+    with pytest.raises(FormulaError, match="not a constant: it depends on t"):
+        Formula("2*t", ["t", "x"]).value()
+
+
+def test_a_ring_run_imports_no_sympy_networkx_or_numba():
+    """Import only what a command needs: a swarm run of simple formulas on the compiled
+    kernel needs none of the three (they cost about 0.6 s of start-up together)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, tempfile\n"
+        "from coopgvf.cli import main\n"
+        "out = tempfile.mkdtemp()\n"
+        "code = main(['run', 'ring-2d', '--set', 'ring.agents=50', '--set', 't_end=1',\n"
+        "             '--no-figures', '--quiet', '--out', out + '/o'])\n"
+        "print(code, [m for m in ('sympy', 'networkx', 'numba', 'scipy.sparse')\n"
+        "             if m in sys.modules])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "0 []"

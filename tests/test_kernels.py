@@ -173,7 +173,7 @@ def test_threads_setting_is_checked(monkeypatch):
     from coopgvf.kernels import PARALLEL_THRESHOLD, threads
 
     monkeypatch.setenv("COOPGVF_THREADS", "two")
-    with pytest.raises(CoopGVFError, match="COOPGVF_THREADS must be a whole number.*'two'"):
+    with pytest.raises(CoopGVFError, match=r"COOPGVF_THREADS must be a whole number.*'two'"):
         threads(PARALLEL_THRESHOLD)
     monkeypatch.delenv("COOPGVF_THREADS")
     assert threads(PARALLEL_THRESHOLD) >= 1

@@ -209,9 +209,10 @@ def _not_started(system, kwargs):
 class _interruptible:
     """Progress callback that turns Ctrl-C into a stop at the next step of the integration.
 
-    The first SIGINT only sets a flag, which the callback checks after every step: a signal
-    that arrives while numba compiles (inside a ctypes callback, where Python drops the
-    KeyboardInterrupt) or while the target's trajectory is prepared is not lost. A second
+    The first SIGINT only sets a flag, which the callback checks after every step (the
+    compiled kernel calls back at least every ~0.1 s of work): a signal that arrives inside
+    compiled code (where Python defers it, or drops it inside a ctypes callback) or while the
+    target's trajectory is prepared is not lost. A second
     SIGINT interrupts at once. Nothing is installed where SIGINT is ignored (a background job).
     """
 

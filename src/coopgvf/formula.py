@@ -26,11 +26,51 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
-import mpmath
 import numpy as np
-import sympy
 
 from coopgvf.errors import FormulaError
+from coopgvf.formula_numeric import NumericFormula, compile_numeric
+
+
+class _Lazy:
+    """A module imported on first use: sympy takes about 0.2 s to import, and a run whose
+    formulas are simple enough for :mod:`coopgvf.formula_numeric` never needs it."""
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def __getattr__(self, attr: str) -> Any:
+        import importlib
+
+        module = importlib.import_module(self._name)
+        globals()[self._name] = module  # later uses find the module itself
+        return getattr(module, attr)
+
+
+sympy: Any = _Lazy("sympy")
+mpmath: Any = _Lazy("mpmath")
+
+
+class _SympyNames(Mapping):
+    """A read-only mapping of formula names to sympy objects, fetched on first use."""
+
+    def __init__(self, names: Mapping[str, str]) -> None:
+        self._names = MappingProxyType(dict(names))
+
+    def __getitem__(self, key: str) -> Any:
+        return getattr(sympy, self._names[key])
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._names
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({dict(self._names)!r})"
 
 __all__ = [
     "ALLOWED_CONSTANTS",
@@ -59,32 +99,32 @@ MAX_LOG10 = 300
 #: catches large numbers built by products and sums rather than powers).
 _MAX_NUMBER_LOG10 = 400
 
-ALLOWED_FUNCTIONS: Mapping[str, Callable[..., sympy.Expr]] = MappingProxyType(
+ALLOWED_FUNCTIONS: Mapping[str, Callable[..., sympy.Expr]] = _SympyNames(
     {
-        "sin": sympy.sin,
-        "cos": sympy.cos,
-        "tan": sympy.tan,
-        "asin": sympy.asin,
-        "acos": sympy.acos,
-        "atan": sympy.atan,
-        "atan2": sympy.atan2,
-        "sinh": sympy.sinh,
-        "cosh": sympy.cosh,
-        "tanh": sympy.tanh,
-        "exp": sympy.exp,
-        "log": sympy.log,
-        "sqrt": sympy.sqrt,
-        "abs": sympy.Abs,
-        "sign": sympy.sign,
-        "floor": sympy.floor,
-        "ceil": sympy.ceiling,
-        "min": sympy.Min,
-        "max": sympy.Max,
+        "sin": "sin",
+        "cos": "cos",
+        "tan": "tan",
+        "asin": "asin",
+        "acos": "acos",
+        "atan": "atan",
+        "atan2": "atan2",
+        "sinh": "sinh",
+        "cosh": "cosh",
+        "tanh": "tanh",
+        "exp": "exp",
+        "log": "log",
+        "sqrt": "sqrt",
+        "abs": "Abs",
+        "sign": "sign",
+        "floor": "floor",
+        "ceil": "ceiling",
+        "min": "Min",
+        "max": "Max",
     }
 )
 """Functions a formula may call, by name, with the sympy function each one builds."""
 
-ALLOWED_CONSTANTS: Mapping[str, sympy.Expr] = MappingProxyType({"pi": sympy.pi, "e": sympy.E})
+ALLOWED_CONSTANTS: Mapping[str, sympy.Expr] = _SympyNames({"pi": "pi", "e": "E"})
 """Named constants a formula may use."""
 
 # (least, most) number of positional arguments; None means no upper bound.
@@ -104,7 +144,12 @@ _LOG10_E = math.log10(math.e)
 _IMAG_NOISE = 1e-15  # relative imaginary parts this small are rounding noise of evalf
 _TOLERANCE = 1e-9  # slack for rounding in the size estimates (10**300 must pass)
 _LOG10_2 = math.log10(2.0)
-_UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
+
+
+def _undefined() -> tuple:
+    """sympy's undefined values (complex infinity, nan, +-oo)."""
+    return (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
+
 
 _BINOP_NAMES = {
     ast.BitXor: "^",
@@ -214,7 +259,7 @@ def _log10_abs(value: sympy.Expr) -> float | None:
         if not mpmath.isfinite(m):
             return None
         return float(mpmath.log10(abs(m)))
-    if value in _UNDEFINED:
+    if value in _undefined():
         return None
     try:
         approx = value.evalf(15)
@@ -264,7 +309,7 @@ class _Builder:
             node = stack.pop()
             if node in self.checked:
                 continue  # checked with all its subexpressions when it was built
-            if node in _UNDEFINED:
+            if node in _undefined():
                 raise self.fail("undefined value (division by zero or similar)")
             if _number_too_big(node):
                 raise self.fail(f"constant too large (more than {_MAX_NUMBER_LOG10} digits)")
@@ -589,7 +634,7 @@ def _is_number(value: object) -> bool:
 
 def _real_value(expr: sympy.Expr, text: str) -> float:
     """Evaluate a constant expression to a finite real float."""
-    if expr.has(*_UNDEFINED):
+    if expr.has(*_undefined()):
         raise FormulaError(f"formula {_quote(text)} is undefined (it evaluates to {_short(expr)})")
     try:
         re_part, im_part = expr.evalf(20).as_real_imag()
@@ -613,7 +658,6 @@ def _real_value(expr: sympy.Expr, text: str) -> float:
 
 
 _STEP_NAME = "_coopgvf_heaviside"
-_STEP = sympy.Function(_STEP_NAME)
 
 
 def _heaviside(u: Any, at_zero: Any = 0.5) -> Any:
@@ -638,8 +682,23 @@ def _numeric_form(expr: sympy.Expr) -> sympy.Expr:
     if big:
         expr = expr.xreplace(big)
     if expr.has(sympy.Heaviside):
-        expr = expr.replace(sympy.Heaviside, lambda *args: _STEP(*args))
+        step = sympy.Function(_STEP_NAME)
+        expr = expr.replace(sympy.Heaviside, lambda *args: step(*args))
     return expr
+
+
+def _numeric(text: str, names: tuple[str, ...]) -> NumericFormula | None:
+    """The sympy-free numeric form of ``text`` when it has one (None: sympy decides).
+
+    Checks the text exactly as :func:`parse` does first, so errors are the same.
+    """
+    tree = _syntax_tree(text)
+    _validate(tree, text, (*names, *ALLOWED_CONSTANTS))
+    return compile_numeric(tree, names)
+
+
+def _number_form(number: float) -> NumericFormula:
+    return NumericFormula(lambda *values: number, (), number)
 
 
 class Formula:
@@ -681,13 +740,16 @@ class Formula:
     """
 
     text: str
-    expr: sympy.Expr
     variables: tuple[str, ...]
-    symbols: tuple[sympy.Symbol, ...]
 
     def __init__(self, text: str | float | int, variables: Sequence[str] = ()) -> None:
         names = _check_variables(variables)
         if isinstance(text, str):
+            numeric = _numeric(text, names)
+            if numeric is not None:  # values need no sympy; the expression is built on demand
+                self._setup(text, None, names)
+                self._numeric = numeric
+                return
             expr = parse(text, names)
         elif _is_number(text):
             try:
@@ -696,18 +758,39 @@ class Formula:
                 number = math.nan
             if not math.isfinite(number):
                 raise FormulaError(f"formula {_quote(repr(text))} is not a finite number")
-            text = repr(number)
-            expr = sympy.Float(number)
+            self._setup(repr(number), None, names)
+            self._number = True
+            self._numeric = _number_form(number)
+            return
         else:
             raise FormulaError(f"a formula must be a string or a number, got {type(text).__name__}")
         self._setup(text, expr, names)
 
-    def _setup(self, text: str, expr: sympy.Expr, names: tuple[str, ...]) -> None:
+    def _setup(self, text: str, expr: sympy.Expr | None, names: tuple[str, ...]) -> None:
         self.text = text
-        self.expr = expr
+        self._expr = expr
         self.variables = names
-        self.symbols = _symbols(names)
+        self._symbols: tuple[sympy.Symbol, ...] | None = None
+        self._numeric: NumericFormula | None = None
+        self._number = False  # made from a number rather than text
         self._func: Callable[..., Any] | None = None
+
+    @property
+    def expr(self) -> sympy.Expr:
+        """The parsed sympy expression (built on first use for simple formulas)."""
+        if self._expr is None:
+            if self._number:
+                self._expr = sympy.Float(float(self.text))
+            else:
+                self._expr = parse(self.text, self.variables)
+        return self._expr
+
+    @property
+    def symbols(self) -> tuple[sympy.Symbol, ...]:
+        """The real sympy symbols of the variables."""
+        if self._symbols is None:
+            self._symbols = _symbols(self.variables)
+        return self._symbols
 
     @classmethod
     def from_expr(cls, expr: sympy.Expr, variables: Sequence[str]) -> Formula:
@@ -745,6 +828,8 @@ class Formula:
     @property
     def is_constant(self) -> bool:
         """True when the expression has no free symbols."""
+        if self._numeric is not None:
+            return self._numeric.is_constant
         return not self.expr.free_symbols
 
     def value(self) -> float:
@@ -757,21 +842,34 @@ class Formula:
 
         Examples
         --------
-        >>> Formula("sqrt(2)**2").value()
-        2.0
+        >>> Formula("2*pi").value()
+        6.283185307179586
+
+        Simple formulas are evaluated in floating point (:mod:`coopgvf.formula_numeric`),
+        others exactly by sympy and then rounded, so results may differ in the last digit:
+
+        >>> Formula("sqrt(2)**2").value(), Formula("floor(sqrt(2)**2)").value()
+        (2.0000000000000004, 2.0)
         """
         if not self.is_constant:
-            used = [
-                n
-                for n, s in zip(self.variables, self.symbols, strict=True)
-                if s in self.expr.free_symbols
-            ]
+            if self._numeric is not None:
+                used = list(self._numeric.used)
+            else:
+                used = [
+                    n
+                    for n, s in zip(self.variables, self.symbols, strict=True)
+                    if s in self.expr.free_symbols
+                ]
             raise FormulaError(
                 f"formula {_quote(self.text)} is not a constant: it depends on {', '.join(used)}"
             )
+        if self._numeric is not None:
+            return float(self._numeric.value)  # type: ignore[arg-type]
         return _real_value(self.expr, self.text)
 
     def _compiled(self) -> Callable[..., Any]:
+        if self._func is None and self._numeric is not None:
+            self._func = self._numeric.evaluate
         if self._func is None:
             try:
                 self._func = sympy.lambdify(
@@ -803,9 +901,11 @@ class Formula:
                 f"formula {_quote(self.text)} takes {len(self.variables)} argument(s) "
                 f"({', '.join(self.variables)}), got {len(args)}"
             )
+        function = self._compiled()
+        if self._numeric is not None and all(type(a) is float for a in args):
+            return float(function(*args))  # scalar in, scalar out (no complex values here)
         arrays = [np.asarray(arg, dtype=float) for arg in args]
         shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else ()
-        function = self._compiled()
         try:
             out = np.asarray(function(*arrays))
         except (TypeError, ValueError) as exc:  # e.g. atan2 of a complex constant
@@ -859,11 +959,17 @@ class Formula:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_func"] = None
+        state["_numeric"] = self._numeric is not None  # closures do not pickle: rebuilt
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        numeric = state.pop("_numeric", False)
         self.__dict__.update(state)
         self._func = None
+        self._numeric = None
+        if numeric:
+            self._numeric = (_number_form(float(self.text)) if self.__dict__.get("_number")
+                             else _numeric(self.text, self.variables))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Formula):

@@ -16,7 +16,6 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 
 import numpy as np
-import sympy
 from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.errors import SingularJacobianError, TransformError
@@ -386,6 +385,8 @@ class ExpressionTransform(CallableTransform):
         syms = self.components[0].symbols
         xs, zs, ts = syms[:dim], syms[dim : dim + len(zeta_names)], syms[-1]
         exprs = [f.expr for f in self.components]
+
+        import sympy  # the Jacobian and the feed-forward terms are symbolic derivatives
 
         def compile_(e):
             return Formula.from_expr(sympy.simplify(e), variables)
