@@ -487,3 +487,24 @@ def test_invalid_inputs_raise_transform_error(call, message):
 def test_expression_transform_unknown_symbol():
     with pytest.raises(CoopGVFError, match="unknown symbol 'q'"):
         ExpressionTransform(["x + q", "y"])
+
+
+@pytest.mark.parametrize("frame", ["2d", "3d", "expression"])
+def test_forward_series_equals_forward_at_each_time(frame):
+    from coopgvf import ExpressionTransform, Rigid2D, Rigid3D
+
+    rng = np.random.default_rng(5)
+    n_t, n = 7, 4
+    if frame == "2d":
+        tf, size, dim = Rigid2D(), 3, 2
+    elif frame == "3d":
+        tf, size, dim = Rigid3D(), 6, 3
+    else:
+        tf = ExpressionTransform(["x*(1 + 0.1*t) + x_d", "y"], zeta_names=["x_d", "y_d", "psi"])
+        size, dim = 3, 2
+    x = rng.normal(size=(n_t, n, dim))
+    zetas = rng.normal(size=(n_t, size))
+    ts = np.linspace(0, 3, n_t)
+    got = tf.forward_series(x, zetas, ts)
+    want = np.stack([tf.forward(x[k], zetas[k], ts[k]) for k in range(n_t)])
+    np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-14)

@@ -127,9 +127,11 @@ def available() -> bool:
     return _load_kernel() is not None
 
 
-#: Agents from which the RK4 loop runs in threads (below, starting the threads at every step
-#: costs more than they save). Measured on 2 cores: see benchmarks/RESULTS.md.
-PARALLEL_THRESHOLD = 2000
+#: Agents from which the RK4 loop runs in threads (below, waking the threads at every step
+#: costs more than they save). Measured on 2 cores, ring-2d, ns per agent-step serial vs 2
+#: threads: 12 agents 1800 vs 1915, 50: 494 vs 489, 100: 299 vs 266, 1,000: 128 vs 78,
+#: 5,000: 114 vs 61.
+PARALLEL_THRESHOLD = 100
 
 
 def threads(n_agents: int) -> int:

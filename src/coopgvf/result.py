@@ -285,9 +285,7 @@ def build_result(
     """Compute the derived quantities of a run from its stored states ``y (n_t, size)``."""
     zeta, x, theta = system.split(y)
     tf, fld = system.transform, system.field
-    x_p = np.empty_like(x)
-    for k in range(len(t)):
-        x_p[k] = tf.forward(x[k], zeta[k], float(t[k]))
+    x_p = tf.forward_series(x, zeta, t)
     form = system.formation
     if form is not None:
         coord = form.edge_errors(theta)

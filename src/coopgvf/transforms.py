@@ -74,6 +74,20 @@ class AbstractTransform(ABC):
     ) -> NDArray[np.float64]:
         """``dF/dzeta zetadot + dF/dt``: how fast ``P X`` changes for a robot at rest."""
 
+    def forward_series(
+        self, x: ArrayLike, zetas: ArrayLike, ts: ArrayLike
+    ) -> NDArray[np.float64]:
+        """:meth:`forward` at every time of a run: ``x (n_t, ..., n)``, ``zetas (n_t, size)``.
+
+        Rigid frames compute all the times at once; others loop over them.
+        """
+        x = np.asarray(x, dtype=float)
+        zetas = np.asarray(zetas, dtype=float)
+        out = np.empty_like(x)
+        for k, t in enumerate(np.asarray(ts, dtype=float)):
+            out[k] = self.forward(x[k], zetas[k], float(t))
+        return out
+
     def to_inertial(
         self,
         x: ArrayLike,
@@ -144,6 +158,15 @@ class Rigid2D(AbstractTransform):
         c, s = np.cos(z[2]), np.sin(z[2])
         return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], -1)
 
+    def forward_series(self, x, zetas, ts):
+        x = np.asarray(x, dtype=float)
+        z = np.asarray(zetas, dtype=float)
+        shape = (len(z),) + (1,) * (x.ndim - 2)
+        d0 = x[..., 0] - z[:, 0].reshape(shape)
+        d1 = x[..., 1] - z[:, 1].reshape(shape)
+        c, s = np.cos(z[:, 2]).reshape(shape), np.sin(z[:, 2]).reshape(shape)
+        return np.stack([c * d0 + s * d1, -s * d0 + c * d1], -1)
+
     def inverse(self, xp, zeta, t=0.0):
         z = _zeta(zeta, 3, "Rigid2D")
         return np.asarray(xp, dtype=float) @ rotation_2d(z[2]).T + z[:2]
@@ -201,6 +224,14 @@ class Rigid3D(AbstractTransform):
     def forward(self, x, zeta, t=0.0):
         z = _zeta(zeta, 6, "Rigid3D")
         return (np.asarray(x, dtype=float) - z[:3]) @ self.rotation(z)
+
+    def forward_series(self, x, zetas, ts):
+        x = np.asarray(x, dtype=float)
+        z = np.asarray(zetas, dtype=float)
+        c = body_to_inertial_zyx(z[:, 3:])  # (n_t, 3, 3)
+        d = x - z[:, :3].reshape((len(z),) + (1,) * (x.ndim - 2) + (3,))
+        flat = d.reshape(len(z), -1, 3)
+        return np.matmul(flat, c).reshape(x.shape)
 
     def inverse(self, xp, zeta, t=0.0):
         z = _zeta(zeta, 6, "Rigid3D")
