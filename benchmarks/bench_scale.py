@@ -105,7 +105,8 @@ def small(repeat):
         insides.append(i)
     print(f"\n## Small run: coopgvf run paper-2d --no-figures (medians of {repeat})\n")
     print(f"- end to end (Python start-up included): {statistics.median(walls):.2f} s")
-    print(f"- inside the simulation (DOP853, rtol 1e-10; includes importing scipy.integrate): {statistics.median(insides):.3f} s")
+    print("- inside the simulation (DOP853, rtol 1e-10; includes importing scipy.integrate): "
+          f"{statistics.median(insides):.3f} s")
 
 
 def batch(n_runs, repeat):

@@ -7,8 +7,8 @@
  * were computed beforehand (the target does not depend on the agents). The consensus term
  * reads the neighbours' theta from CSR lists.
  *
- * The equations are those of coopgvf.field and coopgvf.simulation (the numpy engine), in the
- * same order of operations, so that the two agree to round-off (tests check 1e-12).
+ * The equations are those of coopgvf.field and coopgvf.simulation (the numpy engine); the two
+ * agree to round-off (tests check 1e-12; the path's sinusoids are summed by frequency here).
  *
  * Parallel: one OpenMP region per step, the four stages as worksharing loops over agents
  * with a barrier between them (a stage reads its neighbours' previous stage).
@@ -78,8 +78,10 @@ static inline double consensus(const Sys *restrict s, int64_t i, const double *r
 
 /* d/dt of agent i (x, y, theta) in 2-D; x is the (N, 3) stage state, tp the frame
  * parameters (x_d, y_d, cos psi, sin psi, xdot_d, ydot_d, psidot) of each target */
-static inline __attribute__((always_inline)) void agent2(const Sys *restrict s, int64_t i, const double *restrict x,
-                          const double *restrict tp, double *restrict out) {
+static inline __attribute__((always_inline)) void agent2(const Sys *restrict s, int64_t i,
+                                                         const double *restrict x,
+                                                         const double *restrict tp,
+                                                         double *restrict out) {
     const double *restrict P = s->sets + s->pset[i] * s->stride;
     const double *restrict t = tp + s->tgt[i] * s->n_par;
     const double w = x[3 * i + 2];
@@ -102,8 +104,10 @@ static inline __attribute__((always_inline)) void agent2(const Sys *restrict s, 
 }
 
 /* d/dt of agent i (x, y, z, theta) in 3-D; tp holds (X_d, C row-major, Xdot_d, omega) */
-static inline __attribute__((always_inline)) void agent3(const Sys *restrict s, int64_t i, const double *restrict x,
-                          const double *restrict tp, double *restrict out) {
+static inline __attribute__((always_inline)) void agent3(const Sys *restrict s, int64_t i,
+                                                         const double *restrict x,
+                                                         const double *restrict tp,
+                                                         double *restrict out) {
     const double *restrict P = s->sets + s->pset[i] * s->stride;
     const double *restrict t = tp + s->tgt[i] * s->n_par;
     const double w = x[4 * i + 3];

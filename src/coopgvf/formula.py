@@ -770,7 +770,7 @@ class Formula:
         self.text = text
         self._expr = expr
         self.variables = names
-        self._symbols: tuple[sympy.Symbol, ...] | None = None
+        self._syms: tuple[sympy.Symbol, ...] | None = None
         self._numeric: NumericFormula | None = None
         self._number = False  # made from a number rather than text
         self._func: Callable[..., Any] | None = None
@@ -788,9 +788,9 @@ class Formula:
     @property
     def symbols(self) -> tuple[sympy.Symbol, ...]:
         """The real sympy symbols of the variables."""
-        if self._symbols is None:
-            self._symbols = _symbols(self.variables)
-        return self._symbols
+        if self._syms is None:
+            self._syms = _symbols(self.variables)
+        return self._syms
 
     @classmethod
     def from_expr(cls, expr: sympy.Expr, variables: Sequence[str]) -> Formula:
