@@ -111,6 +111,23 @@ def test_existing_results_are_refused_unless_forced(tmp_path, capsys):
         assert float(ds["time"][-1]) == 2.0
 
 
+def test_forced_run_removes_the_earlier_runs_figures_and_message_log(tmp_path):
+    """Replaced results must not sit beside pictures or logs of the run they replace."""
+    out = tmp_path / "again"
+    base = ("run", "paper-2d", "--out", str(out), "--quiet", "--set", "t_end=1")
+    assert run(*base, "--set", "communication.rate=5", "--set", "solver.method=rk4",
+               "--set", "solver.step=0.01") == 0
+    assert (out / "figures" / "summary.png").exists() and (out / "communication.nc").exists()
+    notes = out / "figures" / "notes.txt"
+    notes.write_text("mine")  # not a figure: kept
+    assert run(*base, "--no-figures", "--force") == 0
+    assert not (out / "communication.nc").exists()
+    assert sorted(p.name for p in (out / "figures").iterdir()) == ["notes.txt"]
+    notes.unlink()
+    assert run(*base, "--no-figures", "--force") == 0
+    assert not (out / "figures").exists()
+
+
 def test_set_overrides(tmp_path):
     out = tmp_path / "ring"
     assert run("run", "ring-2d", "--out", str(out), "--no-figures", "--quiet",

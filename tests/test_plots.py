@@ -393,3 +393,25 @@ def test_importing_selects_no_backend_and_no_pyplot():
                           timeout=60, check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "None"  # no backend was selected on import
+
+
+def test_theta_unit_follows_the_path(tmp_path):
+    """theta is arc length (m) on a spline, an angle (rad) on the closed forms: the labels,
+    the table and the files say so."""
+    from coopgvf import Formation, GuidingField
+    from coopgvf.io import write_results
+    from coopgvf.paths import SplinePath
+
+    path = SplinePath([[2, 0], [0, 1], [-2, 0], [0, -1]], closed=True)
+    system = paper2d_system(field=GuidingField(path), formation=Formation.chain(2, 0.5))
+    res = simulate(system, 1.0, method="rk4", step=0.01, output_interval=0.1)
+    assert res.theta_unit == "m" and simulate(paper2d_system(), 0.1).theta_unit == "rad"
+    ax = plot_coordination_errors(res)
+    assert ax.get_ylabel() == "coordination error (m)"
+    plt.close(ax.figure)
+    write_results(res, tmp_path, figures=False)
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "results.nc") as ds:
+        assert ds["theta"].attrs["units"] == "m"
+        assert ds["coordination_error"].attrs["units"] == "m"

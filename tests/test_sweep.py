@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 
 import numpy as np
 import pytest
@@ -353,3 +354,15 @@ def test_cli_refusals_are_one_line(tmp_path, capsys):
     (tmp_path / "run" / "results.nc").write_text("")
     assert main(["sweep", str(path), "--out", str(tmp_path / "run")]) == 2
     assert "already holds results" in capsys.readouterr().err
+
+
+def test_local_workers_share_the_cores_for_the_kernel(monkeypatch):
+    from coopgvf.sweep import _kernel_threads_per_worker
+
+    monkeypatch.delenv("COOPGVF_THREADS", raising=False)
+    cores = len(os.sched_getaffinity(0))
+    assert _kernel_threads_per_worker(1) == str(cores)
+    assert _kernel_threads_per_worker(cores) == "1"
+    assert _kernel_threads_per_worker(4 * cores) == "1"
+    monkeypatch.setenv("COOPGVF_THREADS", "3")
+    assert _kernel_threads_per_worker(2) == "3"

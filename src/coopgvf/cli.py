@@ -175,11 +175,11 @@ def _print_table(result) -> None:
     if len(pe) > shown:
         table.add_row(f"max path error, {len(pe)} agents (m)", f"{pe.max():.3e}")
     if ce is not None:
-        labels = result.edge_labels
+        labels, unit = result.edge_labels, result.theta_unit
         for k in range(min(len(ce), 8)):
-            table.add_row(f"coordination error, edge {labels[k]} (rad)", f"{ce[k]:.3e}")
+            table.add_row(f"coordination error, edge {labels[k]} ({unit})", f"{ce[k]:.3e}")
         if len(ce) > 8:
-            table.add_row(f"max coordination error, {len(ce)} edges (rad)", f"{ce.max():.3e}")
+            table.add_row(f"max coordination error, {len(ce)} edges ({unit})", f"{ce.max():.3e}")
     settle = summary["path_error_below_1e-3_after"]
     table.add_row("path errors < 1e-3 after (s)", "never" if settle is None else f"{settle:.3g}")
     table.add_row("min field norm", f"{summary['min_field_norm']:.3g}")
@@ -288,6 +288,8 @@ def _cmd_run(args) -> int:
 
         ds = communication_log_to_xarray(log)
         atomic_write(out / "communication.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
+    else:  # an earlier run's message log (replaced with --force) would not match
+        (out / "communication.nc").unlink(missing_ok=True)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")

@@ -123,11 +123,23 @@ def write_results(
     written.append(atomic_write(out / "summary.json", lambda p: p.write_text(text)))
     if scenario_text:
         written.append(atomic_write(out / "scenario.toml", lambda p: p.write_text(scenario_text)))
+    _remove_stale_figures(out / "figures")  # an earlier run's figures would not match
     if figures:
         from coopgvf.plots import save_figures
 
         written.extend(save_figures(result, out / "figures"))
     return written
+
+
+def _remove_stale_figures(directory: Path) -> None:
+    """Delete the figure files (PNG, PDF) of an earlier run replaced with ``--force``."""
+    if not directory.is_dir():
+        return
+    for old in directory.iterdir():
+        if old.suffix in (".png", ".pdf") and old.is_file():
+            old.unlink()
+    if not any(directory.iterdir()):
+        directory.rmdir()
 
 
 def _netcdf_attr(value):

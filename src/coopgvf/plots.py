@@ -375,7 +375,7 @@ def plot_coordination_errors(result: SimulationResult, ax: Axes | None = None) -
         ax.set_xlim(t[0], t[-1])
     ax.set_title("(d) coordination errors")
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("coordination error (rad)")
+    ax.set_ylabel(f"coordination error ({result.theta_unit})")
     ax.grid(True)
     return ax
 

@@ -95,6 +95,11 @@ class SimulationResult:
         return self.target_state[:, : self.dim]
 
     @property
+    def theta_unit(self) -> str:
+        """Unit of ``theta`` and of the coordination errors: the path's (``"rad"`` if unknown)."""
+        return getattr(self.path, "theta_unit", "rad") if self.path is not None else "rad"
+
+    @property
     def target_attitude(self) -> NDArray[np.float64]:
         """``(n_t, 1)`` heading in 2-D, ``(n_t, 3)`` roll, pitch, yaw in 3-D (rad)."""
         return self.target_state[:, self.dim :]
@@ -184,11 +189,13 @@ class SimulationResult:
                          {"units": "m", "long_name": "agent position in {I}"}),
             "position_moving": (("time", "agent", "axis"), self.position_moving,
                                 {"units": "m", "long_name": "agent position in {P}"}),
-            "theta": (("time", "agent"), self.theta, {"long_name": "virtual coordinate"}),
+            "theta": (("time", "agent"), self.theta,
+                      {"units": self.theta_unit, "long_name": "virtual coordinate"}),
             "path_error": (("time", "agent"), self.path_error,
                            {"units": "m", "long_name": "|P X - f(theta)|"}),
             "coordination_error": (("time", "edge"), self.coordination_error,
-                                   {"long_name": "theta_i - theta_j - delta_ij"}),
+                                   {"units": self.theta_unit,
+                                    "long_name": "theta_i - theta_j - delta_ij"}),
             "field_norm": (("time", "agent"), self.field_norm,
                            {"long_name": "norm of the extended field chi_P"}),
             "target_position": (("time", "axis"), self.target_position,

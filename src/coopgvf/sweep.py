@@ -913,6 +913,23 @@ def _prepare_directory(sweep: Sweep, out: Path, force: bool) -> None:
     atomic_write(out / "sweep.toml", lambda p: p.write_text(sweep.text, encoding="utf-8"))
 
 
+def _kernel_threads_per_worker(n_workers: int) -> str:
+    """``COOPGVF_THREADS`` for each of ``n_workers`` local workers (the compiled kernel's).
+
+    The caller's ``COOPGVF_THREADS`` when set (checked by the kernel), else the cores this
+    process may use divided between the workers (at least 1), so that a sweep of swarms does
+    not run more threads than cores.
+    """
+    env = os.environ.get("COOPGVF_THREADS", "").strip()
+    if env:
+        return env
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return str(max(1, cores // max(1, n_workers)))
+
+
 @contextmanager
 def _dask_client(workers: int | None, scheduler: str | None):
     """A connected :class:`distributed.Client`, closed (with its local cluster) on exit."""
@@ -934,9 +951,12 @@ def _dask_client(workers: int | None, scheduler: str | None):
                 raise SweepError(f"the Dask scheduler at {scheduler!r} has no workers "
                                  "(waited 60 s)") from err
         else:
+            n_workers = workers or 2
             cluster = distributed.LocalCluster(
-                n_workers=workers or 2,
+                n_workers=n_workers,
                 threads_per_worker=1,
+                # the compiled kernel's threads: the machine's cores shared between workers
+                env={"COOPGVF_THREADS": _kernel_threads_per_worker(n_workers)},
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address=None,

@@ -38,6 +38,9 @@ class AbstractPath(ABC):
 
     dim: int
     period: float | None = None
+    #: Unit of ``theta`` in labels and files: ``"rad"`` for angle-like parameters (the closed
+    #: forms, formulas by default), ``"m"`` for arc length (splines).
+    theta_unit: str = "rad"
 
     @abstractmethod
     def evaluate(self, theta: ArrayLike) -> NDArray[np.float64]:

@@ -14,7 +14,8 @@ __all__ = ["SplinePath"]
 class SplinePath(AbstractPath):
     """Cubic spline through waypoints, parametrised by cumulative chord length.
 
-    ``theta`` is close to arc length, so the field's speed along the path is close to uniform.
+    ``theta`` is close to arc length, so the field's speed along the path is close to uniform
+    (its unit, :attr:`theta_unit`, is metres).
 
     - ``closed=True``: a periodic spline (C2 everywhere) through the waypoints and back to the
       first one; ``period`` is the total chord length and ``theta`` may be any real number.
@@ -35,6 +36,8 @@ class SplinePath(AbstractPath):
     >>> bool(np.allclose(sq.evaluate(0.0), [1, 0])), round(sq.period, 6)
     (True, 5.656854)
     """
+
+    theta_unit = "m"
 
     def __init__(self, waypoints: ArrayLike, closed: bool = False):
         pts = np.asarray(waypoints, dtype=float)
