@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import time
 
 import numpy as np
 import pytest
@@ -366,3 +367,26 @@ def test_local_workers_share_the_cores_for_the_kernel(monkeypatch):
     assert _kernel_threads_per_worker(4 * cores) == "1"
     monkeypatch.setenv("COOPGVF_THREADS", "3")
     assert _kernel_threads_per_worker(2) == "3"
+
+
+def test_time_limit_stops_a_crawling_run_and_records_it():
+    """turn_rate = 1/(1-t) makes DOP853 crawl towards t = 1 (about 20 s without a limit)."""
+    slow = ["t_end=2", 'target.turn_rate="1/(1-t)"']
+    start = time.perf_counter()
+    rec = run_point("paper-2d", None, slow, time_limit=0.5)
+    assert time.perf_counter() - start < 10
+    assert rec["status"] == "failed"
+    assert rec["message"].startswith("run failed: over the time limit of 0.5 s (wall clock), at t")
+    fine = run_point("paper-2d", None, ["t_end=1"], time_limit=60)
+    assert fine["status"] == "success"
+
+
+def test_time_limit_in_the_sweep_file():
+    sweep = load_sweep_text("time_limit = 30\n" + TINY)
+    assert sweep.spec.time_limit == 30 and sweep.definition()["time_limit"] == 30.0
+    plain = load_sweep_text(TINY)
+    assert "time_limit" not in plain.definition()  # earlier sweeps keep their digest
+    assert plain.digest != sweep.digest
+    for bad in ("0", "-1", '"fast"', "inf"):
+        with pytest.raises(SweepError, match="time_limit"):
+            load_sweep_text(f"time_limit = {bad}\n" + TINY)

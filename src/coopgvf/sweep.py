@@ -7,6 +7,7 @@ to record from every run::
     base = "paper-2d"            # a scenario file (relative to this file) or a built-in name
     mode = "grid"                # "grid": every combination; "zip": the i-th values together
     overrides = ["t_end=30"]     # applied to every run, before the swept values
+    time_limit = 120             # optional: seconds of computing per run, then it fails
 
     [[parameters]]
     key = "field.g"              # an override key, as in ``coopgvf run --set``
@@ -27,7 +28,9 @@ scalars. The records are written one file per run (``DIR/runs/<index>.json``) as
 back, so an interrupted sweep resumes where it stopped, and are assembled into
 ``DIR/sweep.nc`` (an :class:`xarray.Dataset` with the swept parameters as dimensions) and
 ``DIR/sweep.csv`` (one row per run). A run that fails (an invalid scenario, a solver failure)
-is recorded with ``status = "failed"`` and its message; the sweep goes on.
+is recorded with ``status = "failed"`` and its message; the sweep goes on. With
+``time_limit``, a run still integrating after that many seconds (wall clock, e.g. an adaptive
+solver crawling through a near-singular input) stops and is recorded as failed.
 
 Recorded quantities, per run (``NaN`` where they do not exist):
 
@@ -274,6 +277,7 @@ class SweepSpec(_Model):
     parameters: Annotated[list[ParameterSpec], Field(min_length=1)]
     overrides: list[StrictStr] = []
     collect: CollectSpec = CollectSpec()
+    time_limit: Annotated[Real, Field(gt=0, allow_inf_nan=False)] | None = None
 
     @model_validator(mode="after")
     def _check(self) -> SweepSpec:
@@ -445,7 +449,7 @@ class Sweep:
     def definition(self) -> dict[str, Any]:
         """Everything that determines the runs' results (what :attr:`digest` hashes)."""
         c = self.spec.collect
-        return {
+        out = {
             "base_text": self.base_text,
             "mode": self.spec.mode,
             "parameters": [[k, v] for k, v in zip(self.dims, self.values, strict=True)],
@@ -454,6 +458,9 @@ class Sweep:
                         "thresholds": [float(t) for t in c.thresholds],
                         "summary": list(c.summary)},
         }
+        if self.spec.time_limit is not None:  # absent otherwise: earlier sweeps keep their digest
+            out["time_limit"] = float(self.spec.time_limit)
+        return out
 
     @property
     def digest(self) -> str:
@@ -604,6 +611,7 @@ def run_point(
     collect: Mapping[str, Any] | None = None,
     *,
     base_text: str | None = None,
+    time_limit: float | None = None,
 ) -> dict[str, Any]:
     """Load the base scenario with ``overrides``, run it, and return a record of scalars.
 
@@ -614,6 +622,8 @@ def run_point(
 
     Never raises for a bad scenario or a failed run: the record's ``status`` is
     ``"success"`` or ``"failed"`` (``"interrupted"`` after Ctrl-C), with the ``message``.
+    A run still integrating ``time_limit`` seconds (wall clock) after the call began stops
+    and is recorded as failed.
     Warnings (e.g. about ``field.g > 1``) are kept in ``warnings``, not shown (recording
     them is process-wide, so give workers one thread each, as the local cluster does).
     ``None`` stands for "no value" (JSON has no NaN).
@@ -626,6 +636,8 @@ def run_point(
     >>> rec = run_point("paper-2d", None, ["t_end=2"], {"times": [1, 2, 3]})
     >>> rec["status"], rec["coordination_error"][2] is None
     ('success', True)
+    >>> run_point("paper-2d", None, ["t_end=2"], time_limit=1e-9)["message"][:42]
+    'run failed: over the time limit of 1e-09 s'
     """
     import traceback
     import warnings
@@ -666,7 +678,9 @@ def run_point(
             record["traceback"] = traceback.format_exc()
         else:
             try:
-                result = scenario.run()
+                result = scenario.run(progress=_deadline(start, time_limit))
+            except _OverTime as err:
+                record["message"] = f"run failed: {err}"
             except CoopGVFError as err:
                 record["message"] = f"run failed: {err}"
             except Exception as err:
@@ -677,6 +691,23 @@ def run_point(
     record["warnings"] = sorted({str(w.message) for w in caught})
     record["wall_time"] = time.perf_counter() - start
     return record
+
+
+class _OverTime(Exception):
+    """A run went on past the sweep's time limit."""
+
+
+def _deadline(start: float, limit: float | None):
+    """A progress callback that stops a run ``limit`` seconds after ``start`` (or None)."""
+    if limit is None:
+        return None
+    end = start + float(limit)
+
+    def check(t: float) -> None:
+        if time.perf_counter() > end:
+            raise _OverTime(f"over the time limit of {limit:g} s (wall clock), at t = {t:.6g} s")
+
+    return check
 
 
 def _fill(record, result, times, thresholds, fields) -> None:
@@ -1097,7 +1128,8 @@ def run_sweep(
                 for p in todo:
                     future = client.submit(
                         run_point, sweep.base_source, None, list(p.overrides), collect,
-                        base_text=sweep.base_text, key=f"coopgvf-run-{tag}-{p.index}",
+                        base_text=sweep.base_text, time_limit=sweep.spec.time_limit,
+                        key=f"coopgvf-run-{tag}-{p.index}",
                         pure=False,
                     )
                     futures[future] = p
