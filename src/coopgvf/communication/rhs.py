@@ -1,0 +1,55 @@
+"""The right-hand side of the run: the consensus term from the receivers' estimates.
+
+Used by :func:`coopgvf.communication.run.simulate_with_communication`; not public.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from coopgvf.errors import SimulationError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.communication.network import _Network
+    from coopgvf.simulation import CooperativeSystem
+
+
+class _Rhs:
+    """The right-hand side with the consensus term from the receivers' estimates."""
+
+    def __init__(self, system: CooperativeSystem, net: _Network):
+        # the system without its own consensus: rhs gives chi_theta, to which k_c c is added
+        self.base = dataclasses.replace(system, formation=None, k_c=0.0)
+        self.system, self.net = system, net
+        m, n, N = system.kinematics.state_size, system.dim, system.n_agents
+        self.x_slice = slice(m, m + N * n)
+        self.theta_slice = slice(m + N * n, m + N * (n + 1))
+        self.nfev = 0
+
+    def __call__(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        self.nfev += 1
+        dy = self.base.rhs(t, y)
+        system, net = self.system, self.net
+        self.guidance = dy[self.theta_slice].copy()  # chi_theta: the path-following rate
+        if net.n_links:
+            theta = y[self.theta_slice]
+            dy[self.theta_slice] = dy[self.theta_slice] + system.k_c * net.consensus(t, theta)
+        off = ~net.agent_on
+        if off.any():
+            n = system.dim
+            dx = dy[self.x_slice].reshape(-1, n)
+            dx[off] = 0.0
+            dy[self.theta_slice][off] = 0.0
+        if not np.all(np.isfinite(dy)):
+            raise SimulationError(f"the right-hand side became non-finite at t = {t:.6g} s")
+        return dy
+
+    def sent_rate(self, dy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The thetadot messages carry, from the last evaluation ``dy`` at a boundary."""
+        if self.net.comm.thetadot == "guidance":
+            return self.guidance
+        return dy[self.theta_slice]
