@@ -1,0 +1,33 @@
+"""The ``coopgvf field`` command (``coopgvf.cli`` delegates to :func:`cli_main`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from coopgvf.portraits.output import _output_format
+
+__all__ = ["cli_main"]
+
+
+def cli_main(args) -> int:
+    """``coopgvf field SOURCE [--out FILE] [--theta THETA] [--set KEY=VALUE ...]``.
+
+    Writes :func:`field_portrait` of ``args.source`` to ``args.out`` (default
+    ``out/field-<name>.png``) and returns 0; errors are raised as
+    :class:`~coopgvf.errors.CoopGVFError` for the command line to print as one line.
+    """
+    # field_portrait and save_portrait are looked up on the package at each call, as they were
+    # when coopgvf.portraits was one module: replacing coopgvf.portraits.field_portrait (a test
+    # spy, say) still changes what the command draws.
+    from coopgvf import portraits
+
+    out = getattr(args, "out", None)
+    if out:
+        _output_format(Path(out))  # refuse a bad file name before drawing
+    fig, name = portraits.field_portrait(
+        args.source, getattr(args, "theta", None), getattr(args, "overrides", None) or ()
+    )
+    target = Path(out) if out else Path("out") / f"field-{name}.png"
+    written = portraits.save_portrait(fig, target)
+    print(f"field portrait written to {written}")
+    return 0
