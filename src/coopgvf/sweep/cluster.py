@@ -1,0 +1,95 @@
+"""The Dask client of a sweep: a local cluster, or a running scheduler's, checked and closed."""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+from coopgvf.sweep.errors import SweepError
+
+
+def _worker_version() -> str:
+    import coopgvf
+
+    return coopgvf.__version__
+
+
+def _kernel_threads_per_worker(n_workers: int) -> str:
+    """``COOPGVF_THREADS`` for each of ``n_workers`` local workers (the compiled kernel's).
+
+    The caller's ``COOPGVF_THREADS`` when set (checked by the kernel), else the cores this
+    process may use divided between the workers (at least 1), so that a sweep of swarms does
+    not run more threads than cores.
+    """
+    env = os.environ.get("COOPGVF_THREADS", "").strip()
+    if env:
+        return env
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return str(max(1, cores // max(1, n_workers)))
+
+
+@contextmanager
+def _dask_client(workers: int | None, scheduler: str | None):
+    """A connected :class:`distributed.Client`, closed (with its local cluster) on exit."""
+    import logging
+
+    import distributed
+
+    cluster = client = None
+    try:
+        if scheduler:
+            try:
+                client = distributed.Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as err:
+                raise SweepError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
+                                 f"{err}") from err
+            try:
+                client.wait_for_workers(1, timeout=60)
+            except TimeoutError as err:
+                raise SweepError(f"the Dask scheduler at {scheduler!r} has no workers "
+                                 "(waited 60 s)") from err
+        else:
+            n_workers = workers or 2
+            cluster = distributed.LocalCluster(
+                n_workers=n_workers,
+                threads_per_worker=1,
+                # the compiled kernel's threads: the machine's cores shared between workers
+                env={"COOPGVF_THREADS": _kernel_threads_per_worker(n_workers)},
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                # no dashboard; its HTTP routes on a free loopback port (not 8787, which a
+                # second cluster on the machine would find taken)
+                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                silence_logs=logging.ERROR,
+            )
+            client = distributed.Client(cluster)
+        try:
+            versions = client.run(_worker_version)
+        except Exception as err:
+            raise SweepError(f"the Dask workers cannot import coopgvf: {err}") from err
+        from coopgvf import __version__
+
+        other = sorted({v for v in versions.values() if v != __version__})
+        if other:
+            import warnings
+
+            warnings.warn(f"the Dask workers run coopgvf {', '.join(other)}, this is "
+                          f"{__version__}", UserWarning, stacklevel=3)
+        yield client
+    finally:
+        # shutting down (above all after Ctrl-C, which the workers receive too) makes
+        # distributed log cancelled tasks and killed processes: expected here, not news
+        log = logging.getLogger("distributed")
+        level = log.level
+        log.setLevel(logging.CRITICAL)
+        try:
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+        finally:
+            log.setLevel(level)
