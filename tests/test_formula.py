@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
 import math
 import pickle
@@ -629,13 +630,21 @@ def test_no_eval_on_the_text(monkeypatch):
 
 
 def test_source_never_calls_eval():
-    tree = ast.parse(inspect.getsource(formula_module))
-    called = {
-        node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Call)
-    }
-    assert not called & {"eval", "exec", "compile", "sympify", "parse_expr", "S"}
+    """No module of the formula package evaluates text (the package is several modules)."""
+    import pkgutil
+
+    names = [formula_module.__name__] + [
+        f"{formula_module.__name__}.{m.name}" for m in pkgutil.iter_modules(formula_module.__path__)
+    ]
+    assert len(names) > 5 and f"{formula_module.__name__}.syntax" in names
+    for name in names:
+        tree = ast.parse(inspect.getsource(importlib.import_module(name)))
+        called = {
+            node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Call)
+        }
+        assert not called & {"eval", "exec", "compile", "sympify", "parse_expr", "S"}, name
 
 
 # --- fuzzing --------------------------------------------------------------------------------
@@ -740,7 +749,7 @@ def test_fuzz_valid_formulas_match_numpy(pair):
     np.testing.assert_allclose(f(x, y), expected, rtol=1e-9, atol=1e-6)
 
 
-# --- the sympy-free numeric form (coopgvf.formula_numeric) ----------------------------------
+# --- the sympy-free numeric form (coopgvf.formula.numeric) ----------------------------------
 
 
 def _sympy_only(text: str, names) -> Formula:
