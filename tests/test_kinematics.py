@@ -248,3 +248,36 @@ def test_bad_inputs_raise_transform_error(make, message):
 def test_formula_in_other_variable_is_refused():
     with pytest.raises(CoopGVFError, match="unknown symbol 'x'"):
         Unicycle([0.0, 0.0], 0.0, "x + 1", 0.0)
+
+
+@settings(max_examples=40, deadline=None, database=None)
+@given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-3.2, 3.2), st.floats(0, 2),
+       st.floats(-1, 1), st.sampled_from(["formula", "number", "callable"]),
+       st.integers(0, 40), st.sampled_from([0.01, 0.05, 0.3]))
+def test_unicycle_closed_form_rk4_equals_stepping(x, y, psi, v, w, kind, n, h):
+    """The unicycle's RK4 over all steps at once equals stepping derivative() (the base
+    class's loop), stage by stage."""
+    from coopgvf.kinematics import AbstractKinematics
+
+    if kind == "formula":
+        speed, turn = f"{v!r} + 0.3*sin(t)", f"{w!r}*cos(2*t)"
+    elif kind == "number":
+        speed, turn = v, w
+    else:
+        speed, turn = (lambda t: v * (1 + t)), (lambda t: w - 0.1 * t)
+    tgt = Unicycle([x, y], psi, speed, turn)
+    fast = tgt.rk4_stages(h, n)
+    slow = AbstractKinematics.rk4_stages(tgt, h, n)
+    assert fast.error is None and slow.error is None
+    for name in ("zs", "ks", "states"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-13,
+                                   atol=1e-13, err_msg=name)
+
+
+def test_unicycle_rk4_with_undefined_inputs_gives_nan_states():
+    """sqrt(1 - t) is nan after t = 1: the states become nan there, and the run (which
+    checks the target's states) stops with "the target's state became non-finite"."""
+    tgt = Unicycle([0, 0], 0.0, "1", "sqrt(1 - t)")
+    with np.errstate(invalid="ignore"):
+        run = tgt.rk4_stages(0.1, 20)
+    assert run.error is None and np.isnan(run.states[-1, 2]) and np.isfinite(run.states[10, 2])

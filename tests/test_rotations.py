@@ -224,3 +224,14 @@ def test_no_singularity_just_outside_margin():
     assert np.all(np.isfinite(out))
     # the inverse map is defined everywhere, also at gimbal lock
     assert np.all(np.isfinite(body_rates_from_euler_rates([0.0, np.pi / 2, 0.0], [1.0, 1.0, 1.0])))
+
+
+def test_body_rates_of_a_batch_equal_one_by_one():
+    rng = np.random.default_rng(2)
+    att, rates = rng.uniform(-1.2, 1.2, (5, 4, 3)), rng.normal(size=(5, 4, 3))
+    batch = body_rates_from_euler_rates(att, rates)
+    assert batch.shape == (5, 4, 3)
+    for i in range(5):
+        for j in range(4):
+            np.testing.assert_array_equal(batch[i, j], body_rates_from_euler_rates(att[i, j],
+                                                                                   rates[i, j]))

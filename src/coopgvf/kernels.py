@@ -48,12 +48,18 @@ def supports(system) -> bool:
 # target stages (Python: they call the user's formulas)
 # ----------------------------------------------------------------------------------------
 def _frame_params(dim: int, zeta: NDArray, zetadot: NDArray) -> NDArray:
+    """What the kernel reads of the frame, for states ``zeta (..., m)`` and their rates.
+
+    2-D: ``(x_d, y_d, cos psi, sin psi, xdot_d, ydot_d, psidot)``; 3-D: ``(X_d, C row-major,
+    Xdot_d, body rates omega)``.
+    """
     if dim == 2:
-        c, s = np.cos(zeta[2]), np.sin(zeta[2])
-        return np.array([zeta[0], zeta[1], c, s, zetadot[0], zetadot[1], zetadot[2]])
-    c = body_to_inertial_zyx(zeta[3:6])
-    w = body_rates_from_euler_rates(zeta[3:6], zetadot[3:6])
-    return np.concatenate([zeta[:3], c.ravel(), zetadot[:3], w])
+        return np.concatenate([zeta[..., :2], np.cos(zeta[..., 2:3]), np.sin(zeta[..., 2:3]),
+                               zetadot[..., :3]], axis=-1)
+    c = body_to_inertial_zyx(zeta[..., 3:6])
+    w = body_rates_from_euler_rates(zeta[..., 3:6], zetadot[..., 3:6])
+    return np.concatenate([zeta[..., :3], c.reshape(c.shape[:-2] + (9,)), zetadot[..., :3], w],
+                          axis=-1)
 
 
 def target_stages(kinematics, dim: int, step: float, n_steps: int):
@@ -63,30 +69,9 @@ def target_stages(kinematics, dim: int, step: float, n_steps: int):
     when the kinematics raise (e.g. pitch reaching +-pi/2) ``n_done < n_steps`` and ``error``
     is the exception.
     """
-    n_par = 7 if dim == 2 else 18
-    params = np.empty((n_steps, 4, n_par))
-    states = np.empty((n_steps + 1, kinematics.state_size))
-    z = kinematics.initial_state().astype(float)
-    states[0] = z
-    h = step
-    deriv = kinematics.derivative
-    for s in range(n_steps):
-        t = s * h
-        try:
-            k1 = deriv(t, z)
-            z2 = z + 0.5 * h * k1
-            k2 = deriv(t + 0.5 * h, z2)
-            z3 = z + 0.5 * h * k2
-            k3 = deriv(t + 0.5 * h, z3)
-            z4 = z + h * k3
-            k4 = deriv(t + h, z4)
-        except CoopGVFError as err:
-            return params[:s], states[: s + 1], s, err
-        for j, (zz, kk) in enumerate(((z, k1), (z2, k2), (z3, k3), (z4, k4))):
-            params[s, j] = _frame_params(dim, zz, kk)
-        z = z + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        states[s + 1] = z
-    return params, states, n_steps, None
+    run = kinematics.rk4_stages(step, n_steps)
+    params = _frame_params(dim, run.zs, run.ks)
+    return params, run.states, len(run.zs), run.error
 
 
 # ----------------------------------------------------------------------------------------

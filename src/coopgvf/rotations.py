@@ -118,6 +118,8 @@ def euler_rates_zyx(attitude: ArrayLike, body_rates: ArrayLike) -> NDArray[np.fl
 def body_rates_from_euler_rates(attitude: ArrayLike, euler_rates: ArrayLike) -> NDArray[np.float64]:
     """Body rates ``(p, q, r)`` from Z-Y-X Euler rates (the inverse of :func:`euler_rates_zyx`).
 
+    Shapes ``(3,)`` or ``(..., 3)`` (broadcast together).
+
     ``p = rolldot - yawdot sin(pitch)``, ``q = pitchdot cos(roll) + yawdot sin(roll) cos(pitch)``,
     ``r = -pitchdot sin(roll) + yawdot cos(roll) cos(pitch)``. Defined at every attitude.
 
@@ -128,7 +130,9 @@ def body_rates_from_euler_rates(attitude: ArrayLike, euler_rates: ArrayLike) -> 
     >>> bool(np.allclose(body_rates_from_euler_rates(att, euler_rates_zyx(att, w)), w))
     True
     """
-    roll, pitch, _ = np.asarray(attitude, dtype=float)
-    dr, dp, dy = np.asarray(euler_rates, dtype=float)
+    att = np.asarray(attitude, dtype=float)
+    rates = np.asarray(euler_rates, dtype=float)
+    roll, pitch = att[..., 0], att[..., 1]
+    dr, dp, dy = rates[..., 0], rates[..., 1], rates[..., 2]
     sr, cr, sp, cp = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
-    return np.array([dr - dy * sp, dp * cr + dy * sr * cp, -dp * sr + dy * cr * cp])
+    return np.stack([dr - dy * sp, dp * cr + dy * sr * cp, -dp * sr + dy * cr * cp], axis=-1)
