@@ -120,14 +120,21 @@ def test_api_page_covers_every_public_module():
 def test_scenario_reference_covers_every_field(gen_pages):
     from pydantic import BaseModel
 
-    from coopgvf.scenario import models
+    import importlib
+    import pkgutil
+
+    import coopgvf.scenario as package
 
     reachable = gen_pages.all_models()
-    defined = [
-        obj for name, obj in vars(models).items()
-        if isinstance(obj, type) and issubclass(obj, BaseModel) and not name.startswith("_")
-        and obj.__module__ == models.__name__
-    ]
+    defined = []  # every public model of every module of the scenario package
+    for info in pkgutil.iter_modules(package.__path__):
+        module = importlib.import_module(f"{package.__name__}.{info.name}")
+        defined += [
+            obj for name, obj in vars(module).items()
+            if isinstance(obj, type) and issubclass(obj, BaseModel) and not name.startswith("_")
+            and obj.__module__ == module.__name__
+        ]
+    assert len(defined) > 20, "the scenario models were not found"
     assert set(defined) <= set(reachable), "models a scenario file cannot reach"
     keys = set(gen_pages.field_keys())
     described = {

@@ -1,0 +1,156 @@
+"""The ``[path]`` section: one model per path kind, discriminated on ``kind``."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Annotated, ClassVar, Literal
+
+from pydantic import Field
+
+from coopgvf.errors import ScenarioError
+from coopgvf.scenario.base import _check_length, _Variant
+from coopgvf.scenario.values import Number, PositiveNumber, ThetaFormula, Vector
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.paths.base import AbstractPath
+
+
+class LinePath(_Variant):
+    """``point + theta * direction`` (open)."""
+
+    kind: Literal["line"]
+    point: Vector
+    direction: Vector
+    vectors: ClassVar = ("point", "direction")
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Line
+
+        return Line(self.point, self.direction)
+
+
+class CirclePath(_Variant):
+    kind: Literal["circle"]
+    radius: PositiveNumber
+    center: Vector = [0.0, 0.0]  # noqa: RUF012  (pydantic copies it)
+    dims: ClassVar = (2,)
+    vectors: ClassVar = ("center",)
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Circle
+
+        return Circle(self.radius, self.center)
+
+
+class EllipsePath(_Variant):
+    kind: Literal["ellipse"]
+    a: PositiveNumber
+    b: PositiveNumber
+    center: Vector = [0.0, 0.0]  # noqa: RUF012  (pydantic copies it)
+    dims: ClassVar = (2,)
+    vectors: ClassVar = ("center",)
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Ellipse
+
+        return Ellipse(self.a, self.b, self.center)
+
+
+class LissajousPath(_Variant):
+    kind: Literal["lissajous"]
+    amplitude: Vector
+    frequency: Vector
+    phase: Vector | None = None
+    offset: Vector | None = None
+    vectors: ClassVar = ("amplitude", "frequency", "phase", "offset")
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Lissajous
+
+        return Lissajous(self.amplitude, self.frequency, self.phase, self.offset)
+
+
+class TrefoilPath(_Variant):
+    kind: Literal["trefoil"]
+    scale: PositiveNumber = 1.0
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Trefoil
+
+        return Trefoil(self.scale, dim)
+
+
+class LemniscatePath(_Variant):
+    kind: Literal["lemniscate", "figure-eight"]
+    a: PositiveNumber = 1.0
+    b: PositiveNumber = 1.0
+    dims: ClassVar = (2,)
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Lemniscate
+
+        return Lemniscate(self.a, self.b)
+
+
+class HelixPath(_Variant):
+    kind: Literal["helix"]
+    radius: PositiveNumber = 1.0
+    pitch: Number = 1.0
+    dims: ClassVar = (3,)
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import Helix
+
+        return Helix(self.radius, self.pitch)
+
+
+class ExpressionPathSpec(_Variant):
+    """Components as formulas in ``theta``; ``z`` is required exactly in 3-D."""
+
+    kind: Literal["expression"]
+    x: ThetaFormula
+    y: ThetaFormula
+    z: ThetaFormula | None = None
+    period: PositiveNumber | None = None
+
+    def check(self, dim: int, section: str) -> None:
+        super().check(dim, section)
+        if dim == 3 and self.z is None:
+            raise ScenarioError(f"{section}: missing required key 'z' in a 3-D scenario")
+        if dim == 2 and self.z is not None:
+            raise ScenarioError(f"{section}.z: a 2-D scenario has no z component; remove it")
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import ExpressionPath
+
+        parts = [self.x, self.y] + ([self.z] if dim == 3 else [])
+        return ExpressionPath(*(str(p) for p in parts), period=self.period)
+
+
+class SplinePathSpec(_Variant):
+    kind: Literal["spline"]
+    waypoints: list[Vector]
+    closed: Annotated[bool, Field(strict=True)] = False
+
+    def check(self, dim: int, section: str) -> None:
+        super().check(dim, section)
+        for k, point in enumerate(self.waypoints):
+            _check_length(point, dim, f"{section}.waypoints.{k}", dim)
+
+    def build(self, dim: int) -> AbstractPath:
+        from coopgvf.paths import SplinePath
+
+        return SplinePath(self.waypoints, closed=self.closed)
+
+
+PathSpec = Annotated[
+    LinePath
+    | CirclePath
+    | EllipsePath
+    | LissajousPath
+    | TrefoilPath
+    | LemniscatePath
+    | HelixPath
+    | ExpressionPathSpec
+    | SplinePathSpec,
+    Field(discriminator="kind"),
+]

@@ -1,0 +1,112 @@
+"""The field types of the scenario models: numbers, formulas and their validators.
+
+Numbers may be numbers or constant formula strings (``"pi/4"``, evaluated with
+:func:`coopgvf.formula.constant`, never ``eval``); functions of time or of ``theta`` stay as
+given (numbers or formula strings, parsed once here to refuse bad text early); non-finite
+numbers and non-positive gains are refused. ``docs/gen_pages.py`` names these annotated
+types in the scenario reference (through :mod:`coopgvf.scenario.models`).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import AfterValidator, BeforeValidator, Field
+
+from coopgvf.formula import Formula, constant
+from coopgvf.scenario.base import _show
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _type_name(value: Any) -> str:
+    return {str: "a string", bool: "a boolean", list: "a list", dict: "a table"}.get(
+        type(value), type(value).__name__
+    )
+
+
+def _number(value: Any) -> float:
+    """A finite number from a number or a constant formula string."""
+    if isinstance(value, str):
+        return constant(value)
+    if not _is_number(value):
+        raise ValueError(f"expected a number or a formula string, got {_type_name(value)}")
+    result = float(value)
+    if not math.isfinite(result):
+        raise ValueError(f"must be a finite number, got {_show(value)}")
+    return result
+
+
+def _number_or_list(value: Any) -> float | list[float]:
+    if isinstance(value, list):
+        out = []
+        for k, item in enumerate(value):
+            try:
+                out.append(_number(item))
+            except ValueError as err:
+                raise ValueError(f"entry {k}: {err}") from None
+        return out
+    return _number(value)
+
+
+def _formula_in(variables: tuple[str, ...]):
+    def check(value: Any) -> float | str:
+        if isinstance(value, str):
+            Formula(value, variables)  # refuses bad or unsafe text; the text is kept as given
+            return value
+        return _number(value)
+
+    return check
+
+
+def _positive(value: float | list[float]) -> float | list[float]:
+    values = value if isinstance(value, list) else [value]
+    if not all(v > 0 for v in values):
+        raise ValueError(f"must be positive (> 0), got {_show(value)}")
+    return value
+
+
+def _non_negative(value: float) -> float:
+    if not value >= 0:
+        raise ValueError(f"must be >= 0, got {_show(value)}")
+    return value
+
+
+def _pair(value: list[int]) -> list[int]:
+    if len(value) != 2:
+        raise ValueError(f"must be two agent numbers [i, j], got {_show(value)}")
+    return value
+
+
+def _not_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got a boolean ({str(value).lower()})")
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_number)]
+PositiveNumber = Annotated[float, BeforeValidator(_number), AfterValidator(_positive)]
+NonNegativeNumber = Annotated[float, BeforeValidator(_number), AfterValidator(_non_negative)]
+Vector = list[Number]
+Scalars = Annotated[float | list[float], BeforeValidator(_number_or_list)]
+PositiveScalars = Annotated[
+    float | list[float], BeforeValidator(_number_or_list), AfterValidator(_positive)
+]
+TimeValue = Annotated[float | str, BeforeValidator(_formula_in(("t",)))]
+ThetaFormula = Annotated[float | str, BeforeValidator(_formula_in(("theta",)))]
+StrictInt = Annotated[int, Field(strict=True)]
+
+
+def _formula_text(value: Any) -> float | str:
+    """Formula text whose variables are only known at build time (checked then)."""
+    if isinstance(value, str):
+        return value
+    return _number(value)
+
+
+FormulaText = Annotated[float | str, BeforeValidator(_formula_text)]
