@@ -118,10 +118,10 @@ def test_api_page_covers_every_public_module():
 
 
 def test_scenario_reference_covers_every_field(gen_pages):
-    from pydantic import BaseModel
-
     import importlib
     import pkgutil
+
+    from pydantic import BaseModel
 
     import coopgvf.scenario as package
 
