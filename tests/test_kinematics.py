@@ -281,3 +281,40 @@ def test_unicycle_rk4_with_undefined_inputs_gives_nan_states():
     with np.errstate(invalid="ignore"):
         run = tgt.rk4_stages(0.1, 20)
     assert run.error is None and np.isnan(run.states[-1, 2]) and np.isfinite(run.states[10, 2])
+
+
+@settings(max_examples=30, deadline=None, database=None)
+@given(st.integers(0, 2**31), st.sampled_from(["formula", "number", "callable"]),
+       st.integers(0, 30), st.sampled_from([0.01, 0.1, 0.4]))
+def test_aircraft_rk4_equals_stepping(seed, kind, n, h):
+    """The aircraft's RK4 (attitude stepped, position summed) equals stepping derivative()."""
+    from coopgvf.kinematics import AbstractKinematics
+
+    rng = np.random.default_rng(seed)
+    u, p = rng.uniform(-1, 1, 3).tolist(), rng.uniform(-0.5, 0.5, 3).tolist()
+    if kind == "formula":
+        uvw = [f"{u[0]!r} + 0.2*sin(t)", f"{u[1]!r}*cos(t)", repr(u[2])]
+        pqr = [f"{p[0]!r}*sin(2*t)", repr(p[1]), f"{p[2]!r} + 0.1*t"]
+    elif kind == "number":
+        uvw, pqr = u, p
+    else:
+        uvw = [lambda t, a=a: a * (1 + t) for a in u]
+        pqr = [lambda t, a=a: a - 0.05 * t for a in p]
+    tgt = Aircraft(rng.uniform(-2, 2, 3), rng.uniform(-0.8, 0.8, 3), uvw, pqr)
+    fast = tgt.rk4_stages(h, n)
+    slow = AbstractKinematics.rk4_stages(tgt, h, n)
+    assert (fast.error is None) == (slow.error is None)
+    assert fast.zs.shape == slow.zs.shape and fast.states.shape == slow.states.shape
+    for name in ("zs", "ks", "states"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-12,
+                                   atol=1e-12, err_msg=name)
+
+
+def test_aircraft_rk4_stops_at_the_pitch_singularity_like_stepping():
+    from coopgvf.kinematics import AbstractKinematics
+
+    tgt = Aircraft([0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 1, 0])  # pitches up at 1 rad/s
+    fast, slow = tgt.rk4_stages(0.01, 300), AbstractKinematics.rk4_stages(tgt, 0.01, 300)
+    assert isinstance(fast.error, AttitudeSingularityError)
+    assert str(fast.error) == str(slow.error) and len(fast.zs) == len(slow.zs) < 300
+    np.testing.assert_allclose(fast.states, slow.states, atol=1e-12)

@@ -367,6 +367,63 @@ class Aircraft(AbstractKinematics):
         pqr = np.array([f(t) for f in self.body_rates])
         return np.concatenate([body_to_inertial_zyx(att) @ uvw, euler_rates_zyx(att, pqr)])
 
+    def rk4_stages(self, step: float, n_steps: int) -> RK4Stages:
+        """RK4 with the attitude stepped alone and the position summed over all steps.
+
+        The attitude's ODE involves only the attitude and the body rates, and the position's
+        rate only the attitude and the body velocity: the attitude is stepped (its ODE is
+        nonlinear), then every position stage follows from the attitude stages with one
+        batched rotation and a running sum (the same operations as stepping the whole state).
+        """
+        h = float(step)
+        t = np.arange(n_steps) * h
+        try:
+            grids = (t, t + 0.5 * h, t + h)
+            uvw = [np.stack([f.values(g) for f in self.body_velocity], axis=-1) for g in grids]
+            pqr = [np.stack([f.values(g) for f in self.body_rates], axis=-1) for g in grids]
+        except CoopGVFError:  # find the step where it fails, as stepping does
+            return super().rk4_stages(step, n_steps)
+        stage_uvw = np.stack([uvw[0], uvw[1], uvw[1], uvw[2]], axis=1)  # (n, 4, 3)
+        stage_pqr = (pqr[0], pqr[1], pqr[1], pqr[2])
+        att_z = np.empty((n_steps, 4, 3))
+        att_k = np.empty((n_steps, 4, 3))
+        att = np.empty((n_steps + 1, 3))
+        a = self.attitude.astype(float)
+        att[0] = a
+        n, error = n_steps, None
+        for s in range(n_steps):
+            try:
+                k1 = euler_rates_zyx(a, stage_pqr[0][s])
+                a2 = a + 0.5 * h * k1
+                k2 = euler_rates_zyx(a2, stage_pqr[1][s])
+                a3 = a + 0.5 * h * k2
+                k3 = euler_rates_zyx(a3, stage_pqr[2][s])
+                a4 = a + h * k3
+                k4 = euler_rates_zyx(a4, stage_pqr[3][s])
+            except CoopGVFError as err:
+                n, error = s, err
+                break
+            att_z[s] = a, a2, a3, a4
+            att_k[s] = k1, k2, k3, k4
+            a = a + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            att[s + 1] = a
+        rot = body_to_inertial_zyx(att_z[:n])  # (n, 4, 3, 3)
+        kx = np.matmul(rot, stage_uvw[:n, :, :, None])[..., 0]  # (n, 4, 3)
+        pos = np.empty((n + 1, 3))
+        pos[0] = self.position
+        pos[1:] = (h / 6.0) * (kx[:, 0] + 2.0 * kx[:, 1] + 2.0 * kx[:, 2] + kx[:, 3])
+        pos = np.cumsum(pos, axis=0)  # X_{s+1} = X_s + increment, step after step
+        x = pos[:-1]
+        zs = np.empty((n, 4, 6))
+        zs[:, :, 3:] = att_z[:n]
+        zs[:, 0, :3] = x
+        zs[:, 1, :3] = x + 0.5 * h * kx[:, 0]
+        zs[:, 2, :3] = x + 0.5 * h * kx[:, 1]
+        zs[:, 3, :3] = x + h * kx[:, 2]
+        ks = np.concatenate([kx, att_k[:n]], axis=-1)
+        states = np.concatenate([pos, att[: n + 1]], axis=-1)
+        return RK4Stages(zs, ks, states, error)
+
     def __repr__(self) -> str:
         return (
             f"Aircraft(position={self.position.tolist()}, attitude={self.attitude.tolist()}, "
