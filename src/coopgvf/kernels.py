@@ -288,6 +288,12 @@ class FastRK4:
         Returns, per system, ``(ts, ys, status, message, nfev)`` in the layout of the
         generic engine (``ys``: ``(n_samples, state_size)``).
         """
+        kernel = _load_kernel()
+        if kernel is None:
+            raise CoopGVFError(
+                "the compiled kernel is not built (it needs a C compiler when coopgvf is "
+                "installed); use engine='numpy'"
+            )
         n_steps = round(t_end / step)
         n = self.dim
         stages, states, done = [], [], []
@@ -320,15 +326,8 @@ class FastRK4:
             a, b = self.offsets_agents[k], self.offsets_agents[k + 1]
             y[a:b, :n] = s.positions
             y[a:b, n] = s.thetas
-        kernel = _load_kernel()
-        if kernel is None:
-            raise CoopGVFError(
-                "the compiled kernel is not built (it needs a C compiler when coopgvf is "
-                "installed); use engine='numpy'"
-            )
         n_threads = threads(n_total)
         work = np.empty(3 * y.size)
-        tp_all = np.ascontiguousarray(tp_all)
         fixed = (n, n_threads)
         sizes = (tp_all.shape[2], tp_all.shape[3], n_total, self.sets.shape[1])
         arrays = [a.ctypes.data for a in (self.tgt, self.pset, self.sets, self.ptr, self.nbr,

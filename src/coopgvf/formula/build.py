@@ -215,9 +215,18 @@ def parse(text: str, variables: Sequence[str] = ()) -> sympy.Expr:
     names = _check_variables(variables)
     if not isinstance(text, str):
         raise FormulaError(f"a formula must be a string, got {type(text).__name__}")
+    return _build_expr(_checked_tree(text, names), text, names)
+
+
+def _checked_tree(text: str, names: tuple[str, ...]) -> ast.Expression:
+    """The syntax tree of ``text``, checked against the whitelist (no sympy involved)."""
     tree = _syntax_tree(text)
-    allowed = (*names, *ALLOWED_CONSTANTS)
-    _validate(tree, text, allowed)
+    _validate(tree, text, (*names, *ALLOWED_CONSTANTS))
+    return tree
+
+
+def _build_expr(tree: ast.Expression, text: str, names: tuple[str, ...]) -> sympy.Expr:
+    """The sympy expression of a checked tree, with the size checks."""
     symbols = dict(zip(names, _symbols(names), strict=True))
     builder = _Builder(text, {**symbols, **ALLOWED_CONSTANTS})
     try:

@@ -11,7 +11,7 @@ import numpy as np
 
 from coopgvf.errors import FormulaError
 from coopgvf.formula._lazy import sympy
-from coopgvf.formula.build import parse
+from coopgvf.formula.build import _build_expr, _checked_tree, parse
 from coopgvf.formula.evaluation import (
     _STEP_NAME,
     _heaviside,
@@ -22,7 +22,7 @@ from coopgvf.formula.evaluation import (
 )
 from coopgvf.formula.messages import _quote
 from coopgvf.formula.names import _check_variables, _symbols
-from coopgvf.formula.numeric import NumericFormula
+from coopgvf.formula.numeric import NumericFormula, compile_numeric
 
 __all__ = ["Formula", "constant"]
 
@@ -75,12 +75,13 @@ class Formula:
     def __init__(self, text: str | float | int, variables: Sequence[str] = ()) -> None:
         names = _check_variables(variables)
         if isinstance(text, str):
-            numeric = _numeric(text, names)
+            tree = _checked_tree(text, names)  # read and checked once for both forms
+            numeric = compile_numeric(tree, names)
             if numeric is not None:  # values need no sympy; the expression is built on demand
                 self._setup(text, None, names)
                 self._numeric = numeric
                 return
-            expr = parse(text, names)
+            expr = _build_expr(tree, text, names)
         elif _is_number(text):
             try:
                 number = float(text)  # type: ignore[arg-type]

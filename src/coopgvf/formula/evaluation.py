@@ -16,11 +16,10 @@ import numpy as np
 
 from coopgvf.errors import FormulaError
 from coopgvf.formula._lazy import sympy
+from coopgvf.formula.build import _checked_tree
 from coopgvf.formula.messages import _quote, _short
-from coopgvf.formula.names import ALLOWED_CONSTANTS
 from coopgvf.formula.numeric import NumericFormula, compile_numeric
 from coopgvf.formula.sizes import _undefined
-from coopgvf.formula.syntax import _syntax_tree, _validate
 
 _IMAG_NOISE = 1e-15  # relative imaginary parts this small are rounding noise of evalf
 
@@ -85,9 +84,7 @@ def _numeric(text: str, names: tuple[str, ...]) -> NumericFormula | None:
 
     Checks the text exactly as :func:`parse` does first, so errors are the same.
     """
-    tree = _syntax_tree(text)
-    _validate(tree, text, (*names, *ALLOWED_CONSTANTS))
-    return compile_numeric(tree, names)
+    return compile_numeric(_checked_tree(text, names), names)
 
 
 def _number_form(number: float) -> NumericFormula:
