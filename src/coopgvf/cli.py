@@ -84,6 +84,16 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("directory", metavar="DIR", help="output directory of a run")
     w.add_argument("--out", metavar="FILE", help="file to write (default DIR/view.html)")
 
+    ex = sub.add_parser("export", help="write a saved run as a ROS 2 log (MCAP) for Foxglove")
+    ex.add_argument("directory", metavar="RUN_DIR", help="output directory of a run")
+    ex.add_argument("--format", choices=("mcap",), default="mcap", help="the file format")
+    ex.add_argument("--out", metavar="FILE", help="file to write (default RUN_DIR/run.mcap)")
+    ex.add_argument("--force", action="store_true", help="replace a file coopgvf exported")
+    ex.add_argument("--start", metavar="T0", help="Unix time of t = 0: seconds or an ISO 8601 "
+                    "date with its UTC offset (default 0: 1970-01-01T00:00:00Z)")
+    ex.add_argument("--path-rate", type=float, default=10.0, metavar="HZ",
+                    help="paths published per second of run time; 0: every output time")
+
     sw = sub.add_parser("sweep", help="run a parameter sweep on Dask")
     sw.add_argument("sweep", metavar="SWEEP", help="sweep file or built-in sweep name")
     sw.add_argument("--workers", type=int, default=None, help="local Dask workers")
@@ -331,6 +341,7 @@ _COMMANDS = {
     "animate": _delegate("coopgvf.animation"),
     "view": _delegate("coopgvf.view"),
     "sweep": _delegate("coopgvf.sweep"),
+    "export": _delegate("coopgvf.export"),
 }
 
 
