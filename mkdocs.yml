@@ -21,6 +21,7 @@ nav:
   - Bad inputs and their messages: bad-inputs.md
   - Vehicles and the controller API: vehicles.md
   - Imperfect communication: communication.md
+  - ROS 2 logs (MCAP): export.md
   - Swarms, batches and speed: performance.md
   - Studies:
       - The gain g: studies/gain-g.md

@@ -8,22 +8,23 @@ written into the MCAP file the way ``ros2 bag record -s mcap`` writes it.
 Topics (``i`` = agent number from 1, ``i_j`` = an edge of the formation), one message per
 output time of the run unless said otherwise:
 
-==========================================  ==============================  ===================
-topic                                       type                            content
-==========================================  ==============================  ===================
-``/coopgvf/run_info``                       ``std_msgs/msg/String``         JSON, once (below)
-``/coopgvf/agent_i/pose``                   ``geometry_msgs/msg/PoseStamped``  agent in ``{I}``
-``/coopgvf/agent_i/theta``                  ``std_msgs/msg/Float64``        virtual coordinate
-``/coopgvf/agent_i/path_error``             ``std_msgs/msg/Float64``        ``|P X - f(theta)|``
-``/coopgvf/agent_i/field_norm``             ``std_msgs/msg/Float64``        ``|chi_P|``
-``/coopgvf/agent_i/NAME``                   ``std_msgs/msg/Float64``        each extra series
-``/coopgvf/edge_i_j/coordination_error``    ``std_msgs/msg/Float64``        ``theta_i - theta_j
-                                                                            - Delta_ij``
-``/coopgvf/target/pose``                    ``geometry_msgs/msg/PoseStamped``  target in ``{I}``
-``/coopgvf/path``                           ``nav_msgs/msg/Path``           path in ``{I}``, at
-                                                                            ``path_rate``
-``/tf``                                     ``tf2_msgs/msg/TFMessage``      ``map -> target``
-==========================================  ==============================  ===================
+========================================  =================================  ====================
+topic                                     type                               content
+========================================  =================================  ====================
+``/coopgvf/run_info``                     ``std_msgs/msg/String``            JSON, once (below)
+``/coopgvf/agent_i/pose``                 ``geometry_msgs/msg/PoseStamped``  agent in ``{I}``
+``/coopgvf/agent_i/theta``                ``std_msgs/msg/Float64``           virtual coordinate
+``/coopgvf/agent_i/path_error``           ``std_msgs/msg/Float64``           ``|P X - f(theta)|``
+``/coopgvf/agent_i/field_norm``           ``std_msgs/msg/Float64``           ``|chi_P|``
+``/coopgvf/agent_i/NAME``                 ``std_msgs/msg/Float64``           each extra series
+``/coopgvf/edge_i_j/coordination_error``  ``std_msgs/msg/Float64``           coordination error
+``/coopgvf/target/pose``                  ``geometry_msgs/msg/PoseStamped``  target in ``{I}``
+``/coopgvf/path``                         ``nav_msgs/msg/Path``              path in ``{I}``
+``/tf``                                   ``tf2_msgs/msg/TFMessage``         ``map -> target``
+========================================  =================================  ====================
+
+The coordination error is ``theta_i - theta_j - Delta_ij``; the path is published at
+``path_rate`` (below).
 
 - Frames: ``{I}`` is ``map`` (every pose and the path are in it); ``{P}``, the target's frame,
   is ``target``. ``/tf`` carries ``map -> target`` only for the rigid transformations
