@@ -22,6 +22,7 @@ nav:
   - Vehicles and the controller API: vehicles.md
   - Imperfect communication: communication.md
   - ROS 2 logs (MCAP): export.md
+  - The theta exchange over MAVLink: mavlink-theta.md
   - Swarms, batches and speed: performance.md
   - Studies:
       - The gain g: studies/gain-g.md
