@@ -289,6 +289,38 @@ def test_write_mcap_from_python_and_arrays_of_other_shapes(tmp_path, dir2d):
     assert len(log["messages"]["/coopgvf/path"]) == 4  # t = 0, 1, 2 and 3 s (the last)
 
 
+def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
+    from coopgvf.animation import load_run
+
+    result = load_run(dir2d)
+    n_t = len(result.t)
+    rng = np.random.default_rng(3)
+    angles = {k: rng.uniform(-1.0, 1.0, (n_t, 2)) for k in ("heading", "roll", "pitch")}
+    angles["heading"][5, 1] = np.nan  # no heading at one sample: identity there
+    for k, v in angles.items():
+        result.extra[k] = (("time", "agent"), v, {"units": "rad"})
+    log = read_mcap(write_mcap(result, tmp_path / "att.mcap"))
+    for i in range(2):
+        for k, (_, _, msg) in enumerate(log["messages"][f"/coopgvf/agent_{i + 1}/pose"]):
+            q = msg.pose.orientation
+            if (k, i) == (5, 1):
+                assert (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 1.0)
+                continue
+            want = rot_zyx([angles["roll"][k, i], angles["pitch"][k, i], angles["heading"][k, i]])
+            np.testing.assert_allclose(quaternion_matrix(q), want, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["pose", "path", "agent_1", "9lives", "a-b", "x__y"])
+def test_extra_names_that_cannot_be_topics_are_refused(name, tmp_path, dir2d):
+    from coopgvf.animation import load_run
+
+    result = load_run(dir2d)
+    result.extra[name] = (("time", "agent"), np.zeros((len(result.t), 2)), {})
+    with pytest.raises(ExportError, match=repr(name).replace("(", r"\(")):
+        write_mcap(result, tmp_path / "x.mcap")
+    assert not list(tmp_path.iterdir())
+
+
 def test_run_without_path_writes_no_path(tmp_path, dir2d):
     from coopgvf.animation import load_run
 

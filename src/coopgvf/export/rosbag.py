@@ -39,7 +39,8 @@ The coordination error is ``theta_i - theta_j - Delta_ij``; the path is publishe
   speeds, commands and demands, in their ``results.nc`` units) is one ``Float64`` topic per
   agent; an extra with other dimensions after ``time`` is one ``std_msgs/msg/Float64MultiArray``
   topic ``/coopgvf/NAME`` (row-major, its dimensions named in the layout); an extra without a
-  time dimension is not a time series and is not written.
+  time dimension is not a time series and is not written. A name that is not a ROS 2 topic
+  token, or that would take one of the topics above, is refused.
 - The path: :func:`coopgvf.animation.path_points` samples it in ``{P}`` (one period of a closed
   path, else the range of theta the agents covered), mapped into ``{I}`` with the inverse
   transformation at each published time. It is published at most ``path_rate`` times per
@@ -345,12 +346,34 @@ class _Bag:
         return value
 
 
-def _time_series_extras(result: SimulationResult):
-    """``(name, dims, array)`` of the extras with a time dimension first."""
+#: Names an extra series may not take: its topic would be one of the topics above.
+_RESERVED = frozenset({"pose", "theta", "path_error", "field_norm", "run_info", "target", "path"})
+
+
+def _time_series_extras(result: SimulationResult) -> list[tuple[str, tuple, NDArray]]:
+    """``(name, dims, array)`` of the extras with a time dimension first.
+
+    Raises
+    ------
+    ExportError
+        If a name is not a ROS 2 topic name token (letters, digits and ``_``, not starting with
+        a digit) or would take one of the topics of the module's table.
+    """
+    import re
+
+    out = []
     for name, (dims, arr, *_) in result.extra.items():
         dims = tuple(dims)
-        if dims and dims[0] == "time":
-            yield name, dims, np.asarray(arr, dtype=float)
+        if not dims or dims[0] != "time":
+            continue
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or "__" in name:
+            raise ExportError(
+                f"the run's series {name!r} cannot name a ROS 2 topic (letters, digits and "
+                "single underscores, not starting with a digit)")
+        if name in _RESERVED or name.startswith(("agent_", "edge_")):
+            raise ExportError(f"the run's series {name!r} would take a topic of the export's own")
+        out.append((name, dims, np.asarray(arr, dtype=float)))
+    return out
 
 
 def _write_messages(bag: _Bag, result: SimulationResult, ns: list[int], path_rate: float,
@@ -371,7 +394,7 @@ def _write_messages(bag: _Bag, result: SimulationResult, ns: list[int], path_rat
     publish = path_indices(result.t, path_rate) if points is not None else np.zeros(0, int)
     inertial = path_inertial(result, points, publish)
     path_at = {int(k): j for j, k in enumerate(publish)} if inertial is not None else {}
-    extras = list(_time_series_extras(result))
+    extras = _time_series_extras(result)
     agent_series = {"theta": result.theta, "path_error": result.path_error,
                     "field_norm": result.field_norm}
     agent_series.update({name: arr for name, dims, arr in extras if dims == ("time", "agent")})
