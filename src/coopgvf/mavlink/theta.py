@@ -21,17 +21,18 @@ field           type          content
 ==============  ============  =====================================================
 
 - **Why this message.** An autopilot routes a message it can parse: ArduPilot processes a
-  message without ``target_system`` field and forwards it to its other links (its MAVLink
-  routing rules), and PX4 forwards on instances with forwarding on. ``DEBUG_FLOAT_ARRAY`` is
-  in ``common.xml``, which ArduPilot's and PX4's dialects include, and it has no target
-  fields: a companion computer's message reaches the telemetry radio, and a neighbour's
-  reaches the companion, unchanged. A message of a custom dialect would not: an autopilot
-  checks each packet's checksum with the ``CRC_EXTRA`` of its message id, which it knows only
-  for its own dialect, and drops the others. ``NAMED_VALUE_FLOAT`` holds one float32 and a
-  32-bit millisecond time, so ``theta``, its rate and the time would need three messages that
-  can be lost separately. ``DEBUG_FLOAT_ARRAY`` carries them atomically, with the agent
-  number in ``array_id``, so that one ground station that flies every vehicle (its own system
-  id) and an on-board ``fly`` per vehicle (the vehicle's system id) send the same message.
+  message without ``target_system`` field and forwards it to its other links on which it has
+  heard a system (its MAVLink routing rules), and PX4 forwards on instances with forwarding
+  on. ``DEBUG_FLOAT_ARRAY`` is in ``common.xml``, which ArduPilot's and PX4's dialects
+  include, and it has no target fields: a companion computer's message reaches the telemetry
+  radio, and a neighbour's reaches the companion, unchanged. A message of a custom dialect
+  would not: an autopilot checks each packet's checksum with the ``CRC_EXTRA`` of its message
+  id, which it knows only for its own dialect, and drops the others. ``NAMED_VALUE_FLOAT``
+  holds one float32 and a 32-bit millisecond time, so ``theta``, its rate and the time would
+  need three messages that can be lost separately. ``DEBUG_FLOAT_ARRAY`` carries them
+  atomically, with the agent number in ``array_id``, so that one ground station that flies
+  every vehicle (its own system id) and an on-board ``fly`` per vehicle (the vehicle's system
+  id) send the same message.
 - **Precision.** ``theta`` grows by about one unit per second of flight, more than a float32
   can hold to the coordination's accuracy for long. It is sent as a pair of float32s
   ``hi + lo``, which holds about 48 bits: the error is below ``4e-15 |theta|`` (plus float32's
