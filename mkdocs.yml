@@ -21,6 +21,8 @@ nav:
   - Bad inputs and their messages: bad-inputs.md
   - Vehicles and the controller API: vehicles.md
   - Imperfect communication: communication.md
+  - ROS 2 logs (MCAP): export.md
+  - The theta exchange over MAVLink: mavlink-theta.md
   - Swarms, batches and speed: performance.md
   - Studies:
       - The gain g: studies/gain-g.md
