@@ -7,6 +7,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
+CSRC   := src/coopgvf/_core.h src/coopgvf/_core.c src/coopgvf/_rk4.c
 
 .PHONY: run test lint figures clean
 
@@ -14,14 +15,14 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# the install also compiles the C kernel (src/coopgvf/_rk4.c, see setup.py) and byte-compiles
+# the install also compiles the C core (src/coopgvf/_core.*, _rk4.c, see setup.py) and byte-compiles
 # the sources, so that no command pays for compiling them (PYTHONDONTWRITEBYTECODE may be set)
-$(STAMP): pyproject.toml setup.py src/coopgvf/_rk4.c | $(BIN)/python
+$(STAMP): pyproject.toml setup.py $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
 	$(BIN)/python -m compileall -q src
 	touch $@
 
-$(TSTAMP): pyproject.toml setup.py src/coopgvf/_rk4.c | $(BIN)/python
+$(TSTAMP): pyproject.toml setup.py $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	$(BIN)/python -m compileall -q src
 	touch $@ $(STAMP)

@@ -1,14 +1,15 @@
-"""Build of the compiled RK4 kernel (src/coopgvf/_rk4.c); the rest is in pyproject.toml.
+"""Build of the compiled core (src/coopgvf/_core.h, _core.c, _rk4.c); the rest: pyproject.toml.
 
-The kernel is built with OpenMP (threads over agents) when the compiler supports it, without
-otherwise, and the install goes on without it when no C compiler is found: coopgvf then runs
-every case on its numpy engine (``coopgvf.kernels.available()`` says which).
-"""
+One shared library, coopgvf._core: the per-agent mathematics (_core.h) and its two users, the
+RK4 over agents (_rk4.c) and the on-board command of one agent (_core.c). It is built with
+OpenMP (threads over agents) when the compiler supports it, without otherwise, and the install
+goes on without it when no C compiler is found: coopgvf then runs every case on its numpy
+engine and the controller on its numpy code (``coopgvf.compiled.available()`` says which)."""
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-# -ffp-contract=off: no fused multiply-adds, so the kernel rounds like the numpy engine
+# -ffp-contract=off: no fused multiply-adds, so the core rounds like the numpy engine
 BASE = ["-O3", "-ffp-contract=off"]
 OPENMP = ["-fopenmp"]
 
@@ -24,11 +25,14 @@ class BuildKernel(build_ext):
                 super().build_extension(ext)
                 return
             except Exception as err:  # a compiler error is distutils' CompileError/LinkError
-                note = "without OpenMP" if flags else "the numpy engine will be used"
-                print(f"coopgvf: building the compiled kernel failed ({err}); {note}")
+                note = "without OpenMP" if flags else "the numpy code will be used"
+                print(f"coopgvf: building the compiled core failed ({err}); {note}")
 
 
 setup(
-    ext_modules=[Extension("coopgvf._rk4", ["src/coopgvf/_rk4.c"], optional=True)],
+    ext_modules=[
+        Extension("coopgvf._core", ["src/coopgvf/_core.c", "src/coopgvf/_rk4.c"],
+                  depends=["src/coopgvf/_core.h"], optional=True)
+    ],
     cmdclass={"build_ext": BuildKernel},
 )

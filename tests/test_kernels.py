@@ -156,13 +156,13 @@ def test_general_trig_path_terms_sharing_and_mixing_frequencies():
 
 
 def test_frequency_groups_reproduce_the_path():
-    from coopgvf.kernels import _frequency_groups
+    from coopgvf.compiled import frequency_groups
 
     path = Trefoil(dim=2)
     theta = np.linspace(-3, 7, 41)
     f = np.tile(path._offset[:, None], (1, theta.size)) + path._slope[:, None] * theta
     d = np.tile(path._slope[:, None], (1, theta.size))
-    for w, coef in _frequency_groups(path):
+    for w, coef in frequency_groups(path):
         u, v = np.cos(w * theta), np.sin(w * theta)
         f += coef[:, :1] * u - coef[:, 1:2] * v
         d -= coef[:, 2:3] * v + coef[:, 3:4] * u

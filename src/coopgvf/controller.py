@@ -17,9 +17,10 @@ the two at the same states). For the common case — a closed-form path
 (:class:`~coopgvf.paths.TrigPath`) on a rigid frame, a target whose kinematics are
 :class:`~coopgvf.kinematics.Static`, :class:`~coopgvf.kinematics.Unicycle`,
 :class:`~coopgvf.kinematics.Aircraft` or :class:`~coopgvf.kinematics.Prescribed` — one
-command is one compiled call (numba) plus the target's inputs at ``t +- h``: a few
-microseconds to a few tens; any other problem goes through the vectorised numpy code of the
-simulator (about a millisecond).
+command is one call of the compiled core (C, :mod:`coopgvf.compiled`, shared with the RK4
+kernel) plus the target's inputs at ``t`` and ``t +- h``: a few microseconds; any other problem,
+or an install without the compiled core (no C compiler), goes through the vectorised numpy code
+of the simulator (about a millisecond).
 
 ``target_state`` is the target's state ``zeta`` (its rate then comes from the target's
 model), or ``(zeta, zetadot)``, or ``(zeta, zetadot, zetaddot)`` when the second derivative is
@@ -28,14 +29,26 @@ measured too (then the target's model is not used at all).
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from coopgvf.compiled import (
+    IN_SLOT,
+    Flag,
+    In,
+    Nbr,
+    Out,
+    Target,
+    Vehicle,
+    library,
+    parameter_sets,
+    untyped,
+)
 from coopgvf.errors import CoopGVFError
 from coopgvf.field import GuidingField
 from coopgvf.kinematics import (
@@ -51,7 +64,6 @@ from coopgvf.rotations import PITCH_MARGIN, euler_rates_zyx
 from coopgvf.simulation import CooperativeSystem
 from coopgvf.transforms import AbstractTransform, Rigid2D, Rigid3D
 from coopgvf.vehicles import (
-    SPEED_EPS,
     TIME_STEP,
     IntegratorModel,
     VehicleModel,
@@ -63,6 +75,14 @@ from coopgvf.vehicles import (
 )
 
 __all__ = ["Command", "Controller", "target_rate"]
+
+# offsets of the compiled command's rows as plain ints (the hot path reads them every call)
+_X, _PSI, _THETA, _FLAGS = int(In.X), int(In.PSI), int(In.THETA), int(In.FLAGS)
+_ZETA, _ZETADOT, _ZDD = int(In.ZETA), int(In.ZETADOT), int(In.ZDD)
+_ZDS_PLUS, _ZDS_MINUS = int(In.ZDS_PLUS), int(In.ZDS_MINUS)
+_FLAG_ZETADOT, _FLAG_ZDD = int(Flag.ZETADOT), int(Flag.ZDD)
+_XDOT, _SPEED, _OMEGA, _ROLL = int(Out.XDOT), int(Out.SPEED), int(Out.OMEGA), int(Out.ROLL)
+_CLIMB, _PSI_D, _THETADOT = int(Out.CLIMB), int(Out.PSI_D), int(Out.THETADOT)
 
 
 class Command(NamedTuple):
@@ -99,21 +119,6 @@ def _scalar(fn: TimeFunction) -> Callable[[float], float]:
     return lambda t: float(fn(t))
 
 
-@nb.njit(cache=True)
-def _aircraft_rate(att, uvw, pqr, out):  # pragma: no cover - compiled
-    cr, sr = np.cos(att[0]), np.sin(att[0])
-    cp, sp = np.cos(att[1]), np.sin(att[1])
-    cy, sy = np.cos(att[2]), np.sin(att[2])
-    u, v, w = uvw[0], uvw[1], uvw[2]
-    out[0] = cy * cp * u + (cy * sp * sr - sy * cr) * v + (cy * sp * cr + sy * sr) * w
-    out[1] = sy * cp * u + (sy * sp * sr + cy * cr) * v + (sy * sp * cr - cy * sr) * w
-    out[2] = -sp * u + cp * sr * v + cp * cr * w
-    a = pqr[1] * sr + pqr[2] * cr
-    out[3] = pqr[0] + a * np.tan(att[1])
-    out[4] = pqr[1] * cr - pqr[2] * sr
-    out[5] = a / cp
-
-
 def target_rate(kinematics: AbstractKinematics) -> Callable[[float, ArrayLike], NDArray]:
     """``zetadot = rate(t, zeta)``: the target's kinematics, fast for the built-in targets.
 
@@ -138,19 +143,22 @@ def target_rate(kinematics: AbstractKinematics) -> Callable[[float, ArrayLike], 
 
         return unicycle
     if isinstance(kinematics, Aircraft):
-        uvw_f = [_scalar(f) for f in kinematics.body_velocity]
-        pqr_f = [_scalar(f) for f in kinematics.body_rates]
+        lib = library()
+        if lib is None:
+            return kinematics.derivative
+        fns = [_scalar(f) for f in (*kinematics.body_velocity, *kinematics.body_rates)]
         limit = np.pi / 2 - PITCH_MARGIN
+        z, inputs = np.empty(6), np.empty(6)
+        pointers = (z.ctypes.data, inputs.ctypes.data)
+        call = lib.coopgvf_target_rate
 
         def aircraft(t, zeta):
-            att = np.asarray(zeta, dtype=float)[3:6]
-            pitch = math.atan2(math.sin(att[1]), math.cos(att[1]))
-            uvw = np.array([f(t) for f in uvw_f])
-            pqr = np.array([f(t) for f in pqr_f])
-            if abs(pitch) > limit:
-                euler_rates_zyx(att, pqr)  # raises AttitudeSingularityError
+            z[:] = zeta
+            for k, f in enumerate(fns):
+                inputs[k] = f(t)
             out = np.empty(6)
-            _aircraft_rate(att, uvw, pqr, out)
+            if call(Target.AIRCRAFT, *pointers, limit, out.ctypes.data):
+                euler_rates_zyx(z[3:6], inputs[3:6])  # raises AttitudeSingularityError
             return out
 
         return aircraft
@@ -158,213 +166,6 @@ def target_rate(kinematics: AbstractKinematics) -> Callable[[float, ArrayLike], 
         rates = [f._compiled() for f in kinematics._rates]
         return lambda t, zeta: np.array([float(f(t)) for f in rates])
     return kinematics.derivative
-
-
-# ----------------------------------------------------------------------------- compiled law
-
-_EPS = SPEED_EPS
-
-
-@nb.njit(cache=True)
-def _law(n, u, chi_theta, coupling, dudx, dudth, dudt, psi, vp, out):  # pragma: no cover
-    """The single-agent form of :func:`coopgvf.vehicles.vehicle_laws` (same operations)."""
-    eps = _EPS
-    code = vp[0]
-    v_lo, v_hi, v_const, w_max, k_psi, bank, climb, g0 = (
-        vp[1], vp[2], vp[3], vp[4], vp[5], vp[6], vp[7], vp[8])
-    norm = 0.0
-    for a in range(n):
-        norm += u[a] * u[a]
-    norm = np.sqrt(norm)
-    safe = max(norm, eps)
-    xdot = np.empty(n)
-    const = not np.isnan(v_const)
-    steered = code != 0.0
-    fw = code == 2.0
-    nan = np.nan
-    roll = nan
-    climb_c = nan
-    omega = nan
-    psi_d = np.arctan2(u[1], u[0])
-    psid_dot = nan
-    if not steered:
-        scale = min(1.0, v_hi / safe)
-        speed = 0.0
-        for a in range(n):
-            xdot[a] = u[a] * scale
-            speed += xdot[a] * xdot[a]
-        speed = np.sqrt(speed)
-        thetadot = chi_theta + coupling
-    else:
-        v = v_const if const else min(max(norm, v_lo), v_hi)
-        thetadot = (chi_theta * v_const / safe if const else chi_theta) + coupling
-        vh = v
-        if n == 3:
-            cmax = min(climb, v)
-            climb_c = min(max(u[2], -cmax), cmax)
-            vh = np.sqrt(max(v * v - climb_c * climb_c, 0.0))
-            xdot[2] = climb_c
-        xdot[0] = vh * np.cos(psi)
-        xdot[1] = vh * np.sin(psi)
-        udot0 = dudx[0, 0] * xdot[0] + dudx[0, 1] * xdot[1]
-        udot1 = dudx[1, 0] * xdot[0] + dudx[1, 1] * xdot[1]
-        if n == 3:
-            udot0 += dudx[0, 2] * xdot[2]
-            udot1 += dudx[1, 2] * xdot[2]
-        udot0 += dudth[0] * thetadot + dudt[0]
-        udot1 += dudth[1] * thetadot + dudt[1]
-        uh2 = u[0] * u[0] + u[1] * u[1]
-        psid_dot = (u[0] * udot1 - u[1] * udot0) / (uh2 + eps * eps)
-        w_lim = w_max
-        if fw:
-            w_lim = min(w_lim, g0 * np.tan(bank) / v)
-        e = psi_d - psi
-        se, ce = np.sin(e), np.cos(e)
-        corr = se if ce >= 0 else (1.0 if se >= 0 else -1.0)
-        omega = min(max(psid_dot + k_psi * corr, -w_lim), w_lim)
-        if fw:
-            roll = np.arctan(v * omega / g0)
-        speed = v
-    for a in range(n):
-        out[a] = xdot[a]
-    out[n] = speed
-    out[n + 1] = omega
-    out[n + 2] = roll
-    out[n + 3] = climb_c
-    out[n + 4] = psi_d
-    out[n + 5] = thetadot
-    out[n + 6] = psid_dot
-    out[n + 7] = norm
-
-
-@nb.njit(cache=True)
-def _path(theta, amp, frq, pha, off, slo, f, d1, d2):  # pragma: no cover - compiled
-    n = amp.shape[0]
-    for a in range(n):
-        f[a] = off[a] + slo[a] * theta
-        d1[a] = slo[a]
-        d2[a] = 0.0
-        for m in range(amp.shape[1]):
-            arg = frq[a, m] * theta + pha[a, m]
-            c, s = np.cos(arg), np.sin(arg)
-            f[a] += amp[a, m] * c
-            d1[a] -= amp[a, m] * frq[a, m] * s
-            d2[a] -= amp[a, m] * frq[a, m] * frq[a, m] * c
-
-
-@nb.njit(cache=True)
-def _frame(n, zeta, zetadot, c, xd, vd, w):  # pragma: no cover - compiled
-    """Rotation ``C`` ({P} -> {I}), position, velocity and body rates of a rigid frame."""
-    if n == 2:
-        cs, sn = np.cos(zeta[2]), np.sin(zeta[2])
-        c[0, 0], c[0, 1], c[1, 0], c[1, 1] = cs, -sn, sn, cs
-        xd[0], xd[1] = zeta[0], zeta[1]
-        vd[0], vd[1] = zetadot[0], zetadot[1]
-        w[0], w[1], w[2] = 0.0, 0.0, zetadot[2]
-        return
-    cr, sr = np.cos(zeta[3]), np.sin(zeta[3])
-    cp, sp = np.cos(zeta[4]), np.sin(zeta[4])
-    cy, sy = np.cos(zeta[5]), np.sin(zeta[5])
-    c[0, 0], c[0, 1], c[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    c[1, 0], c[1, 1], c[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    c[2, 0], c[2, 1], c[2, 2] = -sp, cp * sr, cp * cr
-    for a in range(3):
-        xd[a] = zeta[a]
-        vd[a] = zetadot[a]
-    dr, dp, dy = zetadot[3], zetadot[4], zetadot[5]
-    w[0] = dr - dy * sp
-    w[1] = dp * cr + dy * sr * cp
-    w[2] = -dp * sr + dy * cr * cp
-
-
-@nb.njit(cache=True)
-def _command(x, psi, theta, zs, zds, h, amp, frq, pha, off, slo, fp, vp, coupling,
-             out):  # pragma: no cover - compiled
-    """Field, exact Jacobians, time derivative and vehicle law of one agent on a rigid frame.
-
-    ``zs, zds (3, m)``: the target's state and rate at ``t``, ``t + h``, ``t - h``;
-    ``fp = (k_1..k_n, g_x1..g_xn, g, s)``; ``vp`` the vehicle's parameter row.
-    """
-    n = x.shape[0]
-    f = np.empty(n)
-    d1 = np.empty(n)
-    d2 = np.empty(n)
-    _path(theta, amp, frq, pha, off, slo, f, d1, d2)
-    g, sg = fp[2 * n], fp[2 * n + 1]
-    c = np.zeros((n, n))
-    xd = np.empty(n)
-    vd = np.empty(n)
-    w = np.empty(3)
-    xp = np.empty(n)
-    rhs = np.empty(n)
-    us = np.empty((3, n))
-    chi_theta = 0.0
-    dudx = np.zeros((n, n))
-    dudth = np.zeros(n)
-    for j in range(3):
-        _frame(n, zs[j], zds[j], c, xd, vd, w)
-        for a in range(n):  # P X = C^T (X - X_d)
-            acc = 0.0
-            for b in range(n):
-                acc += c[b, a] * (x[b] - xd[b])
-            xp[a] = acc
-        ct = sg
-        for a in range(n):
-            kp = fp[a] * (xp[a] - f[a])
-            rhs[a] = sg * d1[a] - fp[n + a] * kp
-            ct += g * kp * d1[a]
-        if j == 0:
-            chi_theta = ct
-        if n == 2:
-            rhs[0] += -w[2] * xp[1]
-            rhs[1] += w[2] * xp[0]
-        else:
-            r0 = w[1] * xp[2] - w[2] * xp[1]
-            r1 = w[2] * xp[0] - w[0] * xp[2]
-            r2 = w[0] * xp[1] - w[1] * xp[0]
-            rhs[0] += r0
-            rhs[1] += r1
-            rhs[2] += r2
-        for a in range(n):
-            acc = vd[a]
-            for b in range(n):
-                acc += c[a, b] * rhs[b]
-            us[j, a] = acc
-        if j == 0:
-            # exact Jacobians at t: du/dX = C (A + [w]x) C^T, du/dtheta = C dchi_x/dtheta
-            inner = np.zeros((n, n))
-            for a in range(n):
-                inner[a, a] = -fp[n + a] * fp[a]
-            if n == 2:
-                inner[0, 1] -= w[2]
-                inner[1, 0] += w[2]
-            else:
-                inner[0, 1] -= w[2]
-                inner[0, 2] += w[1]
-                inner[1, 0] += w[2]
-                inner[1, 2] -= w[0]
-                inner[2, 0] -= w[1]
-                inner[2, 1] += w[0]
-            for a in range(n):
-                for b in range(n):
-                    acc = 0.0
-                    for p in range(n):
-                        for q in range(n):
-                            acc += c[a, p] * inner[p, q] * c[b, q]
-                    dudx[a, b] = acc
-            for a in range(n):
-                acc = 0.0
-                for b in range(n):
-                    acc += c[a, b] * (sg * d2[b] + fp[n + b] * fp[b] * d1[b])
-                dudth[a] = acc
-    u = us[0].copy()
-    dudt = np.empty(n)
-    for a in range(n):
-        dudt[a] = (us[1, a] - us[2, a]) / (2.0 * h)
-    _law(n, u, chi_theta, coupling, dudx, dudth, dudt, psi, vp, out)
-    for a in range(n):
-        out[n + 8 + a] = u[a]
-    out[2 * n + 8] = chi_theta
 
 
 # ----------------------------------------------------------------------------- the API
@@ -394,6 +195,15 @@ class Controller:
         Initial virtual coordinate.
     agent : int
         This agent's number (from 1), for messages.
+
+    Notes
+    -----
+    For a closed-form path on a rigid frame (:attr:`compiled` is True) a command is one call of
+    the compiled core (C, :mod:`coopgvf.compiled`; the same functions as the compiled RK4), with
+    the inputs and outputs in buffers allocated here once. Any other problem, and an install
+    without the compiled core (no C compiler when coopgvf was installed), goes through the
+    numpy code of the simulator (:func:`~coopgvf.vehicles.field_jacobians`,
+    :func:`~coopgvf.vehicles.vehicle_laws`): the same command, about a hundred times slower.
 
     Examples
     --------
@@ -438,18 +248,60 @@ class Controller:
         self.theta = float(theta)
         self.theta0 = self.theta
         self.params = VehicleParams([self.vehicle])
-        self._vp = np.array([float(self.vehicle.code), *self.vehicle.row()])
         self._rate = target_rate(kinematics)
         self._own = self.dim + (1 if self.vehicle.has_heading else 0)
-        path = field.path
-        self.compiled = isinstance(path, TrigPath) and type(self.transform) in (Rigid2D, Rigid3D)
+        self.compiled = (library() is not None and isinstance(field.path, TrigPath)
+                         and type(self.transform) in (Rigid2D, Rigid3D))
         if self.compiled:
-            self._arrays = (np.ascontiguousarray(path._amp), np.ascontiguousarray(path._freq),
-                            np.ascontiguousarray(path._phase),
-                            np.ascontiguousarray(path._offset, dtype=float),
-                            np.ascontiguousarray(path._slope, dtype=float))
-            self._fp = np.concatenate([field.k, field.g_x, [field.g, field.sign]])
-            self._out = np.empty(2 * self.dim + 9)
+            self._setup_compiled()
+
+    def _setup_compiled(self) -> None:
+        """The buffers and pointers of the compiled command, made once."""
+        n, kin = self.dim, self.kinematics
+        self._m = kin.state_size
+        self._set = np.ascontiguousarray(parameter_sets([(self.field, self.k_c)], n)[0])
+        self._vrow = np.zeros(Vehicle.SIZE)
+        self._vrow[Vehicle.CODE] = self.vehicle.code
+        self._vrow[Vehicle.CODE + 1:] = self.vehicle.row()
+        self._in = np.zeros(In.SIZE)
+        self._in[In.H] = TIME_STEP
+        self._in[In.PITCH_LIMIT] = np.pi / 2 - PITCH_MARGIN
+        self._cin = (ctypes.c_double * In.SIZE).from_buffer(self._in)
+        n_nbr = len(self.neighbours) if self.k_c else 0
+        self._nbr = np.zeros((Nbr.ROWS, max(1, n_nbr)))
+        self._nbr[Nbr.DELTA, :n_nbr] = self._delta[:n_nbr]
+        self._nbr[Nbr.WEIGHT, :n_nbr] = self._weight[:n_nbr]
+        self._nbr[Nbr.HEARD, :n_nbr] = 1.0
+        self._n_nbr = n_nbr
+        self._cnbr = (ctypes.c_double * self._nbr.size).from_buffer(self._nbr)
+        self._cout = (ctypes.c_double * Out.SIZE)()
+        if isinstance(kin, Static):
+            self._kind, fns = Target.STATIC, []
+        elif isinstance(kin, Unicycle):
+            self._kind, fns = Target.UNICYCLE, [kin.speed, kin.turn_rate]
+        elif isinstance(kin, Aircraft):
+            self._kind, fns = Target.AIRCRAFT, [*kin.body_velocity, *kin.body_rates]
+        else:
+            self._kind, fns = Target.RATES, []
+        self._call = untyped("coopgvf_command")
+        i64, ptr = ctypes.c_int64, ctypes.c_void_p
+        self._args = (i64(n), i64(self._m), i64(self._kind), ptr(self._in.ctypes.data),
+                      ptr(self._set.ctypes.data), ptr(self._vrow.ctypes.data), i64(n_nbr),
+                      ptr(self._nbr.ctypes.data), ptr(ctypes.addressof(self._cout)))
+        e = max(1, n_nbr)  # the neighbours' (theta, heard) slots in the flat rows
+        self._slots = tuple((j, Nbr.THETA * e + k, Nbr.HEARD * e + k)
+                            for k, j in enumerate(self.neighbours[:n_nbr]))
+        # the target's inputs: constants written once, each other function of time once per
+        # time however many inputs share it (the same formula text)
+        shared: dict[Any, tuple[Callable[[float], float], list[int]]] = {}
+        for k, fn in enumerate(fns):
+            if fn.is_constant:
+                for j in range(3):
+                    self._in[In.INPUTS + IN_SLOT * j + k] = fn(0.0)
+                continue
+            key = ("formula", fn.formula.text) if fn.formula is not None else ("fn", id(fn))
+            shared.setdefault(key, (_scalar(fn), []))[1].append(In.INPUTS + k)
+        self._varying = [(f, tuple(slots)) for f, slots in shared.values()]
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -508,65 +360,128 @@ class Controller:
                 total -= w * (theta - float(v) - d)
         return self.k_c * total
 
-    def _target(self, t: float, target_state):
-        h = TIME_STEP
+    def _measured(self, target_state):
+        """``(zeta, zetadot, zetaddot)`` as given (None for what is not), shapes checked."""
+        m = self.kinematics.state_size
         if isinstance(target_state, tuple | list) and len(target_state) in (2, 3) and np.ndim(
             target_state[0]
         ) == 1:
-            zeta = np.asarray(target_state[0], dtype=float)
-            zetadot = np.asarray(target_state[1], dtype=float)
-            zdd = np.asarray(target_state[2], dtype=float) if len(target_state) == 3 else None
+            given = [np.asarray(z, dtype=float) for z in target_state]
+            given += [None] * (3 - len(given))
         else:
-            zeta = np.asarray(target_state, dtype=float)
-            zetadot = np.asarray(self._rate(t, zeta), dtype=float)
-            zdd = None
-        m = self.kinematics.state_size
-        if zeta.shape != (m,) or zetadot.shape != (m,):
+            given = [np.asarray(target_state, dtype=float), None, None]
+        if any(z is not None and z.shape != (m,) for z in given):
             raise CoopGVFError(
                 f"the target's state must have {m} entries {self.kinematics.state_names}"
             )
-        return zeta, zetadot, zdd, h
+        return given
 
-    def evaluate(self, t: float, own_state: ArrayLike, theta: float, target_state,
-                 neighbour_thetas=None) -> Command:
-        """The command at ``theta`` without changing the controller (see :meth:`command`)."""
+    def _target(self, t: float, target_state):
+        zeta, zetadot, zdd = self._measured(target_state)
+        if zetadot is None:
+            zetadot = np.asarray(self._rate(t, zeta), dtype=float)
+        return zeta, zetadot, zdd, TIME_STEP
+
+    def _own_state(self, own_state: ArrayLike) -> NDArray[np.float64]:
         own = np.asarray(own_state, dtype=float).reshape(-1)
         if own.shape != (self._own,):
             names = "position" + (" and heading" if self.vehicle.has_heading else "")
             raise CoopGVFError(
                 f"own_state of a {self.vehicle.kind} must have {self._own} entries ({names})"
             )
+        return own
+
+    def evaluate(self, t: float, own_state: ArrayLike, theta: float, target_state,
+                 neighbour_thetas=None) -> Command:
+        """The command at ``theta`` without changing the controller (see :meth:`command`)."""
+        own = self._own_state(own_state)
         t = float(t)
         theta = float(theta)
+        if self.compiled:
+            cmd = self._compiled_command(t, own, theta, target_state, neighbour_thetas)
+            if cmd is not None:
+                return cmd
         zeta, zetadot, zdd, h = self._target(t, target_state)
         coupling = self.coupling(theta, neighbour_thetas)
         n = self.dim
         x = own[:n]
         psi = float(own[n]) if self.vehicle.has_heading else 0.0
-        if self.compiled:
-            zs = np.empty((3, len(zeta)))
-            zds = np.empty((3, len(zeta)))
-            zs[0], zds[0] = zeta, zetadot
-            zs[1] = zeta + h * zetadot
-            zs[2] = zeta - h * zetadot
-            if zdd is None:
-                zds[1] = self._rate(t + h, zs[1])
-                zds[2] = self._rate(t - h, zs[2])
-            else:
-                zs[1] += (0.5 * h * h) * zdd
-                zs[2] += (0.5 * h * h) * zdd
-                zds[1] = zetadot + h * zdd
-                zds[2] = zetadot - h * zdd
-            out = self._out
-            _command(x, psi, theta, zs, zds, h, *self._arrays, self._fp, self._vp, coupling,
-                     out)
-            return Command(out[:n].copy(), float(out[n]), float(out[n + 1]), float(out[n + 2]),
-                           float(out[n + 3]), float(out[n + 4]), float(out[n + 5]),
-                           theta + self.dt * float(out[n + 5]))
         c = self._numpy(t, x, psi, theta, zeta, zetadot, zdd, h, coupling)
         return Command(c["xdot"][0].copy(), float(c["speed"][0]), float(c["omega"][0]),
                        float(c["roll"][0]), float(c["climb"][0]), float(c["psi_d"][0]),
                        float(c["thetadot"][0]), theta + self.dt * float(c["thetadot"][0]))
+
+    def _compiled_command(self, t, own, theta, target_state, neighbour_thetas) -> Command | None:
+        """One call of the compiled core; None at an aircraft target's pitch singularity (the
+        numpy code then names it)."""
+        n, m, cin, buf = self.dim, self._m, self._cin, self._in
+        for a in range(n):
+            cin[_X + a] = own[a]
+        cin[_PSI] = own[n] if self.vehicle.has_heading else 0.0
+        cin[_THETA] = theta
+        zeta, zetadot, zdd = self._measured(target_state)
+        buf[_ZETA:_ZETA + m] = zeta
+        flags = 0
+        if zetadot is not None:
+            buf[_ZETADOT:_ZETADOT + m] = zetadot
+            flags += _FLAG_ZETADOT
+        if zdd is not None:
+            buf[_ZDD:_ZDD + m] = zdd
+            flags += _FLAG_ZDD
+        cin[_FLAGS] = flags
+        h = TIME_STEP
+        if self._kind == Target.RATES:  # the rates from the target's model, here
+            if zetadot is None:
+                zetadot = np.asarray(self._rate(t, zeta), dtype=float)
+                buf[_ZETADOT:_ZETADOT + m] = zetadot
+            if zdd is None:
+                buf[_ZDS_PLUS:_ZDS_PLUS + m] = self._rate(t + h, zeta + h * zetadot)
+                buf[_ZDS_MINUS:_ZDS_MINUS + m] = self._rate(t - h, zeta - h * zetadot)
+        else:  # the model's inputs only, at the times needed; the rates in C
+            now, around = zetadot is None, zdd is None
+            tp, tm = t + h, t - h
+            for f, slots in self._varying:
+                if now:
+                    v = f(t)
+                    for k in slots:
+                        cin[k] = v
+                if around:
+                    vp, vm = f(tp), f(tm)
+                    for k in slots:
+                        cin[k + IN_SLOT] = vp
+                        cin[k + 2 * IN_SLOT] = vm
+        if self._n_nbr:
+            self._heard(neighbour_thetas)
+        if self._call(*self._args):
+            return None
+        o = self._cout[:]
+        thetadot = o[_THETADOT]
+        return Command(np.array(o[_XDOT:_XDOT + n]), o[_SPEED], o[_OMEGA], o[_ROLL], o[_CLIMB],
+                       o[_PSI_D], thetadot, theta + self.dt * thetadot)
+
+    def _heard(self, neighbour_thetas) -> None:
+        """The neighbours' theta, and which were heard, into the compiled command's rows."""
+        c = self._cnbr
+        if neighbour_thetas is None:
+            for _, _, heard in self._slots:
+                c[heard] = 0.0
+        elif isinstance(neighbour_thetas, Mapping):
+            for j, th, heard in self._slots:
+                if j in neighbour_thetas:
+                    c[th] = float(neighbour_thetas[j])
+                    c[heard] = 1.0
+                else:
+                    c[heard] = 0.0
+        else:
+            values = list(neighbour_thetas)
+            if len(values) != len(self.neighbours):
+                raise CoopGVFError(
+                    f"agent {self.agent} has {len(self.neighbours)} neighbours "
+                    f"{list(self.neighbours)}; got {len(values)} thetas (or pass a mapping)"
+                )
+            for (_, th, heard), v in zip(self._slots, values, strict=True):
+                c[th] = float(v)
+                c[heard] = 1.0
 
     def _numpy(self, t, x, psi, theta, zeta, zetadot, zdd, h, coupling) -> dict[str, Any]:
         xs, th = x[None, :], np.array([theta])

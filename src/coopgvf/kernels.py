@@ -5,8 +5,8 @@ costs tens of array passes per evaluation. For the case that covers the paper, s
 sweeps — a :class:`~coopgvf.paths.TrigPath` (line, circle, ellipse, Lissajous, trefoil,
 lemniscate, helix) on a :class:`~coopgvf.transforms.Rigid2D` or
 :class:`~coopgvf.transforms.Rigid3D` frame — this module fuses the whole RK4 step into one
-compiled loop over agents (C, ``_rk4.c``, built at install and called through ctypes;
-threads over the machine's cores for large swarms).
+compiled loop over agents (C, ``_rk4.c`` in the compiled core :mod:`coopgvf.compiled`, built
+at install and called through ctypes; threads over the machine's cores for large swarms).
 
 It computes exactly the same equations as the generic engine (tests compare the two to
 round-off): the target's kinematics do not depend on the agents, so its RK4 stages are
@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from coopgvf.compiled import Frame2, Frame3, library, parameter_sets
 from coopgvf.errors import CoopGVFError
 from coopgvf.paths.trig import TrigPath
 from coopgvf.rotations import body_rates_from_euler_rates, body_to_inertial_zyx
@@ -51,15 +52,24 @@ def _frame_params(dim: int, zeta: NDArray, zetadot: NDArray) -> NDArray:
     """What the kernel reads of the frame, for states ``zeta (..., m)`` and their rates.
 
     2-D: ``(x_d, y_d, cos psi, sin psi, xdot_d, ydot_d, psidot)``; 3-D: ``(X_d, C row-major,
-    Xdot_d, body rates omega)``.
+    Xdot_d, body rates omega)`` (:class:`~coopgvf.compiled.Frame2`, ``Frame3``).
     """
     if dim == 2:
-        return np.concatenate([zeta[..., :2], np.cos(zeta[..., 2:3]), np.sin(zeta[..., 2:3]),
-                               zetadot[..., :3]], axis=-1)
+        out = np.empty(zeta.shape[:-1] + (Frame2.SIZE,))
+        out[..., Frame2.XD:Frame2.XD + 2] = zeta[..., :2]
+        out[..., Frame2.COS] = np.cos(zeta[..., 2])
+        out[..., Frame2.SIN] = np.sin(zeta[..., 2])
+        out[..., Frame2.VD:Frame2.VD + 2] = zetadot[..., :2]
+        out[..., Frame2.W] = zetadot[..., 2]
+        return out
     c = body_to_inertial_zyx(zeta[..., 3:6])
-    w = body_rates_from_euler_rates(zeta[..., 3:6], zetadot[..., 3:6])
-    return np.concatenate([zeta[..., :3], c.reshape(c.shape[:-2] + (9,)), zetadot[..., :3], w],
-                          axis=-1)
+    out = np.empty(zeta.shape[:-1] + (Frame3.SIZE,))
+    out[..., Frame3.XD:Frame3.XD + 3] = zeta[..., :3]
+    out[..., Frame3.C:Frame3.C + 9] = c.reshape(c.shape[:-2] + (9,))
+    out[..., Frame3.VD:Frame3.VD + 3] = zetadot[..., :3]
+    out[..., Frame3.W:Frame3.W + 3] = body_rates_from_euler_rates(zeta[..., 3:6],
+                                                                  zetadot[..., 3:6])
+    return out
 
 
 def target_stages(kinematics, dim: int, step: float, n_steps: int):
@@ -75,32 +85,16 @@ def target_stages(kinematics, dim: int, step: float, n_steps: int):
 
 
 # ----------------------------------------------------------------------------------------
-# the compiled kernel (_rk4.c, built at install, called through ctypes)
+# the compiled kernel (_rk4.c in the compiled core, called through ctypes)
 # ----------------------------------------------------------------------------------------
 _KERNEL: list = []  # [function or None], loaded on first use
 
 
 def _load_kernel():
-    """The ``coopgvf_rk4`` function of the compiled extension, or None when it is not built."""
+    """The ``coopgvf_rk4`` function of the compiled core, or None when it is not built."""
     if not _KERNEL:
-        import ctypes
-        import importlib.util
-
-        fn = None
-        try:
-            spec = importlib.util.find_spec("coopgvf._rk4")
-        except (ImportError, ValueError):
-            spec = None
-        if spec is not None and spec.origin is not None:
-            try:
-                fn = ctypes.CDLL(spec.origin).coopgvf_rk4
-            except (OSError, AttributeError):
-                fn = None
-        if fn is not None:
-            i64, f64, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
-            fn.restype = i64
-            fn.argtypes = [i64, i64, i64, f64, ptr, ptr, i64, i64, i64, i64] + [ptr] * 8
-        _KERNEL.append(fn)
+        lib = library()
+        _KERNEL.append(None if lib is None else lib.coopgvf_rk4)
     return _KERNEL[0]
 
 
@@ -141,45 +135,6 @@ def threads(n_agents: int) -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
         return max(1, os.cpu_count() or 1)
-
-
-def _frequency_groups(path: TrigPath) -> list[tuple[float, NDArray]]:
-    """The path's sinusoids gathered by frequency: ``[(W, coef (dim, 4))]``.
-
-    ``coef[a] = (C, S, W C, W S)`` with ``C = sum A cos(phi)`` and ``S = sum A sin(phi)`` over
-    the terms ``A cos(W theta + phi)`` of coordinate ``a`` with that frequency.
-    """
-    groups: dict[float, NDArray] = {}
-    for a in range(path.dim):
-        for amp, frq, pha in zip(path._amp[a], path._freq[a], path._phase[a], strict=True):
-            if amp == 0.0:
-                continue
-            coef = groups.setdefault(float(frq), np.zeros((path.dim, 4)))
-            coef[a, 0] += amp * np.cos(pha)
-            coef[a, 1] += amp * np.sin(pha)
-    for frq, coef in groups.items():
-        coef[:, 2:] = frq * coef[:, :2]
-    return list(groups.items())
-
-
-def _pack_sets(sets, dim: int) -> NDArray:
-    """Parameter sets in the layout of ``_rk4.c`` (``SET_*``): one row per set."""
-    grouped = [_frequency_groups(fld.path) for fld, _ in sets]
-    width = 1 + 4 * dim
-    head = 4 * dim + 4
-    rows = np.zeros((len(sets), head + width * max(1, max(len(g) for g in grouped))))
-    for row, (fld, k_c), groups in zip(rows, sets, grouped, strict=True):
-        path = fld.path
-        row[0:dim] = path._offset
-        row[dim:2 * dim] = path._slope
-        row[2 * dim:3 * dim] = fld.k
-        row[3 * dim:4 * dim] = fld.g_x
-        row[4 * dim:head] = fld.g, fld.sign, k_c, len(groups)
-        for k, (frq, coef) in enumerate(groups):
-            start = head + k * width
-            row[start] = frq
-            row[start + 1:start + width] = coef.ravel()
-    return rows
 
 
 # ----------------------------------------------------------------------------------------
@@ -235,7 +190,7 @@ class FastRK4:
             pset[a:b] = pkeys[pkey]
             tgt[a:b] = tkeys[tkey]
         self.pset, self.tgt = pset, tgt
-        self.sets = _pack_sets(sets, self.dim)
+        self.sets = parameter_sets(sets, self.dim)
         self._adjacency(systems, n_total)
 
     def _adjacency(self, systems, n_total: int) -> None:
