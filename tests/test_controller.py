@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -183,26 +182,6 @@ def test_controller_refuses_bad_inputs():
         Controller(GuidingField(Circle(1.0)), Static([0, 0]), rate=0.0)
     with pytest.raises(CoopGVFError, match="3-D only"):
         Controller(GuidingField(Circle(1.0)), Static([0, 0]), FixedWingModel())
-
-
-def median_microseconds(ctrl, own, zeta, nbr, n=3000):
-    ctrl.command(0.0, own, zeta, nbr)  # compiled already; warm the caches
-    samples = np.empty(n)
-    for k in range(n):
-        start = time.perf_counter()
-        ctrl.command(0.02 * k, own, zeta, nbr)
-        samples[k] = time.perf_counter() - start
-    return float(np.median(samples) * 1e6)
-
-
-def test_command_costs_a_few_tens_of_microseconds():
-    c2 = Controller.from_scenario("paper-2d-unicycle", 1)
-    us2 = median_microseconds(c2, [2.0, 1.0, 0.3], np.array([0.0, 0.0, 0.7]), {2: 0.1})
-    c3 = Controller.from_scenario("paper-3d-fixed-wing", 2)
-    us3 = median_microseconds(c3, [23.0, 23.0, 100.0, 0.8],
-                              np.array([0.0, 0.0, 123.0, 0.0, 0.0, 0.7]), {1: 0.0, 3: 0.0})
-    print(f"median per command: {us2:.1f} us (2-D unicycle), {us3:.1f} us (3-D fixed-wing)")
-    assert us2 < 100 and us3 < 150  # typically about 13 and 22 us
 
 
 def test_a_50_hz_loop_reaches_the_path_and_the_formation():

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from conftest import paper2d_system, paper3d_system
 from coopgvf import (
@@ -201,53 +199,3 @@ def test_the_compiled_kernel_is_built():
     from coopgvf import kernels
 
     assert kernels.available()
-
-
-@st.composite
-def _random_systems(draw):
-    """A random closed-form path (terms, shared and zero frequencies, slope), random gains,
-    direction, target motion, agents and graph, in 2-D or 3-D."""
-    from coopgvf.paths import TrigPath
-
-    dim = draw(st.sampled_from([2, 3]))
-    k = draw(st.integers(1, 3))
-    num = st.floats(-2.0, 2.0, allow_nan=False, allow_infinity=False)
-    freq = st.sampled_from([0.0, 0.5, 1.0, 1.0, 2.0, 3.0])
-
-    def mat(elements):
-        return [[draw(elements) for _ in range(k)] for _ in range(dim)]
-
-    path = TrigPath([draw(num) for _ in range(dim)],
-                    [draw(st.sampled_from([0.0, 0.0, 0.3])) for _ in range(dim)],
-                    mat(num), mat(freq), mat(st.floats(-3.2, 3.2)))
-    gains = st.floats(0.1, 3.0)
-    field = GuidingField(path, k=[draw(gains) for _ in range(dim)], g=draw(gains),
-                         g_x=[draw(gains) for _ in range(dim)],
-                         direction=draw(st.sampled_from([1, -1])))
-    n = draw(st.integers(1, 6))
-    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
-    if dim == 2:
-        target = Unicycle(rng.uniform(-1, 1, 2), float(rng.uniform(-3, 3)),
-                          f"{rng.uniform(0, 2):.3f} + 0.2*sin(t)", f"{rng.uniform(-1, 1):.3f}")
-    else:
-        target = Aircraft(rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3),
-                          [f"{rng.uniform(0, 2):.3f}", "0.1*cos(t)", "0"],
-                          [f"{rng.uniform(-0.2, 0.2):.3f}", "0.05*sin(t)", "0.1"])
-    graph = draw(st.sampled_from(["none", "chain", "ring"]))
-    formation = None
-    if graph == "chain" or (graph == "ring" and n < 3):
-        formation = Formation.chain(n, float(rng.uniform(-1, 1))) if n > 1 else None
-    elif graph == "ring":
-        formation = Formation.ring(n)
-    return CooperativeSystem(field, target, rng.uniform(-3, 3, (n, dim)),
-                             rng.uniform(-3, 3, n), formation=formation,
-                             k_c=float(rng.uniform(0, 3)))
-
-
-@settings(max_examples=40, deadline=None, database=None)
-@given(_random_systems())
-def test_compiled_equals_numpy_on_random_systems(system):
-    kw = {"method": "rk4", "step": 0.01, "output_interval": 0.1}
-    fast = simulate(system, 0.5, engine="compiled", **kw)
-    slow = simulate(system, 0.5, engine="numpy", **kw)
-    assert_same(fast, slow, atol=1e-10)

@@ -1,0 +1,282 @@
+"""The compiled core (_core.h) against the numpy reference, through both of its users.
+
+At random systems and states (hypothesis): the numpy reference (``CooperativeSystem.rhs``,
+``VehicleSystem.commands``), the compiled RK4 kernel (``engine="compiled"``) and the on-board
+controller (``Controller.evaluate``) agree to one tolerance, :data:`TOL`. The layouts of the
+rows passed to C are checked against the header itself.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from coopgvf import (
+    Aircraft,
+    CooperativeSystem,
+    Formation,
+    GuidingField,
+    Prescribed,
+    Static,
+    Unicycle,
+    simulate,
+)
+from coopgvf import compiled as core
+from coopgvf.controller import Controller
+from coopgvf.paths import TrigPath
+from coopgvf.vehicles import (
+    SPEED_EPS,
+    FixedWingModel,
+    IntegratorModel,
+    UnicycleModel,
+    VehicleSystem,
+)
+
+#: The one tolerance between the numpy reference, the compiled RK4 and the controller:
+#: ``|a - b| <= TOL (1 + |b|)``. The field and the RK4 agree to about 1e-14; the vehicle laws
+#: read the field's rate in time, a central difference with h = 1e-5 whose round-off is about
+#: 1e-16 / 1e-5 of the field, and the turn rate a few times that.
+TOL = 1e-10
+
+
+def assert_close(actual, desired) -> None:
+    np.testing.assert_allclose(actual, desired, rtol=TOL, atol=TOL, equal_nan=True)
+
+HEADER = Path(core.__file__).with_name("_core.h")
+
+
+def test_the_python_layouts_mirror_the_header():
+    text = HEADER.read_text()
+    enums = dict(re.findall(r"enum (cg_\w+) \{([^}]*)\}", text))
+    assert set(enums) == set(core.MIRRORS)
+    for name, (mirror, prefix) in core.MIRRORS.items():
+        values = {k: int(v) for k, v in re.findall(r"(CG_\w+) = (\d+)", enums[name])}
+        assert values == {prefix + m.name: m.value for m in mirror}, name
+    assert float(re.search(r"#define CG_SPEED_EPS (\S+)", text).group(1)) == SPEED_EPS
+    assert int(re.search(r"#define CG_IN_SLOT (\d+)", text).group(1)) == core.IN_SLOT
+    models = {m.code for m in (IntegratorModel, UnicycleModel, FixedWingModel)}
+    assert models == {core.Model.INTEGRATOR, core.Model.UNICYCLE, core.Model.FIXED_WING}
+    assert UnicycleModel.code == core.Model.UNICYCLE
+    assert FixedWingModel.code == core.Model.FIXED_WING
+
+
+# ----------------------------------------------------------------------------- strategies
+
+
+@st.composite
+def random_paths(draw, dim):
+    """A closed-form path with shared, repeated and zero frequencies and a slope."""
+    k = draw(st.integers(1, 3))
+    num = st.floats(-2.0, 2.0, allow_nan=False, allow_infinity=False)
+    freq = st.sampled_from([0.0, 0.5, 1.0, 1.0, 2.0, 3.0])
+
+    def mat(elements):
+        return [[draw(elements) for _ in range(k)] for _ in range(dim)]
+
+    return TrigPath([draw(num) for _ in range(dim)],
+                    [draw(st.sampled_from([0.0, 0.0, 0.3])) for _ in range(dim)],
+                    mat(num), mat(freq), mat(st.floats(-3.2, 3.2)))
+
+
+def random_target(kind: str, dim: int, rng):
+    """A target of each kind the compiled command handles (static, the unicycle or aircraft
+    from their inputs, any other from its rates)."""
+    if kind == "static":
+        return Static(rng.uniform(-1, 1, dim), rng.uniform(-0.5, 0.5, 1 if dim == 2 else 3))
+    if kind == "prescribed":
+        names = ["x", "y", "psi"] if dim == 2 else ["x", "y", "z", "r", "p", "yaw"]
+        return Prescribed([f"{rng.uniform(-1, 1):.3f}*sin({rng.uniform(0.2, 1):.3f}*t)"
+                           for _ in names])
+    if dim == 2:
+        return Unicycle(rng.uniform(-1, 1, 2), float(rng.uniform(-3, 3)),
+                        f"{rng.uniform(0, 2):.3f} + 0.2*sin(t)", f"{rng.uniform(-1, 1):.3f}")
+    return Aircraft(rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3),
+                    [f"{rng.uniform(0, 2):.3f}", "0.1*cos(t)", "0"],
+                    [f"{rng.uniform(-0.2, 0.2):.3f}", "0.05*sin(t)", "0.05*sin(t)"])
+
+
+@st.composite
+def random_systems(draw, dim=None, vehicles=None):
+    """A random closed-form path, gains, direction, target, agents and graph in 2-D or 3-D;
+    ``vehicles(rng, n)`` gives the agents' models (a VehicleSystem) when not None."""
+    dim = draw(st.sampled_from([2, 3])) if dim is None else dim
+    path = draw(random_paths(dim))
+    gains = st.floats(0.1, 3.0)
+    field = GuidingField(path, k=[draw(gains) for _ in range(dim)], g=draw(gains),
+                         g_x=[draw(gains) for _ in range(dim)],
+                         direction=draw(st.sampled_from([1, -1])))
+    n = draw(st.integers(1, 5))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    kind = draw(st.sampled_from(["moving", "moving", "static", "prescribed"]))
+    target = random_target(kind, dim, rng)
+    graph = draw(st.sampled_from(["none", "chain", "ring"]))
+    formation = None
+    if graph == "chain" or (graph == "ring" and n < 3):
+        formation = Formation.chain(n, float(rng.uniform(-1, 1))) if n > 1 else None
+    elif graph == "ring":
+        formation = Formation.ring(n)
+    kw = {"formation": formation, "k_c": float(rng.uniform(0, 3))}
+    positions, thetas = rng.uniform(-3, 3, (n, dim)), rng.uniform(-3, 3, n)
+    if vehicles is None:
+        return CooperativeSystem(field, target, positions, thetas, **kw)
+    return VehicleSystem(field, target, positions=positions, thetas=thetas,
+                         vehicles=vehicles(rng, n), headings=rng.uniform(-np.pi, np.pi, n),
+                         **kw)
+
+
+def random_state(system, seed: int) -> tuple[float, np.ndarray]:
+    """A time and a state around the system's initial one (every component moved)."""
+    rng = np.random.default_rng(seed)
+    y = system.initial_state()
+    return float(rng.uniform(0, 10)), y + rng.normal(0.0, 0.5, y.shape)
+
+
+def controllers(system):
+    return [Controller.from_system(system, i + 1, rate=50.0) for i in range(system.n_agents)]
+
+
+def own_state(system, y, i):
+    _, x, _ = system.split(y)
+    if isinstance(system, VehicleSystem) and system.params.steered[i]:
+        return np.concatenate([x[i], [system.headings_of(y)[i]]])
+    return x[i]
+
+
+# ----------------------------------------------------------------------------- the field
+
+
+@settings(max_examples=60, deadline=None, database=None)
+@given(random_systems(), st.integers(0, 2**31))
+def test_numpy_compiled_rk4_and_controller_agree(system, seed):
+    """At a random state: the controller's command of each (integrator) agent is the numpy
+    right-hand side; an RK4 run of the compiled kernel is the numpy engine's."""
+    t, y = random_state(system, seed)
+    try:
+        rhs = system.rhs(t, y)
+    except Exception:  # an aircraft target moved to its pitch singularity
+        assume(False)
+    _, xdot, thetadot = system.split(rhs)
+    zeta, _, theta = system.split(y)
+    for i, ctrl in enumerate(controllers(system)):
+        assert ctrl.compiled
+        cmd = ctrl.evaluate(t, own_state(system, y, i), theta[i], zeta,
+                            {j: theta[j - 1] for j in ctrl.neighbours})
+        assert_close(cmd.velocity, xdot[i])
+        assert_close(cmd.thetadot, thetadot[i])
+    kw = {"method": "rk4", "step": 0.01, "output_interval": 0.1}
+    fast = simulate(system, 0.5, engine="compiled", **kw)
+    slow = simulate(system, 0.5, engine="numpy", **kw)
+    assert fast.status == slow.status
+    assert_close(fast.t, slow.t)
+    for name in ("position", "theta", "target_state", "path_error", "coordination_error",
+                 "field_norm"):
+        assert_close(getattr(fast, name), getattr(slow, name))
+
+
+# ----------------------------------------------------------------------------- the vehicles
+
+
+def unicycles(rng, n):
+    return [UnicycleModel(v_min=float(rng.uniform(0, 0.5)), v_max=float(rng.uniform(1, 4)),
+                          turn_rate_max=float(rng.uniform(0.5, 8)),
+                          k_psi=float(rng.uniform(0.5, 5)),
+                          speed=None if rng.uniform() < 0.7 else float(rng.uniform(0.6, 1)))
+            for _ in range(n)]
+
+
+def fixed_wings(rng, n):
+    models = []
+    for _ in range(n):
+        lo = float(rng.uniform(0.3, 1.0))
+        models.append(FixedWingModel(
+            v_min=lo, v_max=lo + float(rng.uniform(0.5, 3)),
+            climb_rate_max=float(rng.uniform(0.1, 1)), bank_max=float(rng.uniform(0.2, 0.8)),
+            turn_rate_max=None if rng.uniform() < 0.5 else float(rng.uniform(0.5, 3)),
+            speed=None if rng.uniform() < 0.7 else lo + 0.2))
+    models[0] = IntegratorModel(v_max=float(rng.uniform(0.5, 3))) if n > 2 else models[0]
+    return models
+
+
+@pytest.mark.parametrize("dim, models", [(2, unicycles), (3, fixed_wings)],
+                         ids=["unicycle", "fixed-wing"])
+@settings(max_examples=40, deadline=None, database=None)
+@given(data=st.data())
+def test_controller_commands_are_the_vehicle_laws(dim, models, data):
+    """The controller's commands equal VehicleSystem's laws (vehicles.py) at random states."""
+    system = data.draw(random_systems(dim=dim, vehicles=models))
+    t, y = random_state(system, data.draw(st.integers(0, 2**31)))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sim = system.commands(t, y)
+    except Exception:  # an aircraft target moved to its pitch singularity
+        assume(False)
+    # the heading rate divides by the horizontal field's squared norm: away from zero
+    assume(np.all(np.hypot(sim["u"][:, 0], sim["u"][:, 1]) > 0.1))
+    zeta, _, theta = system.split(y)
+    for i, ctrl in enumerate(controllers(system)):
+        assert ctrl.compiled
+        cmd = ctrl.evaluate(t, own_state(system, y, i), theta[i], zeta,
+                            {j: theta[j - 1] for j in ctrl.neighbours})
+        assert_close(cmd.velocity, sim["xdot"][i])
+        assert_close(
+            [cmd.speed, cmd.turn_rate, cmd.roll, cmd.climb_rate, cmd.heading, cmd.thetadot],
+            [sim["speed"][i], sim["omega"][i], sim["roll"][i], sim["climb"][i],
+             sim["psi_d"][i], sim["thetadot"][i]])
+
+
+# ----------------------------------------------------------------------------- no compiler
+
+
+def test_without_the_compiled_core_the_controller_uses_numpy(monkeypatch):
+    """An install without a C compiler: the same commands, from the numpy code."""
+    from coopgvf.scenario import load_scenario
+
+    system = load_scenario("paper-3d-fixed-wing").build_system()
+    t, y = random_state(system, 3)
+    zeta, _, theta = system.split(y)
+    fast = [c.evaluate(t, own_state(system, y, i), theta[i], zeta, list(theta[np.array(
+        c.neighbours, dtype=int) - 1])) for i, c in enumerate(controllers(system))]
+    monkeypatch.setattr(core, "_LIBRARY", [None])
+    assert not core.available()
+    for i, ctrl in enumerate(controllers(system)):
+        assert not ctrl.compiled
+        slow = ctrl.evaluate(t, own_state(system, y, i), theta[i], zeta,
+                             list(theta[np.array(ctrl.neighbours, dtype=int) - 1]))
+        assert_close(slow.velocity, fast[i].velocity)
+        assert_close(slow[1:], fast[i][1:])
+
+
+def test_numba_is_neither_a_dependency_nor_imported():
+    from importlib.metadata import requires
+
+    assert not [r for r in requires("coopgvf") if re.match(r"(numba|llvmlite)\b", r)]
+    code = ("import sys; from coopgvf.controller import Controller; "
+            "Controller.from_scenario('paper-2d-unicycle', 1); "
+            "print(sorted(m for m in ('numba', 'llvmlite') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_aircraft_target_singularity_is_named_by_the_controller():
+    from coopgvf.errors import AttitudeSingularityError
+
+    system = CooperativeSystem(GuidingField(TrigPath([0, 0, 0], [0, 0, 0.1], [[1], [1], [0]],
+                                                     [[1], [1], [1]], [[0], [-math.pi / 2],
+                                                                       [0]])),
+                               Aircraft([0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 0.1, 0]),
+                               [[1.0, 0.0, 0.0]], [0.0])
+    ctrl = Controller.from_system(system, 1)
+    assert ctrl.compiled
+    with pytest.raises(AttitudeSingularityError):
+        ctrl.evaluate(0.0, [1.0, 0.0, 0.0], 0.0, [0, 0, 0, 0, math.pi / 2, 0])
