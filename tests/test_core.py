@@ -60,7 +60,7 @@ def test_the_python_layouts_mirror_the_header():
     assert set(enums) == set(core.MIRRORS)
     for name, (mirror, prefix) in core.MIRRORS.items():
         values = {k: int(v) for k, v in re.findall(r"(CG_\w+) = (\d+)", enums[name])}
-        assert values == {prefix + m.name: m.value for m in mirror}, name
+        assert values == {prefix + k: v for k, v in mirror.members().items()}, name
     assert float(re.search(r"#define CG_SPEED_EPS (\S+)", text).group(1)) == SPEED_EPS
     assert int(re.search(r"#define CG_IN_SLOT (\d+)", text).group(1)) == core.IN_SLOT
     models = {m.code for m in (IntegratorModel, UnicycleModel, FixedWingModel)}

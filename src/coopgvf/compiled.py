@@ -30,7 +30,6 @@ True
 from __future__ import annotations
 
 import ctypes
-from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,7 +58,16 @@ __all__ = [
 ]
 
 
-class Model(IntEnum):
+class _Layout:
+    """Named offsets (plain ints: read on every call of the hot paths)."""
+
+    @classmethod
+    def members(cls) -> dict[str, int]:
+        """The names and values, as in the header without its prefix."""
+        return {k: v for k, v in vars(cls).items() if k.isupper()}
+
+
+class Model(_Layout):
     """Vehicle model codes (``enum cg_model``; ``VehicleModel.code``)."""
 
     INTEGRATOR = 0
@@ -67,7 +75,7 @@ class Model(IntEnum):
     FIXED_WING = 2
 
 
-class Set(IntEnum):
+class Set(_Layout):
     """A parameter set's scalars (``enum cg_set``); blocks of ``dim`` numbers follow."""
 
     G = 0
@@ -77,7 +85,7 @@ class Set(IntEnum):
     BLOCKS = 4
 
 
-class Block(IntEnum):
+class Block(_Layout):
     """The blocks of a parameter set, at ``Set.BLOCKS + block * dim`` (``enum cg_block``)."""
 
     OFF = 0
@@ -87,14 +95,14 @@ class Block(IntEnum):
     COUNT = 4
 
 
-class Group(IntEnum):
+class Group(_Layout):
     """A frequency group: ``W``, then ``Coef.COUNT`` numbers per coordinate (``cg_group``)."""
 
     W = 0
     COEF = 1
 
 
-class Coef(IntEnum):
+class Coef(_Layout):
     """The coefficients of one coordinate in a frequency group (``enum cg_coef``)."""
 
     C = 0
@@ -104,7 +112,7 @@ class Coef(IntEnum):
     COUNT = 4
 
 
-class Frame2(IntEnum):
+class Frame2(_Layout):
     """What the field reads of a 2-D frame (``enum cg_frame2``)."""
 
     XD = 0
@@ -115,7 +123,7 @@ class Frame2(IntEnum):
     SIZE = 7
 
 
-class Frame3(IntEnum):
+class Frame3(_Layout):
     """What the field reads of a 3-D frame: ``C`` row-major, body rates ``W``."""
 
     XD = 0
@@ -125,7 +133,7 @@ class Frame3(IntEnum):
     SIZE = 18
 
 
-class Vehicle(IntEnum):
+class Vehicle(_Layout):
     """A vehicle's row: the code, then ``VehicleModel.row()`` (``enum cg_vehicle``)."""
 
     CODE = 0
@@ -140,7 +148,7 @@ class Vehicle(IntEnum):
     SIZE = 9
 
 
-class Out(IntEnum):
+class Out(_Layout):
     """One agent's command (``enum cg_out``; vectors in slots of 3)."""
 
     SPEED = 0
@@ -157,7 +165,7 @@ class Out(IntEnum):
     SIZE = 15
 
 
-class In(IntEnum):
+class In(_Layout):
     """The inputs of one command (``enum cg_in``; vectors in slots of :data:`IN_SLOT`).
 
     ``INPUTS`` holds the target's inputs at ``t``, ``t + h`` and ``t - h``, a slot each.
@@ -182,7 +190,7 @@ class In(IntEnum):
 IN_SLOT = 6
 
 
-class Target(IntEnum):
+class Target(_Layout):
     """How the command gets the target's rates (``enum cg_target``)."""
 
     RATES = 0
@@ -191,14 +199,14 @@ class Target(IntEnum):
     AIRCRAFT = 3
 
 
-class Flag(IntEnum):
+class Flag(_Layout):
     """What was measured of the target (``enum cg_flag``)."""
 
     ZETADOT = 1
     ZDD = 2
 
 
-class Nbr(IntEnum):
+class Nbr(_Layout):
     """The rows of a command's neighbour array ``(ROWS, E)`` (``enum cg_nbr``)."""
 
     DELTA = 0
@@ -209,7 +217,7 @@ class Nbr(IntEnum):
 
 
 #: The C enum of ``_core.h`` each class mirrors, with the prefix of its names there.
-MIRRORS: dict[str, tuple[type[IntEnum], str]] = {
+MIRRORS: dict[str, tuple[type[_Layout], str]] = {
     "cg_model": (Model, "CG_MODEL_"),
     "cg_set": (Set, "CG_SET_"),
     "cg_block": (Block, "CG_BLOCK_"),

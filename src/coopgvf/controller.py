@@ -76,13 +76,13 @@ from coopgvf.vehicles import (
 
 __all__ = ["Command", "Controller", "target_rate"]
 
-# offsets of the compiled command's rows as plain ints (the hot path reads them every call)
-_X, _PSI, _THETA, _FLAGS = int(In.X), int(In.PSI), int(In.THETA), int(In.FLAGS)
-_ZETA, _ZETADOT, _ZDD = int(In.ZETA), int(In.ZETADOT), int(In.ZDD)
-_ZDS_PLUS, _ZDS_MINUS = int(In.ZDS_PLUS), int(In.ZDS_MINUS)
-_FLAG_ZETADOT, _FLAG_ZDD = int(Flag.ZETADOT), int(Flag.ZDD)
-_XDOT, _SPEED, _OMEGA, _ROLL = int(Out.XDOT), int(Out.SPEED), int(Out.OMEGA), int(Out.ROLL)
-_CLIMB, _PSI_D, _THETADOT = int(Out.CLIMB), int(Out.PSI_D), int(Out.THETADOT)
+# offsets of the compiled command's rows as module globals (read on every call)
+_X, _PSI, _THETA, _FLAGS = In.X, In.PSI, In.THETA, In.FLAGS
+_ZETA, _ZETADOT, _ZDD = In.ZETA, In.ZETADOT, In.ZDD
+_ZDS_PLUS, _ZDS_MINUS = In.ZDS_PLUS, In.ZDS_MINUS
+_FLAG_ZETADOT, _FLAG_ZDD = Flag.ZETADOT, Flag.ZDD
+_XDOT, _SPEED, _OMEGA, _ROLL = Out.XDOT, Out.SPEED, Out.OMEGA, Out.ROLL
+_CLIMB, _PSI_D, _THETADOT = Out.CLIMB, Out.PSI_D, Out.THETADOT
 
 
 class Command(NamedTuple):
@@ -363,6 +363,8 @@ class Controller:
     def _measured(self, target_state):
         """``(zeta, zetadot, zetaddot)`` as given (None for what is not), shapes checked."""
         m = self.kinematics.state_size
+        if type(target_state) is np.ndarray and target_state.shape == (m,):  # the usual case
+            return [target_state.astype(float, copy=False), None, None]
         if isinstance(target_state, tuple | list) and len(target_state) in (2, 3) and np.ndim(
             target_state[0]
         ) == 1:
@@ -382,7 +384,12 @@ class Controller:
             zetadot = np.asarray(self._rate(t, zeta), dtype=float)
         return zeta, zetadot, zdd, TIME_STEP
 
-    def _own_state(self, own_state: ArrayLike) -> NDArray[np.float64]:
+    def _own_state(self, own_state: ArrayLike):
+        if type(own_state) is list and len(own_state) == self._own:  # the usual case
+            try:
+                return [float(v) for v in own_state]
+            except TypeError:
+                pass
         own = np.asarray(own_state, dtype=float).reshape(-1)
         if own.shape != (self._own,):
             names = "position" + (" and heading" if self.vehicle.has_heading else "")
@@ -404,7 +411,7 @@ class Controller:
         zeta, zetadot, zdd, h = self._target(t, target_state)
         coupling = self.coupling(theta, neighbour_thetas)
         n = self.dim
-        x = own[:n]
+        x = np.asarray(own[:n], dtype=float)
         psi = float(own[n]) if self.vehicle.has_heading else 0.0
         c = self._numpy(t, x, psi, theta, zeta, zetadot, zdd, h, coupling)
         return Command(c["xdot"][0].copy(), float(c["speed"][0]), float(c["omega"][0]),
