@@ -274,7 +274,7 @@ class Controller:
         self._nbr[Nbr.HEARD, :n_nbr] = 1.0
         self._n_nbr = n_nbr
         self._cnbr = (ctypes.c_double * self._nbr.size).from_buffer(self._nbr)
-        self._cout = (ctypes.c_double * Out.SIZE)()
+        self._out = np.zeros(Out.SIZE)
         if isinstance(kin, Static):
             self._kind, fns = Target.STATIC, []
         elif isinstance(kin, Unicycle):
@@ -287,7 +287,7 @@ class Controller:
         i64, ptr = ctypes.c_int64, ctypes.c_void_p
         self._args = (i64(n), i64(self._m), i64(self._kind), ptr(self._in.ctypes.data),
                       ptr(self._set.ctypes.data), ptr(self._vrow.ctypes.data), i64(n_nbr),
-                      ptr(self._nbr.ctypes.data), ptr(ctypes.addressof(self._cout)))
+                      ptr(self._nbr.ctypes.data), ptr(self._out.ctypes.data))
         e = max(1, n_nbr)  # the neighbours' (theta, heard) slots in the flat rows
         self._slots = tuple((j, Nbr.THETA * e + k, Nbr.HEARD * e + k)
                             for k, j in enumerate(self.neighbours[:n_nbr]))
@@ -301,7 +301,8 @@ class Controller:
                 continue
             key = ("formula", fn.formula.text) if fn.formula is not None else ("fn", id(fn))
             shared.setdefault(key, (_scalar(fn), []))[1].append(In.INPUTS + k)
-        self._varying = [(f, tuple(slots)) for f, slots in shared.values()]
+        self._varying = [(f, tuple((k, k + IN_SLOT, k + 2 * IN_SLOT) for k in slots))
+                         for f, slots in shared.values()]
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -450,20 +451,21 @@ class Controller:
             for f, slots in self._varying:
                 if now:
                     v = f(t)
-                    for k in slots:
+                    for k, _, _ in slots:
                         cin[k] = v
                 if around:
                     vp, vm = f(tp), f(tm)
-                    for k in slots:
-                        cin[k + IN_SLOT] = vp
-                        cin[k + 2 * IN_SLOT] = vm
+                    for _, kp, km in slots:
+                        cin[kp] = vp
+                        cin[km] = vm
         if self._n_nbr:
             self._heard(neighbour_thetas)
         if self._call(*self._args):
             return None
-        o = self._cout[:]
+        out = self._out
+        o = out.tolist()
         thetadot = o[_THETADOT]
-        return Command(np.array(o[_XDOT:_XDOT + n]), o[_SPEED], o[_OMEGA], o[_ROLL], o[_CLIMB],
+        return Command(out[_XDOT:_XDOT + n].copy(), o[_SPEED], o[_OMEGA], o[_ROLL], o[_CLIMB],
                        o[_PSI_D], thetadot, theta + self.dt * thetadot)
 
     def _heard(self, neighbour_thetas) -> None:
