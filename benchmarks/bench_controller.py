@@ -3,7 +3,8 @@
 Measures, each in fresh subprocesses:
 
 (a) importing ``coopgvf.controller`` and building one controller (``paper-2d-unicycle``,
-    agent 1), from the first import to the built controller; target <= 0.25 s;
+    agent 1), from the first import to the built controller; target <= 0.25 s (wall clock;
+    the process's CPU time is shown too, which a loaded machine inflates less);
 (b) one ``Controller.command`` call, median over many calls, for the 2-D unicycle
     (``paper-2d-unicycle``; target <= 8 us) and the 3-D fixed-wing (``paper-3d-fixed-wing``;
     target <= 12 us), the inputs of ``tests/test_controller.py`` before it lost its timing;
@@ -34,10 +35,10 @@ TARGETS = {"startup_s": 0.25, "unicycle_2d_us": 8.0, "fixed_wing_3d_us": 12.0}
 
 STARTUP = """
 import time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 from coopgvf.controller import Controller
 ctrl = Controller.from_scenario("paper-2d-unicycle", 1)
-print(time.perf_counter() - t0)
+print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
 COMMAND = """
@@ -78,9 +79,9 @@ def _run(code: str, src: Path | None) -> str:
 
 def measure(src: Path | None, calls: int) -> dict[str, list[float]]:
     """One round of (a) and (b) for the tree ``src`` (None: the installed coopgvf)."""
-    startup = float(_run(STARTUP, src))
+    wall, cpu = (float(v) for v in _run(STARTUP, src).split())
     cmd = json.loads(_run(COMMAND.format(n=calls), src))
-    return {"startup_s": startup, "unicycle_2d_us": cmd["unicycle_2d_us"],
+    return {"startup_s": wall, "startup_cpu_s": cpu, "unicycle_2d_us": cmd["unicycle_2d_us"],
             "fixed_wing_3d_us": cmd["fixed_wing_3d_us"], "compiled": cmd["compiled"]}
 
 
@@ -118,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeats):  # interleaved, so that load on the machine hits both
         for name, src in trees.items():
             rounds[name].append(measure(src, args.calls))
-    medians = {name: {key: _median([r[key] for r in rs]) for key in TARGETS}
+    medians = {name: {key: _median([r[key] for r in rs]) for key in [*TARGETS, "startup_cpu_s"]}
                for name, rs in rounds.items()}
     labels = {"startup_s": "import coopgvf.controller + build one controller, s",
               "unicycle_2d_us": "one command, 2-D unicycle (paper-2d-unicycle), us",
@@ -142,6 +143,12 @@ def main(argv: list[str] | None = None) -> int:
             base = medians["baseline"][key]
             row += f" {base:.3g} | {mine / base:.2f} |"
         print(row)
+    cpu = medians["this"]["startup_cpu_s"]
+    row = f"| import + build: CPU time of the process, s | | {cpu:.3g} |"
+    if "baseline" in trees:
+        base = medians["baseline"]["startup_cpu_s"]
+        row += f" {base:.3g} | {cpu / base:.2f} |"
+    print(row)
     if args.fresh_install:
         found = fresh_install()
         ok &= not found
