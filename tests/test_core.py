@@ -280,3 +280,32 @@ def test_aircraft_target_singularity_is_named_by_the_controller():
     assert ctrl.compiled
     with pytest.raises(AttitudeSingularityError):
         ctrl.evaluate(0.0, [1.0, 0.0, 0.0], 0.0, [0, 0, 0, 0, math.pi / 2, 0])
+
+
+@pytest.mark.parametrize("name", ["paper-2d-unicycle", "paper-3d-fixed-wing"])
+def test_measured_target_rates_in_the_compiled_command(name, monkeypatch):
+    """``(zeta, zetadot)`` and ``(zeta, zetadot, zetaddot)`` for the targets whose rates the
+    compiled command computes itself: the model's zetadot gives the model's command, and a
+    measured zetaddot gives the numpy code's command."""
+    from coopgvf.controller import target_rate
+    from coopgvf.scenario import load_scenario
+
+    system = load_scenario(name).build_system()
+    t, y = random_state(system, 11)
+    zeta, _, theta = system.split(y)
+    rate = target_rate(system.kinematics)
+    zetadot = rate(t, zeta)
+    zdd = (rate(t + 1e-3, zeta + 1e-3 * zetadot) - rate(t - 1e-3, zeta - 1e-3 * zetadot)) / 2e-3
+    ctrl = Controller.from_system(system, 1)
+    own = own_state(system, y, 0)
+    nbr = {j: theta[j - 1] for j in ctrl.neighbours}
+    model = ctrl.evaluate(t, own, theta[0], zeta, nbr)
+    measured = ctrl.evaluate(t, own, theta[0], (zeta, zetadot), nbr)
+    assert_close(measured.velocity, model.velocity)
+    assert_close(measured[1:], model[1:])
+    fast = ctrl.evaluate(t, own, theta[0], (zeta, zetadot, zdd), nbr)
+    monkeypatch.setattr(core, "_LIBRARY", [None])
+    slow = Controller.from_system(system, 1).evaluate(t, own, theta[0], (zeta, zetadot, zdd),
+                                                      nbr)
+    assert_close(fast.velocity, slow.velocity)
+    assert_close(fast[1:], slow[1:])
