@@ -62,6 +62,31 @@ def _frame_params(dim: int, zeta: NDArray, zetadot: NDArray) -> NDArray:
                           axis=-1)
 
 
+#: Frame parameters per RK4 stage that the kernel reads (see :func:`_frame_params`).
+_FRAME_PARAMS = {2: 7, 3: 18}
+#: Target state sizes (Rigid2D, Rigid3D).
+_STATE_SIZE = {2: 3, 3: 6}
+
+
+def trajectory_bytes(dim: int, n_targets: int, n_steps: int) -> int:
+    """Bytes that :meth:`FastRK4.run` holds at once for the targets' trajectories.
+
+    Per step and target: the frame parameters of the four stages (``4 P`` floats) twice
+    (per target, then gathered for the kernel), their finiteness mask and the states
+    (``m`` floats); while computing them, the stages and rates of the kinematics (``8 m``
+    floats) and the closed forms' temporaries. Measured peaks (tracemalloc, 10^5 and
+    4 x 10^5 steps) are 504 B per step in 2-D and 1104-1258 B in 3-D; the estimate,
+    ``72 P + 8 m``, is 528 and 1344 B.
+
+    Examples
+    --------
+    >>> trajectory_bytes(2, 1, 1_000_000) / 1e6  # MB
+    528.0
+    """
+    p, m = _FRAME_PARAMS[dim], _STATE_SIZE[dim]
+    return int(n_targets) * int(n_steps) * (72 * p + 8 * m)
+
+
 def target_stages(kinematics, dim: int, step: float, n_steps: int):
     """RK4 stages of the target alone: frame parameters ``(n_steps, 4, P)`` and states.
 
@@ -276,6 +301,16 @@ class FastRK4:
                         "interrupted by the user at t = 0 s (while preparing the run)", 0))
         return out
 
+    @staticmethod
+    def _target_too_large(tp_all: NDArray, s_done: int, target: int) -> bool:
+        """Whether the target's frame in the step that failed is so large that its square
+        overflows (every agent's feed-forward then does): the target is to blame."""
+        k = min(s_done, len(tp_all) - 1)
+        if k < 0:
+            return False
+        with np.errstate(over="ignore", invalid="ignore"):
+            return not np.isfinite(np.linalg.norm(tp_all[k, :, target, :]))
+
     def run(
         self,
         t_end: float,
@@ -336,6 +371,7 @@ class FastRK4:
         samples = [0]
         ys = [y.copy()]
         status, message = "success", "the run reached t_end"
+        agents_failed = False  # the agents' state, not the target's, stopped the run
         h = step
         s_done = 0
         # one compiled call per output sample, and at most about 0.1 s of work per call so
@@ -352,6 +388,7 @@ class FastRK4:
                 s_done += done
                 if bad or not np.all(np.isfinite(y)):
                     self._bad_agent = int(np.argmax(~np.all(np.isfinite(y), axis=1)))
+                    agents_failed = True
                     status = "failed"
                     message = f"the state became non-finite at t = {s_done * h:.6g} s"
                     break
@@ -363,6 +400,8 @@ class FastRK4:
         except KeyboardInterrupt:
             status = "interrupted"
             message = f"interrupted by the user at t = {samples[-1] * h:.6g} s"
+        except CoopGVFError as err:  # raised by ``progress``, e.g. a time limit
+            status, message = "failed", str(err)
         if status == "success" and first_error is not None:
             n_done, err = first_error
             text = str(err)
@@ -380,11 +419,13 @@ class FastRK4:
                 [zeta, agents[:, :, :n].reshape(len(samples), -1), agents[:, :, n]], axis=1
             )
             msg = message
-            if status == "failed" and "non-finite" in message:
-                i = getattr(self, "_bad_agent", -1)
+            if status == "failed" and agents_failed:
+                i = self._bad_agent
                 where = (
                     f"agent {i - a + 1}" if a <= i < b else "another run of the batch"
                 )
+                if a <= i < b and self._target_too_large(tp_all, s_done, int(self.tgt[a])):
+                    where = "the target, whose state or rate is beyond the float range"
                 msg = f"{message} ({where})"
             out.append((ts, yk, status, msg, 4 * s_done))
         return out

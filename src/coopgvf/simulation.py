@@ -19,17 +19,24 @@ from coopgvf.coordination import Formation
 from coopgvf.errors import CoopGVFError, SimulationError
 from coopgvf.field import GuidingField, inertial_command
 from coopgvf.kinematics import AbstractKinematics
+from coopgvf.limits import MAX_STORED_NUMBERS, MEMORY_BUDGET
 from coopgvf.result import SimulationResult, build_result
 from coopgvf.transforms import AbstractTransform
 
-__all__ = ["ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES", "CooperativeSystem", "simulate"]
+__all__ = [
+    "ADAPTIVE_METHODS",
+    "MAX_STORED_NUMBERS",
+    "CooperativeSystem",
+    "TimeLimitExceeded",
+    "check_first_step",
+    "check_run_size",
+    "simulate",
+    "with_time_limit",
+]
 
 ADAPTIVE_METHODS: tuple[str, ...] = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 """The adaptive methods of :func:`scipy.integrate.solve_ivp` accepted by :func:`simulate`
 (imported only when used: scipy.integrate costs start-up time that RK4 runs do not need)."""
-
-MAX_OUTPUT_SAMPLES = 2_000_000_000 // 8
-"""Refuse runs whose output would exceed this many stored numbers (time x state size)."""
 
 
 @dataclass
@@ -162,6 +169,142 @@ def rk4_step(fun, t: float, y: NDArray[np.float64], h: float,
     return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+class TimeLimitExceeded(SimulationError):
+    """A run went on past its wall-clock time limit (it stops there, marked failed)."""
+
+
+def with_time_limit(
+    progress: Callable[[float], None] | None, limit: float | None, start: float | None = None
+) -> Callable[[float], None] | None:
+    """A progress callback that also stops the run ``limit`` seconds (wall clock) after
+    ``start`` (default: now), by raising :class:`TimeLimitExceeded`.
+
+    The integration loops of :func:`simulate` (and of the sampled communication) catch it
+    like any library error: the run ends ``failed``, with every sample computed so far.
+    ``limit=None`` returns ``progress`` unchanged.
+
+    Examples
+    --------
+    >>> check = with_time_limit(None, 1e-9, start=0.0)
+    >>> check(2.5)
+    Traceback (most recent call last):
+    ...
+    coopgvf.simulation.TimeLimitExceeded: over the time limit of 1e-09 s (wall clock), at t = 2.5 s
+    """
+    if limit is None:
+        return progress
+    limit = float(limit)
+    if not np.isfinite(limit) or limit <= 0:
+        raise SimulationError(f"time_limit must be a finite number > 0 seconds, got {limit!r}")
+    end = (_time.perf_counter() if start is None else start) + limit
+
+    def check(t: float) -> None:
+        if progress is not None:
+            progress(t)
+        if _time.perf_counter() > end:
+            raise TimeLimitExceeded(
+                f"over the time limit of {limit:g} s (wall clock), at t = {t:.6g} s"
+            )
+
+    return check
+
+
+def check_run_size(
+    system: CooperativeSystem,
+    t_end: float,
+    *,
+    method: str,
+    step: float | None,
+    output_interval: float,
+    engine: str = "auto",
+    n_targets: int = 1,
+) -> None:
+    """Refuse a run whose large allocations would exceed :data:`coopgvf.limits.MEMORY_BUDGET`.
+
+    Two allocations grow with the run: the stored results (``t_end / output_interval``
+    samples of the state) and, when the compiled RK4 engine runs it, the target's trajectory
+    (every RK4 stage of every step, computed before the agents are stepped;
+    :func:`coopgvf.kernels.trajectory_bytes`). Both are estimated from the sizes alone, so
+    this answers at once.
+
+    Raises
+    ------
+    SimulationError
+        Naming the estimate and what to change.
+
+    Examples
+    --------
+    >>> from coopgvf import Circle, GuidingField, Unicycle
+    >>> sys_ = CooperativeSystem(GuidingField(Circle(1.0)), Unicycle([0, 0], 0.0, 1.0, 0.1),
+    ...                          positions=[[3.0, 0.0]], thetas=[0.0])
+    >>> check_run_size(sys_, 100.0, method="rk4", step=0.01, output_interval=0.1)
+    >>> check_run_size(sys_, 1e6, method="rk4", step=0.01, output_interval=1.0)
+    Traceback (most recent call last):
+    ...
+    coopgvf.errors.SimulationError: the compiled RK4 engine computes the target's trajectory \
+before the agents': 1e+08 steps of 0.01 s would take 52.8 GB, more than the budget of 2 GB; \
+use solver.step >= 0.264 s or t_end <= 3.79e+04 s
+    """
+    n_out = int(np.floor(t_end / output_interval)) + 2
+    if n_out * system.state_size > MAX_STORED_NUMBERS:
+        raise SimulationError(
+            f"output_interval = {output_interval:g} s would store {n_out} samples of "
+            f"{system.state_size} numbers ({8 * n_out * system.state_size / 1e9:.1f} GB); "
+            "choose a larger output interval"
+        )
+    if method.lower() != "rk4" or step is None or engine == "numpy":
+        return
+    if not _fast_possible(system, t_end, step, engine):
+        return
+    from coopgvf.kernels import trajectory_bytes
+
+    n_steps = round(t_end / step)
+    need = trajectory_bytes(system.dim, n_targets, n_steps)
+    if need > MEMORY_BUDGET:
+        per_step = need / n_steps
+        raise SimulationError(
+            f"the compiled RK4 engine computes the target's trajectory before the agents': "
+            f"{n_steps:.3g} steps of {step:g} s would take {need / 1e9:.3g} GB, more than the "
+            f"budget of {MEMORY_BUDGET / 1e9:g} GB; use solver.step >= "
+            f"{t_end * per_step / MEMORY_BUDGET:.3g} s or t_end <= "
+            f"{MEMORY_BUDGET / per_step * step:.3g} s"
+        )
+
+
+def check_first_step(system: CooperativeSystem) -> None:
+    """Evaluate the right-hand side at ``t = 0`` as a run's first step does, and refuse with
+    the run's own message what would stop it there.
+
+    This finds, without running, a transformation whose Jacobian is singular at ``t = 0``, a
+    target input that is not real there (``sqrt(t - 5)``), or a right-hand side that is not
+    finite.
+
+    Raises
+    ------
+    SimulationError
+        With the message the run would fail with.
+
+    Examples
+    --------
+    >>> from coopgvf import Circle, GuidingField, Unicycle
+    >>> sys_ = CooperativeSystem(GuidingField(Circle(1.0)),
+    ...                          Unicycle([0, 0], 0.0, 1.0, "sqrt(t - 5)"),
+    ...                          positions=[[3.0, 0.0]], thetas=[0.0])
+    >>> check_first_step(sys_)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    coopgvf.errors.SimulationError: the right-hand side became non-finite at t = 0 s (the \
+target's state)
+    """
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        try:
+            _Counter(system)(0.0, system.initial_state())
+        except SimulationError:
+            raise
+        except CoopGVFError as err:
+            raise SimulationError(_located(err, 0.0)) from err
+
+
 def _solver_class(method: str):
     from scipy import integrate
 
@@ -261,9 +404,13 @@ def simulate_batch(
                      engine="numpy", name=nm)
             for sys_, nm in zip(systems, names, strict=True)
         ]
+    fast = FastRK4(systems)
+    for sys_ in systems:
+        check_run_size(sys_, t_end, method="rk4", step=step, output_interval=output_interval,
+                       engine="compiled", n_targets=len(fast.targets))
     start = _time.perf_counter()
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        raw = FastRK4(systems).run(t_end, step, every, progress)
+        raw = fast.run(t_end, step, every, progress)
     wall = (_time.perf_counter() - start) / len(systems)
     return [
         build_result(sys_, ts, ys, status=st, message=msg, nfev=nfev, wall_time=wall,
@@ -289,15 +436,27 @@ def _fastest_agent(system: CooperativeSystem, t: float, y: NDArray[np.float64]) 
             dy = system.rhs(t, y)
         except CoopGVFError:
             return "the right-hand side cannot be evaluated there"
-    _, dx, dth = system.split(dy)
+    dzeta, dx, dth = system.split(dy)
+    if _target_rate_too_large(system, dzeta):
+        return "fastest-changing: the target, whose state or rate is beyond the float range"
     rate = np.nan_to_num(np.abs(dx).sum(axis=-1) + np.abs(dth), nan=np.inf)
     return f"fastest-changing: agent {int(np.argmax(rate)) + 1}"
 
 
+def _target_rate_too_large(system: CooperativeSystem, zetadot: NDArray[np.float64]) -> bool:
+    """Whether the target's rate is itself beyond the float range (its norm overflows), so
+    that whatever it drives (every agent's feed-forward) cannot be finite either."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return not np.isfinite(np.linalg.norm(zetadot))
+
+
 def _first_bad_agent(system: CooperativeSystem, y: NDArray[np.float64]) -> str:
+    """Who made a state (or a rate) ``y`` non-finite: the target first, as it drives all."""
     zeta, x, theta = system.split(y)
     if not np.all(np.isfinite(zeta)):
         return "the target's state"
+    if _target_rate_too_large(system, zeta):
+        return "the target, whose state or rate is beyond the float range"
     bad = ~(np.all(np.isfinite(x), axis=-1) & np.isfinite(theta))
     return f"agent {int(np.argmax(bad)) + 1}"
 
@@ -315,6 +474,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     name: str = "",
     engine: str = "auto",
+    time_limit: float | None = None,
 ) -> SimulationResult:
     """Integrate ``system`` from ``t = 0`` to ``t_end`` and return one result object.
 
@@ -347,6 +507,15 @@ def simulate(
         allows it (closed-form path on a rigid frame, ``t_end`` a whole number of steps) and
         numpy otherwise; ``"compiled"`` requires it; ``"numpy"`` never uses it. Both compute
         the same numbers (to round-off).
+    time_limit : float, optional
+        Seconds (wall clock) after which the run stops, marked ``"failed"`` with the samples
+        computed so far (:func:`with_time_limit`). No limit by default.
+
+    Raises
+    ------
+    SimulationError
+        For bad arguments, and for a run too large for :data:`coopgvf.limits.MEMORY_BUDGET`
+        (:func:`check_run_size`).
 
     Returns
     -------
@@ -389,13 +558,9 @@ def simulate(
     output_interval = float(output_interval)
     if not np.isfinite(output_interval) or output_interval <= 0:
         raise SimulationError(f"output_interval must be > 0, got {output_interval!r}")
-    n_out = int(np.floor(t_end / output_interval)) + 2
-    if n_out * system.state_size > MAX_OUTPUT_SAMPLES:
-        raise SimulationError(
-            f"output_interval = {output_interval:g} s would store {n_out} samples of "
-            f"{system.state_size} numbers ({8 * n_out * system.state_size / 1e9:.1f} GB); "
-            "choose a larger output interval"
-        )
+    check_run_size(system, t_end, method=method, step=step, output_interval=output_interval,
+                   engine=engine)
+    progress = with_time_limit(progress, time_limit)
     every = 1
     if fixed:
         ratio = output_interval / step

@@ -100,10 +100,10 @@ def simulate_with_communication(
             f"output_interval = {output_interval:g} s must be a whole multiple of the "
             f"step = {step:g} s"
         )
-    from coopgvf.simulation import MAX_OUTPUT_SAMPLES
+    from coopgvf.limits import MAX_STORED_NUMBERS
 
     n_out = int(np.floor(t_end / output_interval)) + 2
-    if n_out * system.state_size > MAX_OUTPUT_SAMPLES:
+    if n_out * system.state_size > MAX_STORED_NUMBERS:
         raise SimulationError(
             f"output_interval = {output_interval:g} s would store {n_out} samples of "
             f"{system.state_size} numbers; choose a larger output interval"

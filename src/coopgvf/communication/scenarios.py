@@ -34,7 +34,10 @@ def run_scenario(
     """
     if scenario.communication is None:
         raise CoopGVFError(f"scenario {scenario.name!r} has no [communication] section")
+    from coopgvf.simulation import with_time_limit
+
     s = scenario.solver
+    progress = with_time_limit(progress, s.time_limit)
     return simulate_with_communication(
         scenario.build_system(),
         scenario.communication.build(),

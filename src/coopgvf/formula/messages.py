@@ -7,9 +7,19 @@ from coopgvf.formula._lazy import sympy
 
 
 def _quote(text: str) -> str:
-    """Quote a formula text for an error message (very long texts are shortened)."""
+    r"""Quote a formula text for an error message (very long texts are shortened).
+
+    Characters that would not show as themselves (a newline, a tab, other control and
+    format characters) are written as Python escapes, so the message stays one line.
+
+    Examples
+    --------
+    >>> print(_quote("sin(t\n)+x"))
+    'sin(t\n)+x'
+    """
     if len(text) > 200:
         text = text[:120] + "..." + text[-40:]
+    text = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
     return f"'{text}'"
 
 

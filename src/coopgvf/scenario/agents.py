@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import AfterValidator, Field, model_validator
 
+from coopgvf.limits import MAX_AGENTS
 from coopgvf.scenario.base import _Model
 from coopgvf.scenario.values import (
     NonNegativeNumber,
@@ -17,9 +18,6 @@ from coopgvf.scenario.values import (
     Vector,
     _pair,
 )
-
-#: Most agents a ``[ring]`` may generate.
-MAX_AGENTS = 100_000
 
 
 #: The vehicle keys of ``[[agents]]`` each ``model`` accepts (:mod:`coopgvf.vehicles`).

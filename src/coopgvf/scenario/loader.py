@@ -16,8 +16,10 @@ string otherwise, so formulas need no quotes: ``target.turn_rate=0.2*sin(t)``.
 from __future__ import annotations
 
 import difflib
+import errno
 import os
 import re
+import sys
 import tomllib
 import typing
 from collections.abc import Sequence
@@ -133,13 +135,27 @@ def parse_override(text: str) -> tuple[list[str], Any]:
         parsed = tomllib.loads(f"v = {raw}")
     except (tomllib.TOMLDecodeError, RecursionError):
         return parts, raw
+    except ValueError as err:  # an integer of more digits than Python converts
+        raise ScenarioError(f"bad override {_show(text)}: {_too_long(err)}") from None
     if set(parsed) != {"v"}:  # e.g. a value containing a newline and another key
         raise ScenarioError(f"bad override {text!r}: the value must be a single TOML value")
     return parts, parsed["v"]
 
 
+def _is_index(part: str) -> bool:
+    """Whether a key part is a list index: ASCII digits only (``str.isdigit`` also accepts
+    ``'²'`` and ``'١'``, which ``int`` reads differently or not at all).
+
+    Examples
+    --------
+    >>> _is_index("10"), _is_index("\u00b2"), _is_index("\u0661")
+    (True, False, False)
+    """
+    return part.isascii() and part.isdigit()
+
+
 def _index(node: list, part: str, where: str, text: str) -> int:
-    if not part.isdigit():
+    if not _is_index(part):
         raise ScenarioError(
             f"bad override {text!r}: {where} is a list; index it from 0, e.g. {where}.0"
         )
@@ -183,7 +199,7 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str] | str) -> dic
                     f"bad override {text!r}: {'.'.join(parts[:depth])} is not a table"
                 )
             if part not in node:
-                if parts[depth + 1].isdigit():
+                if _is_index(parts[depth + 1]):
                     raise ScenarioError(f"bad override {text!r}: there is no list {where!r}")
                 node[part] = {}
             node = node[part]
@@ -237,6 +253,8 @@ def load_scenario(source: str | os.PathLike, overrides: Sequence[str] = ()) -> S
         return load_text(builtin_text(name), overrides, source=name)
     if path.exists():
         raise ScenarioError(f"{path}: is not a file")
+    if path.is_symlink():
+        _broken_link(path)
     raise ScenarioError(
         f"no scenario file {name!r} and no built-in of that name"
         f"{_suggest(name, builtin_names())}; built-ins: {', '.join(builtin_names())}"
@@ -254,6 +272,7 @@ def load_text(text: str, overrides: Sequence[str] = (), source: str = "<text>") 
     """
     if not isinstance(text, str):
         raise ScenarioError(f"{source}: scenario text must be a string, got {_show(text)}")
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark, as some editors write
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -265,8 +284,36 @@ def load_text(text: str, overrides: Sequence[str] = (), source: str = "<text>") 
         raise ScenarioError(f"{source}: invalid TOML: {message}") from err
     except RecursionError:
         raise ScenarioError(f"{source}: invalid TOML: nested too deeply") from None
+    except ValueError as err:  # an integer of more digits than Python converts
+        raise ScenarioError(f"{source}: invalid TOML: {_too_long(err)}") from None
     data = apply_overrides(data, overrides)
     return _validate(data, source)
+
+
+def _too_long(err: ValueError) -> str:
+    """The message for tomllib's refusal of an integer literal of too many digits."""
+    match = re.search(r"value has (\d+) digits", str(err))
+    digits = f" of {match.group(1)} digits" if match else ""
+    return (
+        f"an integer{digits} is longer than the {sys.get_int_max_str_digits()} digits "
+        "Python reads (and far beyond the float range, 1.8e+308)"
+    )
+
+
+def _broken_link(path: Path) -> typing.NoReturn:
+    """Refuse a scenario path that is a symbolic link to nothing, or a loop of links."""
+    try:
+        path.resolve(strict=True)
+    except RuntimeError:  # Python < 3.13 raises RuntimeError for a loop
+        raise ScenarioError(f"{path}: is a loop of symbolic links") from None
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise ScenarioError(f"{path}: is a loop of symbolic links") from None
+        target = os.readlink(path)
+        raise ScenarioError(
+            f"{path}: is a symbolic link to {target!r}, which does not exist"
+        ) from None
+    raise ScenarioError(f"{path}: is not a file")
 
 
 def _validate(data: dict[str, Any], source: str) -> Scenario:

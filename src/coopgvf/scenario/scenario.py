@@ -15,7 +15,8 @@ from coopgvf.scenario.base import _check_length, _Model, _section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import PathSpec
-from coopgvf.scenario.solver import MAX_OUTPUT_SAMPLES, SolverSpec
+from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
+from coopgvf.scenario.solver import SolverSpec
 from coopgvf.scenario.targets import TargetSpec
 from coopgvf.scenario.transforms import TransformSpec
 from coopgvf.scenario.values import PositiveNumber
@@ -76,6 +77,7 @@ class Scenario(_Model):
         self._check_solver()
         # the library's own checks (graph, path, transform); the objects are kept for the run
         self._system = self._build_system()
+        self._check_size()
         return self
 
     @model_validator(mode="after")
@@ -95,6 +97,11 @@ class Scenario(_Model):
             return
         if not self.agents:
             raise ScenarioError("agents: no agents; add [[agents]] tables or a [ring] section")
+        if len(self.agents) > MAX_AGENTS:
+            raise ScenarioError(
+                f"agents: {len(self.agents)} [[agents]] tables, more than the {MAX_AGENTS} "
+                "agents a scenario may have"
+            )
         for k, agent in enumerate(self.agents):
             _check_length(agent.position, dim, key_path("agents", k, "position"), dim)
             wanted = {"unicycle": 2, "fixed-wing": 3}.get(agent.model, dim)
@@ -144,6 +151,19 @@ class Scenario(_Model):
                     f"solver.output_interval: {interval:g} s must be a whole multiple of "
                     f"solver.step = {s.step:g} s"
                 )
+
+    def _check_size(self) -> None:
+        """Refuse at once a run whose stored results or precomputed target trajectory would
+        exceed the memory budget (:func:`coopgvf.simulation.check_run_size`)."""
+        from coopgvf.errors import CoopGVFError
+        from coopgvf.simulation import check_run_size
+
+        s = self.solver
+        try:
+            check_run_size(self._system, self.t_end, method=s.method, step=s.step,
+                           output_interval=self.output_interval())
+        except CoopGVFError as err:
+            raise ScenarioError(str(err)) from err
 
     # -- building ------------------------------------------------------------------------
     def output_interval(self) -> float:
@@ -246,6 +266,7 @@ class Scenario(_Model):
             "step": s.step,
             "output_interval": s.output_interval,
             "name": self.name,
+            "time_limit": s.time_limit,
         }
 
     def run(self, progress=None) -> SimulationResult:

@@ -3,15 +3,17 @@ sampling of the results."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator
+from pydantic import BeforeValidator, model_validator
 
+from coopgvf.limits import MAX_OUTPUT_SAMPLES
 from coopgvf.scenario.base import _Model
 from coopgvf.scenario.values import PositiveNumber
 
-#: Most output samples (``t_end / output_interval``) a scenario may ask for.
-MAX_OUTPUT_SAMPLES = 1_000_000
+__all__ = ["MAX_OUTPUT_SAMPLES", "METHODS", "SolverSpec"]
+
 #: Integration methods: the adaptive methods of ``scipy.integrate.solve_ivp`` and ``rk4``.
 METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4")
 
@@ -34,3 +36,17 @@ class SolverSpec(_Model):
     atol: PositiveNumber = 1e-12
     step: PositiveNumber | None = None
     output_interval: PositiveNumber | None = None
+    time_limit: PositiveNumber | None = None
+
+    @model_validator(mode="after")
+    def _warn_ignored_step(self) -> SolverSpec:
+        # a warning, not a refusal: the scenario.toml of earlier runs may hold both
+        if self.step is not None and self.method != "rk4":
+            warnings.warn(
+                f"solver.step = {self.step:g} s is ignored: method {self.method!r} chooses its "
+                "own steps (set solver.method = \"rk4\" for fixed steps, or remove "
+                "solver.step)",
+                UserWarning,
+                stacklevel=2,
+            )
+        return self

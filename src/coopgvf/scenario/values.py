@@ -30,16 +30,56 @@ def _type_name(value: Any) -> str:
     )
 
 
+def _show_number(value: Any) -> str:
+    """A number for a message; an integer too long to show is described by its size."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**30:
+        digits = len(str(abs(value))) if abs(value).bit_length() < 14_000 else None
+        size = f"{digits} digits" if digits is not None else f"{abs(value).bit_length()} bits"
+        return f"an integer of {size} (about {'-' if value < 0 else ''}10**{_log10(value)})"
+    return _show(value)
+
+
+def _log10(value: int) -> int:
+    return int(abs(value).bit_length() * math.log10(2))
+
+
+def finite_float(value: Any) -> float:
+    """``value`` (an int or a float) as a finite float, or a ValueError saying why not.
+
+    The one check every number of a scenario or a sweep goes through: NaN, infinities and
+    integers beyond the float range (TOML integers are unbounded) are refused.
+
+    Examples
+    --------
+    >>> finite_float(3)
+    3.0
+    >>> finite_float(10**400)
+    Traceback (most recent call last):
+    ...
+    ValueError: must be a finite number within the float range (up to 1.8e+308), got an \
+integer of 401 digits (about 10**400)
+    """
+    try:
+        result = float(value)
+    except OverflowError:
+        result = math.inf
+    if not math.isfinite(result):
+        raise ValueError(
+            f"must be a finite number within the float range (up to 1.8e+308), got "
+            f"{_show_number(value)}"
+            if isinstance(value, int)
+            else f"must be a finite number, got {_show(value)}"
+        )
+    return result
+
+
 def _number(value: Any) -> float:
     """A finite number from a number or a constant formula string."""
     if isinstance(value, str):
         return constant(value)
     if not _is_number(value):
         raise ValueError(f"expected a number or a formula string, got {_type_name(value)}")
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f"must be a finite number, got {_show(value)}")
-    return result
+    return finite_float(value)
 
 
 def _number_or_list(value: Any) -> float | list[float]:
