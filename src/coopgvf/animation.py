@@ -128,6 +128,40 @@ def _check_positive(name: str, value: Any) -> float:
     return number
 
 
+#: Frames per second each format can play as asked, ``(lowest, highest)``. A GIF stores each
+#: frame's delay in hundredths of a second, and viewers show delays below 2/100 s as 1/10 s:
+#: so at most 50 fps (and at least 1/655.35, the longest delay; 1 fps is the floor here).
+#: MP4 (H.264) plays any rate; above 240 fps no screen shows the frames.
+FPS_RANGE: dict[str, tuple[float, float]] = {"gif": (1.0, 50.0), "mp4": (1.0, 240.0)}
+
+
+def check_fps(fps: Any, fmt: str) -> float:
+    """``fps`` as a float, refused outside :data:`FPS_RANGE` for ``fmt``.
+
+    Examples
+    --------
+    >>> check_fps(20, "gif")
+    20.0
+    >>> check_fps(1e9, "gif")
+    Traceback (most recent call last):
+    ...
+    coopgvf.errors.AnimationError: fps must be between 1 and 50 for a GIF, whose frame delays \
+are whole hundredths of a second and play at 1/10 s below 2/100 s, got 1e+09
+    """
+    number = _check_positive("fps", fps)
+    low, high = FPS_RANGE[fmt]
+    if not low <= number <= high:
+        why = (
+            "whose frame delays are whole hundredths of a second and play at 1/10 s below "
+            "2/100 s" if fmt == "gif" else "beyond what a screen shows"
+        )
+        raise AnimationError(
+            f"fps must be between {low:g} and {high:g} for {'a GIF' if fmt == 'gif' else 'an MP4'}"
+            f", {why}, got {number:g}"
+        )
+    return number
+
+
 def frame_indices(
     result: SimulationResult, *, fps: float = 20, duration: float | None = None
 ) -> NDArray[np.intp]:
@@ -612,7 +646,7 @@ def animate(
     fmt = str(fmt).lower().lstrip(".")
     if fmt not in FORMATS:
         raise AnimationError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    fps = _check_positive("fps", fps)
+    fps = check_fps(fps, fmt)
     dpi = _check_positive("dpi", dpi)
     indices = frame_indices(result, fps=fps, duration=duration)
     t = np.asarray(result.t, dtype=float)
@@ -668,9 +702,10 @@ def cli_main(args) -> int:
     fmt = str(getattr(args, "format", None) or "gif").lower()
     if fmt not in FORMATS:
         raise AnimationError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    fps = getattr(args, "fps", 20)
-    if fps is None or not (np.isfinite(float(fps)) and float(fps) > 0):
-        raise AnimationError(f"--fps must be a positive number of frames per second, got {fps}")
+    try:
+        fps = check_fps(getattr(args, "fps", 20), fmt)
+    except AnimationError as err:
+        raise AnimationError(f"--{err}") from None
     directory = Path(args.directory)
     out = Path(args.out) if getattr(args, "out", None) else directory / f"animation.{fmt}"
     suffix = out.suffix.lower().lstrip(".")

@@ -77,7 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("directory", metavar="DIR", help="output directory of a run")
     a.add_argument("--format", choices=("gif", "mp4"), default="gif",
                    help="GIF (no ffmpeg needed) or MP4 (packaged ffmpeg)")
-    a.add_argument("--fps", type=int, default=20, help="frames per second of the video")
+    a.add_argument("--fps", type=float, default=20,
+                   help="frames per second of the video (GIF: 1 to 50, MP4: 1 to 240)")
     a.add_argument("--out", metavar="FILE", help="file to write (default DIR/animation.FORMAT)")
 
     w = sub.add_parser("view", help="write an interactive 3-D view of a run as one HTML file")
@@ -122,10 +123,16 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_validate(args) -> int:
+    from coopgvf.errors import CoopGVFError, ScenarioError
     from coopgvf.scenario import load_scenario
+    from coopgvf.simulation import check_first_step
 
     sc = load_scenario(args.scenario, args.overrides)
     system = sc.build_system()
+    try:  # what would stop the run at its first step (the run's own message)
+        check_first_step(system)
+    except CoopGVFError as err:
+        raise ScenarioError(f"{args.scenario}: the first step fails: {err}") from err
     agents = f"{system.n_agents} agent{'s' if system.n_agents != 1 else ''}"
     t_end = sc.simulate_kwargs()["t_end"]
     print(f"{args.scenario}: valid scenario {sc.name!r} ({sc.dimension}-D, {agents}, "

@@ -232,7 +232,15 @@ class SimulationResult:
         path: AbstractPath | None = None,
         transform: AbstractTransform | None = None,
     ) -> SimulationResult:
-        """Rebuild a result from :meth:`to_xarray` output (e.g. a saved ``results.nc``)."""
+        """Rebuild a result from :meth:`to_xarray` output (e.g. a saved ``results.nc``).
+
+        Raises
+        ------
+        CoopGVFError
+            When ``path`` or ``transform`` (rebuilt from the stored scenario) do not fit the
+            data; the message names the file the dataset was read from.
+        """
+        _check_matches(ds, path, transform)
         edges = tuple(
             (int(a), int(b)) for a, b in zip(ds["edge_tail"].values, ds["edge_head"].values,
                                              strict=True)
@@ -275,6 +283,27 @@ class SimulationResult:
         from coopgvf.plots import plot_summary
 
         return plot_summary(self, **kwargs)
+
+
+def _check_matches(ds: xarray.Dataset, path: AbstractPath | None,
+                   transform: AbstractTransform | None) -> None:
+    """Refuse a path or transformation whose sizes differ from the stored data's."""
+    from coopgvf.errors import CoopGVFError
+
+    source = ds.encoding.get("source")
+    where = f"{source}: " if source else ""
+    dim = int(ds["position"].shape[-1])
+    zeta = int(ds["target_position"].shape[-1] + ds["target_attitude"].shape[-1])
+    if path is not None and path.dim != dim:
+        raise CoopGVFError(
+            f"{where}the stored scenario does not match the data: its path is {path.dim}-D, "
+            f"the positions are {dim}-D"
+        )
+    if transform is not None and transform.zeta_size != zeta:
+        raise CoopGVFError(
+            f"{where}the stored scenario does not match the data: its transformation reads a "
+            f"target state of {transform.zeta_size} entries, the file holds {zeta}"
+        )
 
 
 def build_result(

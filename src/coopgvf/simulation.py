@@ -294,7 +294,7 @@ def check_first_step(system: CooperativeSystem) -> None:
     Traceback (most recent call last):
     ...
     coopgvf.errors.SimulationError: the right-hand side became non-finite at t = 0 s (the \
-target's state)
+target's rate)
     """
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         try:
@@ -450,11 +450,13 @@ def _target_rate_too_large(system: CooperativeSystem, zetadot: NDArray[np.float6
         return not np.isfinite(np.linalg.norm(zetadot))
 
 
-def _first_bad_agent(system: CooperativeSystem, y: NDArray[np.float64]) -> str:
-    """Who made a state (or a rate) ``y`` non-finite: the target first, as it drives all."""
+def _first_bad_agent(system: CooperativeSystem, y: NDArray[np.float64], rate: bool = False
+                     ) -> str:
+    """Who made a state (or, with ``rate``, a rate) ``y`` non-finite: the target first, as it
+    drives all."""
     zeta, x, theta = system.split(y)
     if not np.all(np.isfinite(zeta)):
-        return "the target's state"
+        return "the target's rate" if rate else "the target's state"
     if _target_rate_too_large(system, zeta):
         return "the target, whose state or rate is beyond the float range"
     bad = ~(np.all(np.isfinite(x), axis=-1) & np.isfinite(theta))
@@ -628,7 +630,7 @@ class _Counter:
         if not np.all(np.isfinite(dy)):
             raise SimulationError(
                 f"the right-hand side became non-finite at t = {t:.6g} s "
-                f"({_first_bad_agent(self.system, dy)})"
+                f"({_first_bad_agent(self.system, dy, rate=True)})"
             )
         return dy
 

@@ -210,6 +210,11 @@ class Communication:
                     )
         if self.period is not None:
             ratio = self.period / step
+            if not ratio < 2.0**53:  # beyond the steps a run counts exactly (int64, float)
+                raise CoopGVFError(
+                    f"the broadcast period 1/rate = {self.period:g} s is {ratio:.3g} steps of "
+                    f"{step:g} s, more than a run can count (2**53); use a higher rate"
+                )
             if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
                 raise CoopGVFError(
                     f"the broadcast period 1/rate = {self.period:g} s must be a whole multiple "

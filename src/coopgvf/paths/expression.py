@@ -40,6 +40,11 @@ class ExpressionPath(AbstractPath):
         self.variable = variable
         self.components = tuple(Formula(c, (variable,)) for c in components)
         self.dim = len(self.components)
+        if all(f.is_constant for f in self.components):
+            raise PathError(
+                f"every component is a constant, so the path is a single point; at least one "
+                f"must depend on {variable} (like a spline's or a line's points, a path must move)"
+            )
         if period is not None:
             period = float(period)
             if not np.isfinite(period) or period <= 0:

@@ -45,13 +45,15 @@ class SplinePath(AbstractPath):
             raise PathError(f"waypoints must be an (m, n) array, got shape {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise PathError("waypoints must be finite numbers")
+        given = pts.shape[0]
         if closed and pts.shape[0] > 1 and np.allclose(pts[0], pts[-1]):
             pts = pts[:-1]  # the closing point is implied
         need = 3 if closed else 2
-        if pts.shape[0] < need:
+        distinct = len(np.unique(pts, axis=0)) if pts.size else 0
+        if distinct < need:
             raise PathError(
                 f"{'a closed' if closed else 'an open'} spline needs at least {need} distinct "
-                f"waypoints, got {pts.shape[0]}"
+                f"waypoints, got {distinct} distinct of {given}"
             )
         self.waypoints = pts
         self.closed = bool(closed)

@@ -104,6 +104,11 @@ class TrigPath(AbstractPath):
                 raise PathError(f"{name} must be finite, got {value!r}")
             arrays.append(arr)
         self._amp, self._freq, self._phase = arrays
+        if not (np.any(self._slope != 0) or np.any(self._amp * self._freq != 0)):
+            raise PathError(
+                "every amplitude (or its frequency) and the slope are zero, so the path is a "
+                "single point; give a non-zero amplitude and frequency"
+            )
         active = self._amp != 0
         self.period = (
             None if np.any(self._slope != 0) else _common_period(self._freq[active])

@@ -19,7 +19,6 @@ from coopgvf.scenario.values import (
     _pair,
 )
 
-
 #: The vehicle keys of ``[[agents]]`` each ``model`` accepts (:mod:`coopgvf.vehicles`).
 AGENT_MODEL_KEYS: dict[str, tuple[str, ...]] = {
     "integrator": ("v_max", "grace"),

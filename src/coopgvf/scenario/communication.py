@@ -91,6 +91,12 @@ class CommunicationSpec(_Model):
                 "communication.rate: continuous communication has no delay, jitter or loss; "
                 "give a broadcast rate in Hz to model them"
             )
+        if self.rate != "continuous" and 1.0 / self.rate > scenario.t_end:
+            raise ScenarioError(
+                f"communication.rate: the broadcast period 1/rate = {1.0 / self.rate:.6g} s is "
+                f"longer than the run (t_end = {scenario.t_end:g} s), so the agents would "
+                f"broadcast once, at t = 0; use rate >= {1.0 / scenario.t_end:.6g} Hz"
+            )
         n = scenario.ring.agents if scenario.ring is not None else len(scenario.agents)
         for k, d in enumerate(self.dropouts):
             if d.agent > n:

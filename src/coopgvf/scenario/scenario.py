@@ -10,12 +10,12 @@ import numpy as np
 from pydantic import Field, PrivateAttr, model_validator
 
 from coopgvf.errors import ScenarioError
+from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
 from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, _ring_positions
 from coopgvf.scenario.base import _check_length, _Model, _section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import PathSpec
-from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
 from coopgvf.scenario.solver import SolverSpec
 from coopgvf.scenario.targets import TargetSpec
 from coopgvf.scenario.transforms import TransformSpec

@@ -31,6 +31,41 @@ def _kernel_threads_per_worker(n_workers: int) -> str:
     return str(max(1, cores // max(1, n_workers)))
 
 
+def check_scheduler_address(address: str) -> str:
+    """Refuse at once a scheduler address Dask cannot connect to (one line, no timeout).
+
+    The address is ``[scheme://]host:port`` (scheme ``tcp`` by default, as Dask reads it);
+    the port must be given and lie in 1..65535.
+
+    Examples
+    --------
+    >>> check_scheduler_address("tcp://127.0.0.1:8786")
+    'tcp://127.0.0.1:8786'
+    >>> check_scheduler_address("tcp://127.0.0.1:99999")
+    Traceback (most recent call last):
+    ...
+    coopgvf.sweep.errors.SweepError: --scheduler 'tcp://127.0.0.1:99999': port 99999 is not \
+in 1..65535
+    """
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    text = str(address)
+    hint = "expected an address such as tcp://127.0.0.1:8786"
+    try:
+        scheme, location = parse_address(text)
+        if scheme not in ("tcp", "tls", "ws", "wss"):
+            return text
+        host, port = parse_host_port(location)
+    except ValueError as err:
+        raise SweepError(f"--scheduler {text!r}: {err}; {hint}") from None
+    if not host or any(ch.isspace() for ch in str(host)):
+        raise SweepError(f"--scheduler {text!r}: {host!r} is not a host name; {hint}")
+    if not 1 <= int(port) <= 65535:
+        raise SweepError(f"--scheduler {text!r}: port {port} is not in 1..65535")
+    return text
+
+
 @contextmanager
 def _dask_client(workers: int | None, scheduler: str | None):
     """A connected :class:`distributed.Client`, closed (with its local cluster) on exit."""
@@ -41,9 +76,10 @@ def _dask_client(workers: int | None, scheduler: str | None):
     cluster = client = None
     try:
         if scheduler:
+            check_scheduler_address(scheduler)
             try:
                 client = distributed.Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as err:
+            except (OSError, TimeoutError, ValueError) as err:
                 raise SweepError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
                                  f"{err}") from err
             try:

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from coopgvf.sweep.cluster import _dask_client
+from coopgvf.sweep.cluster import _dask_client, check_scheduler_address
 from coopgvf.sweep.errors import SweepError
 from coopgvf.sweep.load import load_sweep
 from coopgvf.sweep.output import _prepare_directory
@@ -90,6 +90,8 @@ def run_sweep(
                          "with --scheduler (the scheduler's cluster has its own workers)")
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise SweepError(f"--workers must be >= 1, got {workers!r}")
+    if scheduler:
+        check_scheduler_address(scheduler)
     start = time.perf_counter()
     directory = Path(out) if out is not None else Path("out") / sweep.name
     _prepare_directory(sweep, directory, force)

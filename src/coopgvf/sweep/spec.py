@@ -54,9 +54,27 @@ Real = StrictInt | StrictFloat
 
 
 def _finite(*pairs: tuple[str, float]) -> None:
+    """Refuse non-finite numbers and integers beyond the float range (the scenario's check)."""
+    from coopgvf.scenario.values import finite_float
+
     for name, value in pairs:
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be a finite number, got {value!r}")
+        try:
+            finite_float(value)
+        except ValueError as err:
+            raise ValueError(f"{name} {err}") from None
+
+
+def _finite_inside(name: str, value: Any) -> None:
+    """:func:`_finite` for every number in an override's value (lists and tables too): no
+    scenario key takes a non-finite number, so the sweep refuses it before any run."""
+    if isinstance(value, list):
+        for item in value:
+            _finite_inside(name, item)
+    elif isinstance(value, dict):
+        for item in value.values():
+            _finite_inside(name, item)
+    elif isinstance(value, int | float) and not isinstance(value, bool):
+        _finite((name, value))
 
 
 class RangeSpec(_Model):
@@ -122,6 +140,9 @@ class ParameterSpec(_Model):
     def _check(self) -> ParameterSpec:
         from coopgvf.scenario import parse_override
 
+        for k, value in enumerate(self.values or ()):
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                _finite((f"values.{k}", value))
         given = [n for n in ("values", "range", "random") if getattr(self, n) is not None]
         if len(given) != 1:
             which = " and ".join(given) if given else "none"
@@ -156,6 +177,8 @@ class CollectSpec(_Model):
             items = getattr(self, name)
             if len(set(items)) != len(items):
                 raise ValueError(f"{name}: entries must be distinct, got {items!r}")
+        _finite(*((f"times.{k}", t) for k, t in enumerate(self.times)),
+                *((f"thresholds.{k}", t) for k, t in enumerate(self.thresholds)))
         if any(not math.isfinite(t) or t < 0 for t in self.times):
             raise ValueError(f"times must be finite and >= 0, got {self.times!r}")
         if any(not math.isfinite(t) or t <= 0 for t in self.thresholds):
@@ -179,10 +202,15 @@ class SweepSpec(_Model):
     def _check(self) -> SweepSpec:
         from coopgvf.scenario import parse_override
 
+        if self.time_limit is not None:
+            _finite(("time_limit", self.time_limit))
+
         keys = [p.key for p in self.parameters]
         repeated = sorted({k for k in keys if keys.count(k) > 1})
         if repeated:
             raise ValueError(f"parameters: key {repeated[0]!r} is swept more than once")
+        for k, text in enumerate(self.overrides):
+            _finite_inside(f"overrides.{k}", parse_override(text)[1])
         fixed = {".".join(parse_override(o)[0]) for o in self.overrides}
         clash = [k for k in keys if k in fixed]
         if clash:
