@@ -539,7 +539,11 @@ def test_pickle_round_trip():
 def test_refused_with_message(text, message):
     with pytest.raises(FormulaError, match=message) as info:
         parse(text, ["t"])
-    assert f"'{text}'" in str(info.value)  # every message quotes the formula
+    # every message quotes the formula, on one line: characters that do not show as
+    # themselves (a newline, a NUL, a lone surrogate) written as Python escapes
+    shown = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+    assert f"'{shown}'" in str(info.value)
+    assert "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize(

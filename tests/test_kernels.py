@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from conftest import paper2d_system, paper3d_system
@@ -217,9 +217,11 @@ def _random_systems(draw):
     def mat(elements):
         return [[draw(elements) for _ in range(k)] for _ in range(dim)]
 
-    path = TrigPath([draw(num) for _ in range(dim)],
-                    [draw(st.sampled_from([0.0, 0.0, 0.3])) for _ in range(dim)],
-                    mat(num), mat(freq), mat(st.floats(-3.2, 3.2)))
+    offset = [draw(num) for _ in range(dim)]
+    slope = [draw(st.sampled_from([0.0, 0.0, 0.3])) for _ in range(dim)]
+    amp, frq = np.array(mat(num)), np.array(mat(freq))
+    assume(any(slope) or np.any(amp * frq != 0))  # a single point is refused (not a path)
+    path = TrigPath(offset, slope, amp, frq, mat(st.floats(-3.2, 3.2)))
     gains = st.floats(0.1, 3.0)
     field = GuidingField(path, k=[draw(gains) for _ in range(dim)], g=draw(gains),
                          g_x=[draw(gains) for _ in range(dim)],

@@ -127,6 +127,7 @@ def test_paper_2d_builds_the_right_objects():
         "step": None,
         "output_interval": None,
         "name": "paper-2d",
+        "time_limit": None,
     }
 
 

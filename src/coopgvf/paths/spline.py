@@ -49,8 +49,8 @@ class SplinePath(AbstractPath):
         if closed and pts.shape[0] > 1 and np.allclose(pts[0], pts[-1]):
             pts = pts[:-1]  # the closing point is implied
         need = 3 if closed else 2
-        distinct = len(np.unique(pts, axis=0)) if pts.size else 0
-        if distinct < need:
+        if pts.shape[0] < need:
+            distinct = len(np.unique(pts, axis=0)) if pts.size else 0
             raise PathError(
                 f"{'a closed' if closed else 'an open'} spline needs at least {need} distinct "
                 f"waypoints, got {distinct} distinct of {given}"

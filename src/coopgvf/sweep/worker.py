@@ -83,10 +83,10 @@ def run_point(
             record["message"] = f"invalid scenario: {type(err).__name__}: {err}"
             record["traceback"] = traceback.format_exc()
         else:
-            try:
-                result = scenario.run(progress=_deadline(start, time_limit))
-            except _OverTime as err:
-                record["message"] = f"run failed: {err}"
+            from coopgvf.simulation import with_time_limit
+
+            try:  # a run over the time limit ends failed, with its samples so far
+                result = scenario.run(progress=with_time_limit(None, time_limit, start))
             except CoopGVFError as err:
                 record["message"] = f"run failed: {err}"
             except Exception as err:
@@ -97,20 +97,3 @@ def run_point(
     record["warnings"] = sorted({str(w.message) for w in caught})
     record["wall_time"] = time.perf_counter() - start
     return record
-
-
-class _OverTime(Exception):
-    """A run went on past the sweep's time limit."""
-
-
-def _deadline(start: float, limit: float | None):
-    """A progress callback that stops a run ``limit`` seconds after ``start`` (or None)."""
-    if limit is None:
-        return None
-    end = start + float(limit)
-
-    def check(t: float) -> None:
-        if time.perf_counter() > end:
-            raise _OverTime(f"over the time limit of {limit:g} s (wall clock), at t = {t:.6g} s")
-
-    return check
