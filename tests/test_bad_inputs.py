@@ -89,6 +89,7 @@ SINGULAR = singular_scenario(step=0.01, output_interval=0.05)
 
 #: A frame whose feed-forward 1/(1 - t)**2 is infinite at t = 1 s: every agent's velocity is.
 NON_FINITE = SINGULAR.replace('"x*(1 - t)"', '"x + 1/(1 - t)"').replace("singular", "blow-up")
+assert 'method = "rk4"\nstep = 0.01\n' in NON_FINITE
 
 AIRCRAFT_IN_2D = edit(
     "paper-2d",
@@ -129,6 +130,8 @@ class Row:
     setup: Callable[[Path], None] | None = None  # called with {tmp} before the command
     refused_at_load: bool = True  # exit 2 before the output directory is even created
     marks: tuple = ()
+    cmd: str = "run"  # the command; only ``run`` gets ``--out {out} --quiet --no-figures``
+    later_samples: bool = True  # a failed run stored samples after t = 0 (not if at step 1)
 
 
 def earlier_results(tmp: Path) -> None:
@@ -140,6 +143,50 @@ def earlier_results(tmp: Path) -> None:
 
 def a_regular_file(tmp: Path) -> None:
     (tmp / "file").write_text("a regular file, not a directory\n")
+
+
+def a_symlink_loop(tmp: Path) -> None:
+    (tmp / "loop-a.toml").symlink_to(tmp / "loop-b.toml")
+    (tmp / "loop-b.toml").symlink_to(tmp / "loop-a.toml")
+
+
+def a_dangling_symlink(tmp: Path) -> None:
+    (tmp / "link.toml").symlink_to(tmp / "deleted.toml")
+
+
+def a_run_with_a_foreign_scenario(tmp: Path) -> None:
+    """A real paper-2d run whose results.nc then says it ran paper-3d (an edited file)."""
+    import netCDF4
+
+    out = tmp / "out"
+    subprocess.run([sys.executable, "-m", "coopgvf.cli", "run", "paper-2d", "--set", "t_end=0.5",
+                    "--out", str(out), "--quiet", "--no-figures"], cwd=tmp, env=_env(),
+                   check=True, capture_output=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
+    with netCDF4.Dataset(out / "results.nc", "a") as nc:
+        nc.setncattr("scenario", builtin_text("paper-3d"))
+
+
+#: An integer beyond the float range (TOML integers are unbounded), and one beyond the 4300
+#: digits Python converts.
+HUGE = "1" + "0" * 400
+HUGER = "1" + "0" * 5000
+
+
+def sweep_file(values: str, overrides: str = '["t_end=1"]') -> str:
+    """A sweep of paper-2d over field.k_c, with the given values and fixed overrides."""
+    return (f'name = "bad-sweep"\nbase = "paper-2d"\noverrides = {overrides}\n\n'
+            f'[[parameters]]\nkey = "field.k_c"\nvalues = {values}\n')
+
+
+def agents_file(n: int) -> str:
+    """paper-2d with ``n`` [[agents]] and k_c = 0 (no graph needed)."""
+    head = HEAD_2D.replace("k_c = 1.0", "k_c = 0.0")
+    assert head != HEAD_2D
+    return head + "".join(f"\n[[agents]]\nposition = [{k}.0, 1.0]\n" for k in range(n))
+
+
+def transform(components: str) -> list[str]:
+    return ["--set", f"transform={{kind = 'expression', components = {components}}}"]
 
 
 
@@ -182,8 +229,56 @@ ROWS = [
     Row("output-too-much-data", "ring-2d",
         ["--set", "ring.agents=2000", "--set", "t_end=1000", "--set",
          "solver.output_interval=0.01"], 2,
-        "output_interval = 0.01 s would store 100002 samples of 6003 numbers (4.8 GB)",
-        seconds=QUICK + 10, refused_at_load=False),
+        "ring-2d: output_interval = 0.01 s would store 100002 samples of 6003 numbers (4.8 GB)",
+        seconds=QUICK + 10),
+    Row("rk4-trajectory-728TiB", "ring-2d",
+        ["--set", "t_end=1e12", "--set", "solver.output_interval=1e7"], 2,
+        "ring-2d: the compiled RK4 engine computes the target's trajectory before the agents': "
+        "1e+14 steps of 0.01 s would take 5.28e+07 GB, more than the budget of 2 GB; use "
+        "solver.step >= 2.64e+05 s or t_end <= 3.79e+04 s", seconds=QUICK),
+    Row("rk4-trajectory-1e6s", "ring-2d",
+        ["--set", "t_end=1e6", "--set", "solver.output_interval=1"], 2,
+        "1e+08 steps of 0.01 s would take 52.8 GB", seconds=QUICK),
+    Row("rk4-tiny-step", "paper-2d",
+        ["--set", "solver.method=rk4", "--set", "solver.step=1e-7", "--set",
+         "solver.output_interval=1e-3"], 2,
+        "1.5e+08 steps of 1e-07 s would take 79.2 GB, more than the budget of 2 GB",
+        seconds=QUICK),
+    Row("rk4-tiny-step-every-step", "paper-2d",
+        ["--set", "solver.method=rk4", "--set", "solver.step=1e-7"], 2,
+        "t_end / output_interval = 15 / 1e-07 (the default) would store 1.5e+08 samples",
+        seconds=QUICK),
+    Row("time-limit-adaptive", "paper-2d",
+        ["--set", "t_end=1e12", "--set", "solver.output_interval=1e6", "--set",
+         "solver.time_limit=2"], 1, "over the time limit of 2 s (wall clock), at t = ",
+        later_samples=False),
+    Row("time-limit-compiled", "ring-2d",
+        ["--set", "ring.agents=5000", "--set", "t_end=1000", "--set",
+         "solver.output_interval=1", "--set", "solver.time_limit=2"], 1,
+        "over the time limit of 2 s (wall clock), at t = "),
+    Row("huge-int-t_end", "paper-2d", ["--set", f"t_end={HUGE}"], 2,
+        "paper-2d: t_end: must be a finite number within the float range (up to 1.8e+308), "
+        "got an integer of 401 digits (about 10**400)"),
+    Row("huge-int-path.a", "paper-2d", ["--set", f"path.a=-{HUGE}"], 2,
+        "path.a: must be a finite number within the float range (up to 1.8e+308), got an "
+        "integer of 401 digits (about -10**400)"),
+    Row("huge-int-theta", "paper-2d", ["--set", f"agents.0.theta={HUGE}"], 2,
+        "agents.0.theta (agent 1): must be a finite number within the float range"),
+    Row("huge-int-in-file", edit("paper-2d", ("t_end = 15.0", f"t_end = {HUGE}")), [], 2,
+        "scenario.toml: t_end: must be a finite number within the float range"),
+    Row("huge-int-vector-entry", edit("paper-2d", ("k = [1.0, 1.0]", f"k = [1.0, {HUGE}]")),
+        [], 2, "field.k: entry 1: must be a finite number within the float range"),
+    Row("int-over-4300-digits", edit("paper-2d", ("t_end = 15.0", f"t_end = {HUGER}")), [], 2,
+        "scenario.toml: invalid TOML: an integer of 5001 digits is longer than the 4300 digits "
+        "Python reads"),
+    Row("int-over-4300-digits-set", "paper-2d", ["--set", f"t_end={HUGER}"], 2,
+        "an integer of 5001 digits is longer than the 4300 digits Python reads"),
+    Row("huge-int-sweep-value", sweep_file(f"[1, {HUGE}]"), ["--out", "{out}"], 2,
+        "parameters.0: values.1 must be a finite number within the float range", cmd="sweep",
+        seconds=QUICK),
+    Row("huge-int-sweep-override", sweep_file("[1, 2]", f'["t_end={HUGE}"]'), ["--out", "{out}"],
+        2, "overrides.0 must be a finite number within the float range", cmd="sweep",
+        seconds=QUICK),
     # --- the communication graph ------------------------------------------------------------
     Row("graph-disconnected", graph(4, [(1, 2, 0), (3, 4, 0)]), [], 2,
         "edges: the communication graph is disconnected: 2 components {1, 2}; {3, 4}"),
@@ -195,6 +290,16 @@ ROWS = [
     Row("no-agents", HEAD_2D, [], 2, "agents: no agents; add [[agents]] tables or a [ring]"),
     Row("ring-zero-agents", "ring-2d", ["--set", "ring.agents=0"], 2,
         "ring.agents: must be greater than or equal to 1, got 0"),
+    Row("agents-over-limit", agents_file(100_001), [], 2,
+        "agents: 100001 [[agents]] tables, more than the 100000 agents a scenario may have"),
+    Row("communication-rate-tiny", "paper-2d",
+        ["--set", "solver.method=rk4", "--set", "solver.step=0.01", "--set",
+         "communication.rate=1e-18"], 2,
+        "communication.rate: the broadcast period 1/rate = 1e+18 s is longer than the run "
+        "(t_end = 15 s)", cmd="validate"),
+    Row("communication-rate-tiny-run", "paper-2d",
+        ["--set", "solver.method=rk4", "--set", "solver.step=0.01", "--set",
+         "communication.rate=1e-18"], 2, "communication.rate: the broadcast period"),
     # --- formulas ---------------------------------------------------------------------------
     Row("formula-unknown-function", turn_rate("0.5*sinus(t)"), [], 2,
         "target.turn_rate: unknown function 'sinus' in formula '0.5*sinus(t)'"),
@@ -220,6 +325,34 @@ ROWS = [
         "target.turn_rate: exponent too large (at most 1000 in absolute value)", seconds=QUICK),
     Row("formula-huge-constant", "paper-2d", ["--set", "target.heading=exp(exp(exp(exp(5))))"],
         2, "target.heading: constant too large", seconds=QUICK),
+    Row("formula-newline", "paper-2d", ["--set", "target.turn_rate=sin(t\n)+x"], 2,
+        "target.turn_rate: unknown symbol 'x' in formula 'sin(t\\n)+x'"),
+    # --- paths and the first step -----------------------------------------------------------
+    Row("path-lissajous-point", "paper-2d",
+        ["--set", "path={kind = 'lissajous', amplitude = [0, 0], frequency = [1, 2]}"], 2,
+        "path: every amplitude (or its frequency) and the slope are zero, so the path is a "
+        "single point"),
+    Row("path-expression-point", "paper-2d",
+        ["--set", "path={kind = 'expression', x = '1', y = '2*pi'}"], 2,
+        "path: every component is a constant, so the path is a single point"),
+    Row("spline-three-identical", "paper-2d",
+        ["--set", "path={kind = 'spline', waypoints = [[1, 1], [1, 1], [1, 1]], closed = true}"],
+        2, "path: a closed spline needs at least 3 distinct waypoints, got 1 distinct of 3"),
+    Row("first-step-constant-transform", "paper-2d", transform("[1, 2]"), 2,
+        "paper-2d: the first step fails: the Jacobian of the transformation is singular at "
+        "t = 0 s for point 1", cmd="validate"),
+    Row("first-step-repeated-component", "paper-2d", transform("['x', 'x']"), 2,
+        "the first step fails: the Jacobian of the transformation is singular at t = 0 s",
+        cmd="validate"),
+    Row("first-step-singular-x*t", "paper-2d", transform("['x*t', 'y']"), 2,
+        "the first step fails: the Jacobian of the transformation is singular at t = 0 s",
+        cmd="validate"),
+    Row("first-step-not-real", "paper-2d", ["--set", "target.turn_rate=sqrt(t-5)"], 2,
+        "paper-2d: the first step fails: the right-hand side became non-finite at t = 0 s (the "
+        "target's rate)", cmd="validate"),
+    Row("step-ignored-adaptive", "paper-2d", ["--set", "solver.step=0.1"], 0,
+        "coopgvf: warning: solver.step = 0.1 s is ignored: method 'DOP853' chooses its own "
+        "steps", cmd="validate"),
     # --- failures during the run ------------------------------------------------------------
     Row("singular-jacobian", SINGULAR, [], 1,
         "the Jacobian of the transformation is singular at t = 1 s", agent="agent 1"),
@@ -229,9 +362,17 @@ ROWS = [
     Row("non-finite-state-compiled", "ring-2d",
         ["--set", "field.k=1e50", "--set", "t_end=1", "--set", "solver.output_interval=0.01"],
         1, "the state became non-finite at t = 0.02 s", agent="agent 1"),
-    Row("non-finite-state-adaptive", NON_FINITE,
-        ["--set", "solver.method=DOP853", "--set", "solver.rtol=1e-6"], 1, "at t = 1 s",
-        agent="agent 1"),
+    Row("non-finite-state-adaptive",
+        NON_FINITE.replace('method = "rk4"\nstep = 0.01\n', 'method = "DOP853"\n', 1),
+        ["--set", "solver.rtol=1e-6"], 1, "at t = 1 s", agent="agent 1"),
+    Row("target-blow-up-turn-rate", "ring-2d", ["--set", "target.turn_rate=1/(5-t)"], 1,
+        "the target's state became non-finite at t = 5 s", agent="target"),
+    Row("target-blow-up-speed", "paper-2d", ["--set", "target.speed=1e308"], 1,
+        "the right-hand side became non-finite", agent="(the target, whose state or rate is "
+        "beyond the float range)", later_samples=False),
+    Row("target-blow-up-speed-compiled", "ring-2d", ["--set", "target.speed=1e308"], 1,
+        "the state became non-finite at t = 0.01 s", agent="(the target, whose state or rate "
+        "is beyond the float range)", later_samples=False),
     # --- the output directory ---------------------------------------------------------------
     Row("out-has-results", "paper-2d", ["--set", "t_end=1"], 2,
         "already holds results (results.nc, summary.json); choose another --out or pass "
@@ -248,6 +389,32 @@ ROWS = [
         "bad override 't_end': expected KEY=VALUE, e.g. t_end=30"),
     Row("set-bad-index", "paper-2d", ["--set", "agents.2.theta=1"], 2,
         "bad override 'agents.2.theta=1': agents has 2 entries (indices 0..1)"),
+    Row("set-superscript-index", "paper-2d", ["--set", "agents.\u00b2.theta=1"], 2,
+        "bad override 'agents.\u00b2.theta=1': agents is a list; index it from 0, e.g. agents.0"),
+    Row("set-arabic-index", "paper-2d", ["--set", "agents.\u0661.theta=1"], 2,
+        "bad override 'agents.\u0661.theta=1': agents is a list; index it from 0"),
+    Row("bom", b"\xef\xbb\xbf" + builtin_text("paper-2d").encode(), [], 0, "",
+        cmd="validate"),
+    Row("symlink-loop", "{tmp}/loop-a.toml", [], 2, "{tmp}/loop-a.toml: is a loop of symbolic "
+        "links", setup=a_symlink_loop),
+    Row("symlink-dangling", "{tmp}/link.toml", [], 2,
+        "{tmp}/link.toml: is a symbolic link to '{tmp}/deleted.toml', which does not exist",
+        setup=a_dangling_symlink),
+    Row("stored-scenario-mismatch", "{out}", [], 2,
+        "results.nc: the stored scenario does not match the data: its path is 3-D, the "
+        "positions are 2-D", cmd="plot", setup=a_run_with_a_foreign_scenario),
+    Row("animate-fps-1e9", "{tmp}", ["--fps", "1e9"], 2,
+        "--fps must be between 1 and 50 for a GIF, whose frame delays are whole hundredths of "
+        "a second", cmd="animate"),
+    Row("animate-fps-mp4", "{tmp}", ["--fps", "1000", "--format", "mp4"], 2,
+        "--fps must be between 1 and 240 for an MP4", cmd="animate"),
+    Row("scheduler-not-a-url", "gain-g", ["--scheduler", "not a url", "--out", "{out}"], 2,
+        "--scheduler 'not a url': missing port number in address 'not a url'", cmd="sweep",
+        seconds=QUICK),
+    Row("scheduler-port-99999", "gain-g",
+        ["--scheduler", "tcp://127.0.0.1:99999", "--out", "{out}"], 2,
+        "--scheduler 'tcp://127.0.0.1:99999': port 99999 is not in 1..65535", cmd="sweep",
+        seconds=QUICK),
     Row("unknown-builtin", "paper-2e", [], 2,
         "no scenario file 'paper-2e' and no built-in of that name (did you mean 'paper-2d'?)"),
     Row("missing-file", "{tmp}/missing.toml", [], 2,
@@ -281,6 +448,8 @@ def command(row: Row, tmp: Path) -> list[str]:
     args = [_fill(a, tmp) for a in row.args]
     debug = ["--debug"] if "--debug" in args else []
     args = [a for a in args if a != "--debug"]
+    if row.cmd != "run":
+        return [sys.executable, "-m", "coopgvf.cli", *debug, row.cmd, scenario, *args]
     if "--out" not in args:
         args += ["--out", str(tmp / "out")]
     return [sys.executable, "-m", "coopgvf.cli", *debug, "run", scenario, *args, "--quiet",
@@ -368,6 +537,10 @@ def test_bad_input(row: Row, outcomes: dict[str, Outcome]):
         assert needle in lines[-1], proc.stderr
         return
     assert "Traceback" not in proc.stderr
+    if row.code == 0:  # accepted: at most one warning line
+        assert len(lines) == (1 if needle else 0), proc.stderr
+        assert all(ln.startswith("coopgvf: warning: ") and needle in ln for ln in lines), lines
+        return
     assert len(lines) == 1, proc.stderr
     line = lines[0]
     assert needle in line, line
@@ -384,7 +557,9 @@ def test_bad_input(row: Row, outcomes: dict[str, Outcome]):
     assert line.endswith(f"; partial results written to {out}"), line
     ds = _check_partial_results(out, "failed")
     t_failed = float(re.search(r"t = ([0-9.e+-]+) s", line).group(1))
-    assert 0 < float(ds["time"][-1]) <= t_failed  # every sample up to the failure, no more
+    # every sample up to the failure, no more
+    assert (0 < float(ds["time"][-1]) if row.later_samples else ds.sizes["time"] >= 1)
+    assert float(ds["time"][-1]) <= t_failed
     assert t_failed < tomllib.loads((out / "scenario.toml").read_text())["t_end"]
 
 
