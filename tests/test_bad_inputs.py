@@ -796,3 +796,77 @@ def test_fuzz_strategy_reaches_every_section():
 
     collect()
     assert set(Scenario.model_fields) <= seen
+
+
+# ----------------------------------------------------------------------------- input classes
+
+
+def _float_leaves(node: Any, prefix: tuple = ()) -> list[tuple]:
+    """Key paths of every float in a parsed scenario (lists included, by index)."""
+    if isinstance(node, dict):
+        return [p for k, v in node.items() for p in _float_leaves(v, (*prefix, k))]
+    if isinstance(node, list):
+        return [p for k, v in enumerate(node) for p in _float_leaves(v, (*prefix, k))]
+    return [prefix] if isinstance(node, float) else []
+
+
+def _set_at(data: Any, path: tuple, value: Any) -> None:
+    for part in path[:-1]:
+        data = data[part]
+    data[path[-1]] = value
+
+
+BUILTINS = {name: tomllib.loads(builtin_text(name)) for name in ("paper-2d", "paper-3d",
+                                                                  "ring-2d")}
+FLOAT_LEAVES = [(name, path) for name, data in BUILTINS.items() for path in _float_leaves(data)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    leaf=st.sampled_from(FLOAT_LEAVES),
+    magnitude=st.integers(min_value=2**1024, max_value=10**4000),
+    negative=st.booleans(),
+)
+def test_every_number_refuses_integers_beyond_the_float_range(leaf, magnitude, negative):
+    """Any float of a built-in scenario (a gain, a time, a position entry, a tolerance...)
+    replaced by an integer beyond the float range is refused in one line naming its key."""
+    import copy
+
+    name, path = leaf
+    data = copy.deepcopy(BUILTINS[name])
+    _set_at(data, path, -magnitude if negative else magnitude)
+    with pytest.raises(CoopGVFError) as info:
+        load_text(tomli_w.dumps(data), source=name)
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 400, message
+    assert "within the float range" in message, message
+    key = next(p for p in reversed(path) if isinstance(p, str))  # e.g. 'position' of agents.1
+    assert f"{key}" in message, (path, message)
+
+
+#: Characters ``str.isdigit`` accepts that are not ASCII (superscripts, other scripts' digits).
+NON_ASCII_DIGITS = [chr(c) for c in range(0x80, 0x110000) if chr(c).isdigit()]
+
+
+@settings(max_examples=100, deadline=None)
+@given(before=st.text("01", max_size=2), digit=st.sampled_from(NON_ASCII_DIGITS),
+       after=st.text("01", max_size=2))
+def test_only_ascii_digits_index_lists(before, digit, after):
+    """An index with any non-ASCII digit (``²``, ``١``, ``０``) is refused, never read as a
+    number; the message is one line."""
+    index = before + digit + after
+    with pytest.raises(CoopGVFError) as info:
+        load_text(builtin_text("paper-2d"), [f"agents.{index}.theta=1"], source="paper-2d")
+    message = str(info.value)
+    assert "agents is a list; index it from 0" in message and "\n" not in message
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.text(alphabet=st.sampled_from(list("t+*()1sin \n\r\t\x0b\x0c\x1c\x85\u2028")),
+               min_size=1, max_size=20).filter(lambda s: any(not c.isprintable() for c in s)))
+def test_formula_messages_stay_one_line(text):
+    """Whatever line-breaking characters a formula holds, a refusal is one line."""
+    try:
+        load_text(builtin_text("paper-2d"), [f"target.turn_rate={text}"], source="paper-2d")
+    except CoopGVFError as err:
+        assert len(str(err).splitlines()) == 1, str(err)
