@@ -42,6 +42,7 @@ __all__ = [
     "load_scenario",
     "load_text",
     "parse_override",
+    "read_toml",
 ]
 
 _SECTIONS = (
@@ -272,7 +273,34 @@ def load_text(text: str, overrides: Sequence[str] = (), source: str = "<text>") 
     """
     if not isinstance(text, str):
         raise ScenarioError(f"{source}: scenario text must be a string, got {_show(text)}")
-    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark, as some editors write
+    data = read_toml(text, source)
+    data = apply_overrides(data, overrides)
+    return _validate(data, source)
+
+
+def read_toml(text: str, source: str = "<text>") -> dict[str, Any]:
+    """Parse TOML text (a scenario's or a sweep's) into a dict, refusing in one line.
+
+    A leading UTF-8 byte-order mark (some editors write one) is skipped; a syntax error keeps
+    tomllib's ``(at line L, column C)``; an integer of more digits than Python converts
+    (4300) is named as such.
+
+    Raises
+    ------
+    ScenarioError
+        ``<source>: invalid TOML: ...``.
+
+    Examples
+    --------
+    >>> read_toml("\ufeffa = 1")
+    {'a': 1}
+    >>> read_toml("a = 1" + "0" * 5000, "x.toml")
+    Traceback (most recent call last):
+    ...
+    coopgvf.errors.ScenarioError: x.toml: invalid TOML: an integer of 5001 digits is longer \
+than the 4300 digits Python reads (and far beyond the float range, 1.8e+308)
+    """
+    text = text.removeprefix("\ufeff")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -286,8 +314,7 @@ def load_text(text: str, overrides: Sequence[str] = (), source: str = "<text>") 
         raise ScenarioError(f"{source}: invalid TOML: nested too deeply") from None
     except ValueError as err:  # an integer of more digits than Python converts
         raise ScenarioError(f"{source}: invalid TOML: {_too_long(err)}") from None
-    data = apply_overrides(data, overrides)
-    return _validate(data, source)
+    return data
 
 
 def _too_long(err: ValueError) -> str:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import difflib
 import os
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -75,11 +74,12 @@ def load_sweep_text(
 ) -> Sweep:
     """Parse and validate sweep TOML text; ``base_dir`` is where a base file is looked for."""
     from coopgvf.scenario import apply_overrides, builtin_names, builtin_text
+    from coopgvf.scenario.loader import read_toml
 
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"{source}: invalid TOML: {err}") from err
+        data = read_toml(text, source)
+    except CoopGVFError as err:
+        raise SweepError(str(err)) from err
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as err:
@@ -100,7 +100,7 @@ def load_sweep_text(
             f"of that name; built-ins: {', '.join(builtin_names())}"
         )
     try:  # TOML syntax and override paths now; the scenario itself is validated per run
-        apply_overrides(tomllib.loads(base_text), spec.overrides)
-    except (tomllib.TOMLDecodeError, CoopGVFError) as err:
+        apply_overrides(read_toml(base_text, base_source), spec.overrides)
+    except CoopGVFError as err:
         raise SweepError(f"{source}: base {spec.base!r}: {err}") from err
     return Sweep(spec, text, source, base_source, base_text)
