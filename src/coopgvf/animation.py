@@ -625,8 +625,8 @@ def animate(
     fmt : {"gif", "mp4"}
         GIF (Pillow) or MP4 (H.264 by the ffmpeg of ``imageio-ffmpeg``).
     fps : float
-        Frames per second of the video (a GIF stores frame delays in hundredths of a
-        second, so fps that divide 100 play exactly).
+        Frames per second of the video, within :data:`FPS_RANGE` (a GIF stores frame delays
+        in hundredths of a second, so fps that divide 100 play exactly, and at most 50).
     duration : float, optional
         Seconds of video; by default the run's duration capped at 20 s (real time). The
         frame count is ``min(len(result.t), round(fps * duration))``.
