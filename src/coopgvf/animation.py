@@ -145,7 +145,7 @@ def check_fps(fps: Any, fmt: str) -> float:
     >>> check_fps(1e9, "gif")
     Traceback (most recent call last):
     ...
-    coopgvf.errors.AnimationError: fps must be between 1 and 50 for a GIF, whose frame delays \
+    coopgvf.animation.AnimationError: fps must be between 1 and 50 for a GIF, whose frame delays \
 are whole hundredths of a second and play at 1/10 s below 2/100 s, got 1e+09
     """
     number = _check_positive("fps", fps)
