@@ -82,9 +82,10 @@ def random_paths(draw, dim):
     def mat(elements):
         return [[draw(elements) for _ in range(k)] for _ in range(dim)]
 
-    return TrigPath([draw(num) for _ in range(dim)],
-                    [draw(st.sampled_from([0.0, 0.0, 0.3])) for _ in range(dim)],
-                    mat(num), mat(freq), mat(st.floats(-3.2, 3.2)))
+    slope = [draw(st.sampled_from([0.0, 0.0, 0.3])) for _ in range(dim)]
+    amp, frq = mat(num), mat(freq)
+    assume(any(slope) or np.any(np.array(amp) * np.array(frq) != 0))  # a point is no path
+    return TrigPath([draw(num) for _ in range(dim)], slope, amp, frq, mat(st.floats(-3.2, 3.2)))
 
 
 def random_target(kind: str, dim: int, rng):
