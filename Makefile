@@ -1,6 +1,7 @@
 # Two commands on a fresh machine with only Python:
 #   make run    set up .venv and run the paper's 2-D simulation (results and figures in out/paper-2d)
 #   make test   set up .venv (with the test tools) and run the linter and the whole test suite
+#   make test-fast  the linter and the tests outside the slow tiers (the inner loop)
 #   make figures  regenerate the paper's figures and animations under docs/figures
 PYTHON ?= python3
 VENV   := .venv
@@ -8,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
 
-.PHONY: run test lint figures clean
+.PHONY: run test test-fast lint figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,9 +33,18 @@ run: $(STAMP)
 lint: $(TSTAMP)
 	$(BIN)/ruff check src tests
 
+# The test tiers are the markers registered in pyproject.toml: `make test` runs every test (it is
+# CI's command) and lists the slowest; `make test-fast` leaves the tiers out (tests/test_markers.py
+# checks that FAST names exactly the registered ones)
+FAST := not slow and not docs and not browser and not dask and not video
+
 test: $(TSTAMP)
 	$(BIN)/ruff check src tests
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest --durations=15
+
+test-fast: $(TSTAMP)
+	$(BIN)/ruff check src tests
+	$(BIN)/python -m pytest -m "$(FAST)" --durations=5
 
 # Regenerate the figures and animations of the paper's two cases committed under docs/figures
 figures: $(STAMP)

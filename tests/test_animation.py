@@ -115,6 +115,7 @@ def gif2d(run2d, tmp_path_factory):
     return written, calls
 
 
+@pytest.mark.video
 def test_gif_frames_and_duration(gif2d):
     path, _ = gif2d
     frames, delays = _frames(path)
@@ -127,6 +128,7 @@ def test_gif_frames_and_duration(gif2d):
     assert height == 240 and width % 2 == 0 and width > height  # 4.8 in at 50 dpi
 
 
+@pytest.mark.video
 def test_gif_frames_differ(gif2d):
     frames, _ = _frames(gif2d[0])
     changed = [np.count_nonzero(np.any(a != b, axis=-1)) for a, b in zip(frames, frames[1:],
@@ -135,6 +137,7 @@ def test_gif_frames_differ(gif2d):
     assert np.count_nonzero(np.any(frames[0] != frames[-1], axis=-1)) > 500
 
 
+@pytest.mark.video
 def test_gif_first_frame_shows_agents_where_they_are(gif2d, run2d):
     frames, _ = _frames(gif2d[0])
     first = frames[0]
@@ -157,6 +160,7 @@ def test_gif_first_frame_shows_agents_where_they_are(gif2d, run2d):
     assert np.all(first[:3, :3] == 255)
 
 
+@pytest.mark.video
 def test_gif_progress_and_no_leftovers(gif2d):
     path, calls = gif2d
     assert calls[-1] == (30, 30) and len(calls) == 30
@@ -164,6 +168,7 @@ def test_gif_progress_and_no_leftovers(gif2d):
     assert sorted(p.name for p in path.parent.iterdir()) == ["anim.gif"]
 
 
+@pytest.mark.video
 def test_gif_replaces_existing_file(run2d, tmp_path):
     out = tmp_path / "a.gif"
     out.write_bytes(b"old")
@@ -173,6 +178,7 @@ def test_gif_replaces_existing_file(run2d, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
 
 
+@pytest.mark.video
 def test_3d_gif(run3d, tmp_path):
     out = animate(run3d, tmp_path / "sub" / "a3.gif", fps=10, dpi=40)
     frames, delays = _frames(out)
@@ -187,6 +193,7 @@ def test_3d_gif(run3d, tmp_path):
 
 
 # -- MP4 -------------------------------------------------------------------------------------------
+@pytest.mark.video
 def test_mp4_container_and_duration(run2d, tmp_path):
     before = matplotlib.rcParams["animation.ffmpeg_path"]
     out = animate(run2d, tmp_path / "a.mp4", fmt="mp4", fps=10, dpi=50)
@@ -233,6 +240,7 @@ def test_cli_main_suffix_mismatch(dir2d, tmp_path):
         cli_main(_args(dir2d, out=str(tmp_path / "x.mp4")))
 
 
+@pytest.mark.video
 def test_cli_animate_default_output(dir2d, capsys):
     assert coopgvf_main(["animate", str(dir2d), "--fps", "5"]) == 0
     out = dir2d / "animation.gif"

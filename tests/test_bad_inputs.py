@@ -43,6 +43,9 @@ from conftest import singular_scenario
 from coopgvf.errors import CoopGVFError
 from coopgvf.scenario import Scenario, builtin_text, load_text
 
+# every test here runs the CLI in subprocesses (the table: about 60 of them) or fuzzes the loader
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Seconds a single command may take before the test calls it a hang.
 TIMEOUT = 60.0

@@ -87,6 +87,7 @@ def test_run_writes_the_documented_files(tmp_path, capsys):
     assert not (out / "figures").exists()
 
 
+@pytest.mark.slow
 def test_run_with_figures_and_plot_redraws_them(tmp_path, capsys):
     out = tmp_path / "p3"
     assert run("run", "paper-3d", "--out", str(out), "--set", "t_end=2", "--quiet") == 0
@@ -111,6 +112,7 @@ def test_existing_results_are_refused_unless_forced(tmp_path, capsys):
         assert float(ds["time"][-1]) == 2.0
 
 
+@pytest.mark.slow
 def test_forced_run_removes_the_earlier_runs_figures_and_message_log(tmp_path):
     """Replaced results must not sit beside pictures or logs of the run they replace."""
     out = tmp_path / "again"
@@ -138,6 +140,7 @@ def test_set_overrides(tmp_path):
         np.testing.assert_allclose(ds["time"].values, np.linspace(0, 1, 11), atol=1e-12)
 
 
+@pytest.mark.slow
 def test_failed_run_keeps_partial_results(tmp_path, capsys):
     src = tmp_path / "singular.toml"
     src.write_text(FAILING)
@@ -172,6 +175,7 @@ def test_output_path_that_is_a_file_is_refused(tmp_path, capsys):
         (["plot", "/nonexistent/dir"], "results.nc"),
     ],
 )
+@pytest.mark.slow
 def test_errors_are_one_line_without_traceback(args, needle, tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "coopgvf.cli", *args, "--out", str(tmp_path / "o")]

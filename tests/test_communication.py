@@ -99,6 +99,7 @@ def test_total_loss_equals_no_coordination():
 
 
 @pytest.mark.parametrize(("make", "t_end"), [(paper2d_system, 15.0), (paper3d_system, 20.0)])
+@pytest.mark.slow
 def test_paper_formations_converge_with_extrapolation_but_not_with_hold(make, t_end):
     """Measured (seed 0): 2-D 9.0e-5 rad with extrapolation, 9.7e-2 with hold; 3-D 2.7e-6
     and 2.0e-1 (docs/communication.md has the numbers over seeds)."""
@@ -118,6 +119,7 @@ def test_paper_formations_converge_with_extrapolation_but_not_with_hold(make, t_
     assert ext.attrs["messages_sent"] == n and ext.attrs["messages_lost"] == s["lost"]
 
 
+@pytest.mark.slow
 def test_extrapolating_the_total_rate_is_unstable_for_a_high_coordination_gain():
     """Why messages carry the path-following rate: extrapolating the sender's whole thetadot
     (consensus correction included) over the message's age overshoots when k_c * age ~ 1;
@@ -223,6 +225,7 @@ def test_a_neighbour_not_heard_within_the_timeout_leaves_the_sum():
     assert np.all(log.status[to_two] == STATUS_NAMES.index("discarded"))
 
 
+@pytest.mark.slow
 def test_a_dropout_splits_the_3d_chain_as_the_graph_predicts_and_it_recovers():
     """Chain 1-2-3-4; agent 2 is away from 8 s to 12 s. The active graph is then {1}, {3, 4}:
     edge 3-4 stays coordinated (measured 2e-4 rad at 9-10 s, 3e-5 at 10-11 s), edges 1-2

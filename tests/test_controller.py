@@ -91,6 +91,7 @@ def test_command_equals_the_simulator_for_mixed_models_and_constant_speed():
     assert_same_commands(system, t, y)
 
 
+@pytest.mark.slow
 def test_command_equals_the_simulator_on_the_generic_path():
     """A spline path on a deforming frame goes through the numpy code of the simulator."""
     scale = "(1 + 0.2*sin(0.5*t))"

@@ -155,6 +155,7 @@ def test_consensus_vectorised(graph):
 
 @given(graph=graphs(max_agents=7), data=st.data())
 @settings(max_examples=25, deadline=None, database=None)
+@pytest.mark.slow
 def test_consensus_alone_converges(graph, data):
     """thetadot = consensus(theta) drives every edge error to zero from a random start."""
     n = graph[0]

@@ -73,6 +73,7 @@ def site(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.docs
 def test_site_builds_with_every_page(site):
     for page in ("index.html", "getting-started", "theory", "scenario-reference", "cli", "api",
                  "extending", "conventions", "bad-inputs", "communication", "studies/gain-g"):
@@ -80,6 +81,7 @@ def test_site_builds_with_every_page(site):
         assert target.is_file(), f"{page} missing from the site"
 
 
+@pytest.mark.docs
 def test_generated_pages_are_in_the_site(site, gen_pages):
     reference = (site / "scenario-reference" / "index.html").read_text(encoding="utf-8")
     cli = (site / "cli" / "index.html").read_text(encoding="utf-8")
@@ -91,6 +93,7 @@ def test_generated_pages_are_in_the_site(site, gen_pages):
         assert f'id="coopgvf-{command}"' in cli
 
 
+@pytest.mark.docs
 def test_api_page_renders_docstrings(site):
     api = (site / "api" / "index.html").read_text(encoding="utf-8")
     for anchor in ("coopgvf.field.GuidingField", "coopgvf.field.inertial_command",
@@ -184,6 +187,7 @@ def test_cli_reference_covers_every_argument(gen_pages):
 
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=[p.name for p in EXAMPLES])
+@pytest.mark.docs
 def test_example_runs(script, tmp_path):
     before = sorted(p.name for p in (ROOT / "examples").iterdir())
     out = tmp_path / "out"
@@ -228,6 +232,7 @@ _EXECUTE = textwrap.dedent(
 )
 
 
+@pytest.mark.docs
 def test_notebook_executes(tmp_path):
     # a kernel spec named python3 that runs this very interpreter, found first on JUPYTER_PATH
     prefix = tmp_path / "kernel"
@@ -250,6 +255,7 @@ def test_notebook_executes(tmp_path):
 
 
 @pytest.mark.parametrize("page", ["getting-started.md", "extending.md"])
+@pytest.mark.docs
 def test_python_code_on_the_page_runs(page, tmp_path):
     text = (DOCS / page).read_text(encoding="utf-8")
     blocks = re.findall(r"^```python\n(.*?)^```", text, flags=re.M | re.S)

@@ -246,6 +246,7 @@ def _random_systems(draw):
 
 @settings(max_examples=40, deadline=None, database=None)
 @given(_random_systems())
+@pytest.mark.slow
 def test_compiled_equals_numpy_on_random_systems(system):
     kw = {"method": "rk4", "step": 0.01, "output_interval": 0.1}
     fast = simulate(system, 0.5, engine="compiled", **kw)

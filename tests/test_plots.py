@@ -252,6 +252,7 @@ def test_given_axes_are_drawn_on_and_returned(run2d, run3d):
     assert not isinstance(plot_path_errors(run3d), Axes3D)
 
 
+@pytest.mark.slow
 def test_no_figure_is_left_open(run2d, tmp_path):
     assert plt.get_fignums() == []
     plot_inertial(run2d)
@@ -277,6 +278,7 @@ def test_summary_has_the_four_panels(run2d):
     assert "paper 2-D" in sup and "success" in sup and "FAILED" not in sup
 
 
+@pytest.mark.slow
 def test_summary_3d(run3d, tmp_path):
     fig = plot_summary(run3d)
     assert [isinstance(ax, Axes3D) for ax in fig.axes] == [True, True, False, False]
@@ -289,6 +291,7 @@ def test_summary_3d(run3d, tmp_path):
         assert _ink(p)[0] > 0.02, p.name
 
 
+@pytest.mark.slow
 def test_failed_and_interrupted_runs_are_marked_and_still_drawn(run2d, tmp_path):
     failed = dataclasses.replace(_first(run2d, 200), status="failed",
                                  message="the field vanished at t = 0.4 s")
@@ -304,6 +307,7 @@ def test_failed_and_interrupted_runs_are_marked_and_still_drawn(run2d, tmp_path)
     save_figures(dataclasses.replace(failed, path_error=pe), tmp_path, formats=("png",), dpi=20)
 
 
+@pytest.mark.slow
 def test_a_single_sample_and_a_single_agent(run2d, run_single, tmp_path):
     one = _first(run2d, 1)
     fig = plot_summary(one)
@@ -317,6 +321,7 @@ def test_a_single_sample_and_a_single_agent(run2d, run_single, tmp_path):
 
 
 # -- files ------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_save_figures_writes_every_panel_in_every_format(run2d, tmp_path):
     out = tmp_path / "new" / "figures"
     dpi = 60
@@ -346,6 +351,7 @@ def test_save_figures_writes_every_panel_in_every_format(run2d, tmp_path):
     assert (out / "summary.png").stat().st_mode & 0o777 == 0o666 & ~umask
 
 
+@pytest.mark.slow
 def test_save_figures_replaces_files_atomically(run2d, tmp_path, monkeypatch):
     save_figures(run2d, tmp_path, formats=("png",), dpi=20)
     before = (tmp_path / "summary.png").read_bytes()

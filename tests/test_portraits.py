@@ -270,6 +270,7 @@ def _near(img, rc, r=3):
     return img[rc[0] - r: rc[0] + r + 1, rc[1] - r: rc[1] + r + 1, :3].reshape(-1, 3)
 
 
+@pytest.mark.slow
 def test_cli_writes_figure1_with_the_circle_drawn(tmp_path, monkeypatch, capsys):
     made = _capture(monkeypatch)
     out = tmp_path / "deep" / "fig1.png"
@@ -291,6 +292,7 @@ def test_cli_writes_figure1_with_the_circle_drawn(tmp_path, monkeypatch, capsys)
     assert np.allclose(_near(img, rc, 1), 1.0)
 
 
+@pytest.mark.slow
 def test_cli_writes_a_slice_with_the_path_drawn(tmp_path, monkeypatch):
     made = _capture(monkeypatch)
     out = tmp_path / "lem.png"
@@ -310,6 +312,7 @@ def test_cli_writes_a_slice_with_the_path_drawn(tmp_path, monkeypatch):
     assert np.min(bound.get_ydata()) > 1.0
 
 
+@pytest.mark.slow
 def test_cli_default_output_and_scenario_file(tmp_path, monkeypatch):
     made = _capture(monkeypatch)
     monkeypatch.chdir(tmp_path)

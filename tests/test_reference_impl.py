@@ -163,6 +163,7 @@ def _check_pdot_is_chi_x(fn, f, fprime, k, times):
             np.testing.assert_allclose(dpx[a], chi_x, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_3d_moving_frame_velocity_is_chi_x():
     _check_pdot_is_chi_x(
         ref.paper3d, ref.lissajous, ref.lissajous_prime, np.ones(3), [0.5, 3.0, 9.0, 17.0]

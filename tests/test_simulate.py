@@ -44,6 +44,7 @@ def test_paper_2d_agrees_with_independent_implementation(run2d):
     np.testing.assert_allclose(run2d.target_attitude[:, 0], expected["target_attitude"], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_paper_3d_agrees_with_independent_implementation(run3d):
     assert run3d.success
     expected = ref.paper3d(run3d.t)
@@ -109,6 +110,7 @@ def test_many_agents_at_once_equal_one_by_one():
         np.testing.assert_allclose(together.theta[:, i], alone.theta[:, 0], atol=1e-13)
 
 
+@pytest.mark.slow
 def test_singular_jacobian_fails_with_partial_results():
     # P X = (x (1 - t), y): J is singular at t = 1
     tf = ExpressionTransform(["x*(1 - t)", "y"], zeta_names=["x_d", "y_d", "psi"])

@@ -248,6 +248,7 @@ def test_run_point_records_success_invalid_and_runtime_failure():
 # ----------------------------------------------------------------------------- clusters
 
 
+@pytest.mark.dask
 def test_local_cluster_and_scheduler_address_give_the_same_dataset(tmp_path, loopback, capsys):
     sweep_file = write(tmp_path, TINY)
     local, remote = tmp_path / "local", tmp_path / "remote"
@@ -285,6 +286,7 @@ def test_local_cluster_and_scheduler_address_give_the_same_dataset(tmp_path, loo
     assert sorted(p.name for p in (local / "runs").iterdir()) == [f"{i}.json" for i in range(4)]
 
 
+@pytest.mark.dask
 def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path, loopback, capsys):
     path = write(tmp_path, FAILING)
     code = main(["sweep", str(path), "--scheduler", loopback, "--out", str(tmp_path / "o")])
@@ -305,6 +307,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path, loopback, cap
     assert not (tmp_path / "o" / "sweep.png").exists()  # zip mode: no figure
 
 
+@pytest.mark.dask
 def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path, loopback):
     sweep = load_sweep(write(tmp_path, TINY))
     out = tmp_path / "o"

@@ -126,6 +126,7 @@ def prescribed_cases():
 
 
 @pytest.mark.parametrize("case", ["turning-2d", "tumbling-3d", "deforming-2d"])
+@pytest.mark.slow
 def test_field_time_derivative_matches_the_exact_motion(case):
     fld, target, tf, x = prescribed_cases()[case]
     tf = tf or target.transform()
@@ -165,6 +166,7 @@ def test_field_time_derivative_of_an_integrated_target():
     np.testing.assert_allclose(dudt, exact, rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_heading_rate_law_follows_the_field_along_the_motion():
     """``udot = du/dX Xdot + du/dtheta thetadot + du/dt`` equals the derivative of ``u``
     along a simulated unicycle trajectory, and so does ``psidot_d``."""
@@ -212,6 +214,7 @@ def test_heading_correction_is_the_sine_law_then_full_strength():
     heading=st.floats(-math.pi, math.pi),
     theta=st.floats(-math.pi, math.pi),
 )
+@pytest.mark.slow
 def test_unicycle_with_enough_speed_converges_on_a_static_circle_from_any_start(
     radius, x, y, heading, theta
 ):
@@ -226,6 +229,7 @@ def test_unicycle_with_enough_speed_converges_on_a_static_circle_from_any_start(
     assert res.attrs["feasible"]
 
 
+@pytest.mark.slow
 def test_a_unicycle_facing_away_from_the_field_turns_round():
     def system(heading=None):
         return VehicleSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]),
@@ -241,6 +245,7 @@ def test_a_unicycle_facing_away_from_the_field_turns_round():
     assert res.path_error[-1, 0] < 1e-6
 
 
+@pytest.mark.slow
 def test_plain_integrator_vehicles_reproduce_the_paper():
     base = paper2d_system()
     veh = VehicleSystem(base.field, base.kinematics, positions=base.positions,
@@ -263,6 +268,7 @@ def test_plain_integrator_vehicles_reproduce_the_paper():
                                d / np.linalg.norm(d, axis=1)[:, None], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_constant_speed_scales_thetadot():
     system = VehicleSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]), positions=[[3.0, 0]],
                            thetas=[0.0], vehicles=UnicycleModel(speed=1.5), headings=[0.0])
@@ -308,6 +314,7 @@ def fixed_wing_run():
 
 
 @pytest.mark.parametrize("which", ["unicycle_run", "fixed_wing_run"])
+@pytest.mark.slow
 def test_builtin_vehicle_scenarios_reach_the_path_and_the_formation(which, request):
     res = request.getfixturevalue(which)
     assert res.success, res.message
@@ -319,6 +326,7 @@ def test_builtin_vehicle_scenarios_reach_the_path_and_the_formation(which, reque
     assert res.settling_time(1e-3 * size / 4) is not None
 
 
+@pytest.mark.slow
 def test_limits_are_never_exceeded(unicycle_run, fixed_wing_run):
     ex = {k: v[1] for k, v in unicycle_run.extra.items()}
     assert np.all((ex["speed_command"] >= 0) & (ex["speed_command"] <= 4.0))
@@ -336,6 +344,7 @@ def test_limits_are_never_exceeded(unicycle_run, fixed_wing_run):
     assert np.max(np.abs(v[..., 2])) <= 5.0 * (1 + 1e-3)
 
 
+@pytest.mark.slow
 def test_saturated_runs_stay_within_their_limits():
     sc = load_scenario("paper-2d-unicycle", ["t_end=6", "agents.0.turn_rate_max=1.5",
                                              "agents.1.v_max=1.2"])
@@ -350,6 +359,7 @@ def test_saturated_runs_stay_within_their_limits():
     assert np.max(np.abs(np.diff(heading) / np.diff(res.t))) <= 1.5 * (1 + 1e-6)
 
 
+@pytest.mark.slow
 def test_builtin_demand_matches_the_ideal_trajectories(unicycle_run):
     """Once converged the paper's 2-D case needs up to about 2.9 m/s and 5 rad/s."""
     res = unicycle_run
@@ -363,6 +373,7 @@ def test_builtin_demand_matches_the_ideal_trajectories(unicycle_run):
 # ----------------------------------------------------------------------------- feasibility
 
 
+@pytest.mark.slow
 def test_a_vehicle_too_slow_for_the_target_is_flagged(tmp_path):
     sc = load_scenario("paper-2d-unicycle", UNICYCLE_1MS)
     with pytest.warns(UserWarning, match=r"infeasible: agent 1 from t = 0 s: speed above v_max"):
@@ -381,6 +392,7 @@ def test_a_vehicle_too_slow_for_the_target_is_flagged(tmp_path):
     assert summary["max_abs"]["speed_command"]["1"] == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_a_path_tighter_than_the_turn_limit_is_flagged():
     sc = load_scenario("paper-2d-unicycle", ["t_end=8", "agents.1.turn_rate_max=1"])
     with pytest.warns(UserWarning, match="agent 2 .*turn rate above turn_rate_max"):
@@ -396,6 +408,7 @@ def test_a_path_tighter_than_the_turn_limit_is_flagged():
     assert np.all(np.abs(res.extra["turn_rate_command"][1]) <= 2.0)
 
 
+@pytest.mark.slow
 def test_grace_period_and_short_excursions():
     # the same demand with a grace longer than the run is not flagged
     sc = load_scenario("paper-2d-unicycle",
@@ -404,6 +417,7 @@ def test_grace_period_and_short_excursions():
     assert res.attrs["feasible"] is True
 
 
+@pytest.mark.slow
 def test_fixed_wing_too_slow_a_path_is_flagged():
     # the path needs airspeeds from 13.5 to 23.4 m/s: a minimum of 20 m/s cannot follow it
     over = [f"agents.{k}.v_min=20" for k in range(4)] + ["t_end=40"]
@@ -484,6 +498,7 @@ def test_state_layout_keeps_theta_before_the_headings():
 # ----------------------------------------------------------------------------- results
 
 
+@pytest.mark.slow
 def test_results_keep_the_vehicle_series_through_netcdf(tmp_path, unicycle_run):
     import xarray as xr
 
@@ -508,6 +523,7 @@ def test_results_keep_the_vehicle_series_through_netcdf(tmp_path, unicycle_run):
     assert summary["max_abs"]["turn_rate_command"]["1"] <= 8.0
 
 
+@pytest.mark.slow
 def test_vehicle_figure(unicycle_run, fixed_wing_run, tmp_path):
     for res in (unicycle_run, fixed_wing_run):
         fig = plot_vehicle_result(res)

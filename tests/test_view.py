@@ -156,6 +156,7 @@ def _has_color(image: np.ndarray, hex_color: str, tol: int = 40) -> bool:
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.browser
 def test_page_in_headless_chromium(pages, dim):
     if not CHROMIUM.exists():
         pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium) for the browser test")
