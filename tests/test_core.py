@@ -155,6 +155,7 @@ def own_state(system, y, i):
 # ----------------------------------------------------------------------------- the field
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, database=None)
 @given(random_systems(), st.integers(0, 2**31))
 def test_numpy_compiled_rk4_and_controller_agree(system, seed):
