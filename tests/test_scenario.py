@@ -195,7 +195,8 @@ def test_ring_positions_in_a_ball_around_the_target():
 
 def test_builtin_names_and_descriptions():
     assert builtin_names() == [
-        "paper-2d", "paper-2d-unicycle", "paper-3d", "paper-3d-fixed-wing", "ring-2d"
+        "escort-c172", "paper-2d", "paper-2d-unicycle", "paper-3d", "paper-3d-fixed-wing",
+        "ring-2d"
     ]
     for name in builtin_names():
         assert builtin_description(name)
@@ -203,7 +204,7 @@ def test_builtin_names_and_descriptions():
     with pytest.raises(ScenarioError, match=r"paper-2d, paper-2d-unicycle, paper-3d, ") as info:
         builtin_text("paper-4d")
     assert "did you mean 'paper-2d'" in str(info.value) or "paper-3d" in str(info.value)
-    with pytest.raises(ScenarioError, match="built-ins: paper-2d"):
+    with pytest.raises(ScenarioError, match=r"built-ins: .*paper-2d"):
         load_scenario("no-such-scenario")
 
 

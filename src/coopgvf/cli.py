@@ -262,6 +262,10 @@ def _cmd_run(args) -> int:
     # numpy's floating-point warnings would add lines to the one-line answer: a run whose
     # state stops being finite is detected and reported as failed instead
     def integrate(progress):
+        if any(a.model == "jsbsim" for a in sc.agents):  # JSBSim aircraft, coopgvf.aircraft
+            from coopgvf.aircraft import fly_scenario
+
+            return fly_scenario(sc, progress=progress), None
         if sc.communication is not None:  # messages, delays and losses between agents
             from coopgvf.communication import run_scenario
 

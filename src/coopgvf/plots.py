@@ -54,6 +54,7 @@ __all__ = [
     "PANEL_NAMES",
     "PATH_ERROR_FLOOR",
     "plot_coordination_errors",
+    "plot_flight",
     "plot_inertial",
     "plot_moving",
     "plot_path_errors",
@@ -427,6 +428,45 @@ def plot_summary(
     return fig
 
 
+def plot_flight(result: SimulationResult) -> Figure:
+    """Attitude, airspeed and altitude of aircraft flown on JSBSim (:mod:`coopgvf.aircraft`).
+
+    Four panels against time, one colour per agent: roll (solid) and its command (dotted),
+    pitch, airspeed and its command, altitude above the WGS84 ellipsoid; in wind or
+    turbulence, a fifth with the speed of each aircraft's wind estimate.
+    """
+    ex = {k: v[1] for k, v in result.extra.items()}
+    t = result.t
+    windy = "wind_estimate" in ex and (
+        any(float(w) != 0.0 for w in result.attrs.get("wind", ()))
+        or result.attrs.get("turbulence", "none") != "none")
+    rows = 5 if windy else 4
+    fig = Figure(figsize=(9.0, 2.0 * rows + 0.6), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True)
+    colours = _agent_colors(result.n_agents)
+    panels = [("roll", "roll_command", "roll (rad)"), ("pitch", None, "pitch (rad)"),
+              ("airspeed", "airspeed_command", "airspeed (m/s)"),
+              ("altitude", None, "altitude (m)")]
+    for ax, (key, cmd, label) in zip(axes, panels, strict=False):
+        for i in range(result.n_agents):
+            ax.plot(t, ex[key][:, i], color=colours[i], lw=1.0, label=f"agent {i + 1}")
+            if cmd is not None and cmd in ex:
+                ax.plot(t, ex[cmd][:, i], color=colours[i], lw=0.8, ls=":")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("roll and airspeed: measured (solid) and commanded (dotted)")
+    axes[0].legend(fontsize="small", ncol=min(4, result.n_agents))
+    if windy:
+        w = np.linalg.norm(ex["wind_estimate"], axis=-1)
+        for i in range(result.n_agents):
+            axes[4].plot(t, w[:, i], color=colours[i], lw=1.0)
+        axes[4].set_ylabel("wind estimate (m/s)")
+        axes[4].grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle(_suptitle(result))
+    return fig
+
+
 _PANELS: dict[str, Callable[..., Axes]] = dict(
     zip(PANEL_NAMES, (plot_inertial, plot_moving, plot_path_errors, plot_coordination_errors),
         strict=True)
@@ -499,6 +539,8 @@ def save_figures(
             return fig
 
         figures.append((stem, make))
+    if "airspeed" in result.extra and "roll" in result.extra:  # aircraft flown on JSBSim
+        figures.append(("flight", lambda: plot_flight(result)))
     for stem, make in figures:
         fig = make()
         try:

@@ -320,6 +320,8 @@ def build_result(
         path=fld.path,
         transform=tf,
     )
+    if fld.path.period is not None:  # one lap of theta, to read coordination errors by
+        result.attrs["theta_period"] = float(fld.path.period)
     finish = getattr(system, "finish_result", None)  # e.g. vehicle models add their series
     if finish is not None:
         finish(result, y)

@@ -28,9 +28,12 @@ AGENT_MODEL_KEYS: dict[str, tuple[str, ...]] = {
     "unicycle": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "grace"),
     "fixed-wing": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "bank_max",
                    "climb_rate_max", "grace"),
+    # a JSBSim aircraft: the guidance is the fixed-wing's, the flight JSBSim's (coopgvf.aircraft)
+    "jsbsim": ("aircraft", "heading", "initial_speed", "v_min", "v_max", "turn_rate_max",
+               "k_psi", "bank_max", "climb_rate_max", "grace"),
 }
 _VEHICLE_KEYS = ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "bank_max",
-                 "climb_rate_max", "grace")
+                 "climb_rate_max", "grace", "aircraft", "initial_speed")
 
 
 class AgentSpec(_Model):
@@ -38,11 +41,13 @@ class AgentSpec(_Model):
 
     position: Vector
     theta: Number = 0.0
-    model: Literal["integrator", "unicycle", "fixed-wing"] = Field(
+    model: Literal["integrator", "unicycle", "fixed-wing", "jsbsim"] = Field(
         "integrator",
         description="`integrator` (the paper's `I Xdot = u`), `unicycle` (rover or boat, 2-D: "
-        "heading, speed range, turn limit) or `fixed-wing` (3-D: airspeed range, course, "
-        "climb-rate and bank limits). Keys that do not apply to the model are refused.",
+        "heading, speed range, turn limit), `fixed-wing` (3-D: airspeed range, course, "
+        "climb-rate and bank limits) or `jsbsim` (3-D: a JSBSim 6-DoF aircraft flown by the "
+        "fixed-wing's guidance through an autopilot). Keys that do not apply to the model are "
+        "refused.",
     )
     heading: Number | None = Field(
         None, description="rad. Initial heading (unicycle) or course (fixed-wing), from the "
@@ -69,6 +74,12 @@ class AgentSpec(_Model):
     climb_rate_max: PositiveNumber | None = Field(
         None, description="m/s. Largest climb or sink rate of a fixed-wing (only its airspeed "
         "when not given).")
+    aircraft: str | None = Field(
+        None, description="JSBSim model (`jsbsim` agents; required), any aircraft shipped with "
+        "jsbsim, e.g. `c172x`.")
+    initial_speed: PositiveNumber | None = Field(
+        None, description="m/s. Trimmed airspeed at the start (`jsbsim` agents; the middle of "
+        "[v_min, v_max] when not given).")
     grace: NonNegativeNumber | None = Field(
         None, description="s. How long a demand may stay beyond a limit before the run is "
         "reported infeasible (1 s when not given).")
@@ -82,6 +93,8 @@ class AgentSpec(_Model):
                 f"{', '.join(wrong)}: not a key of model = {self.model!r} (its keys: "
                 f"{', '.join(allowed)})"
             )
+        if self.model == "jsbsim" and self.aircraft is None:
+            raise ValueError('model = "jsbsim" needs an aircraft, e.g. aircraft = "c172x"')
         return self
 
     @property
@@ -93,8 +106,11 @@ class AgentSpec(_Model):
         """The :class:`coopgvf.vehicles.VehicleModel` of this agent."""
         from coopgvf.vehicles import MODELS
 
+        own = ("heading", "aircraft", "initial_speed")  # not keys of the kinematic model
         given = {k: getattr(self, k) for k in AGENT_MODEL_KEYS[self.model]
-                 if k != "heading" and getattr(self, k) is not None}
+                 if k not in own and getattr(self, k) is not None}
+        if self.model == "jsbsim":  # guided as a fixed-wing
+            return MODELS["fixed-wing"](**given)
         return MODELS[self.model](**given)
 
 

@@ -13,6 +13,7 @@ from coopgvf.errors import ScenarioError
 from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, _ring_positions
 from coopgvf.scenario.base import _check_length, _Model, _section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
+from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import PathSpec
 from coopgvf.scenario.solver import MAX_OUTPUT_SAMPLES, SolverSpec
@@ -60,6 +61,13 @@ class Scenario(_Model):
     ring: RingSpec | None = None
     solver: SolverSpec = SolverSpec()
     communication: CommunicationSpec | None = None
+    # JSBSim flights (coopgvf.aircraft)
+    control: ControlSpec | None = Field(
+        None, description="JSBSim agents: the rates of the on-board guidance and of JSBSim.")
+    environment: EnvironmentSpec | None = Field(
+        None, description="JSBSim agents: steady wind and turbulence (calm air when absent).")
+    origin: OriginSpec | None = Field(
+        None, description="JSBSim agents: the WGS84 point where {I} (east, north, up) starts.")
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
@@ -76,6 +84,11 @@ class Scenario(_Model):
         self._check_solver()
         # the library's own checks (graph, path, transform); the objects are kept for the run
         self._system = self._build_system()
+        return self
+
+    @model_validator(mode="after")
+    def _check_jsbsim(self) -> Scenario:
+        check_jsbsim(self)
         return self
 
     @model_validator(mode="after")
@@ -97,7 +110,7 @@ class Scenario(_Model):
             raise ScenarioError("agents: no agents; add [[agents]] tables or a [ring] section")
         for k, agent in enumerate(self.agents):
             _check_length(agent.position, dim, key_path("agents", k, "position"), dim)
-            wanted = {"unicycle": 2, "fixed-wing": 3}.get(agent.model, dim)
+            wanted = {"unicycle": 2, "fixed-wing": 3, "jsbsim": 3}.get(agent.model, dim)
             if wanted != dim:
                 raise ScenarioError(
                     f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
@@ -254,6 +267,10 @@ class Scenario(_Model):
         With a ``[communication]`` section the run goes through
         :func:`coopgvf.communication.run_scenario` (which also returns the message log).
         """
+        if any(a.model == "jsbsim" for a in self.agents):
+            from coopgvf.aircraft import fly_scenario
+
+            return fly_scenario(self, progress=progress)
         if self.communication is not None:
             from coopgvf.communication import run_scenario
 

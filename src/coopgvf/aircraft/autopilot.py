@@ -1,0 +1,122 @@
+"""The inner loops that fly a JSBSim aircraft to the guidance's roll, climb-rate and airspeed.
+
+Four PI(D) loops, run at JSBSim's rate (signs: positive aileron rolls right, positive
+elevator pitches nose down, positive rudder yaws nose left)::
+
+    aileron  = sat( K_phi (phi_c - phi) + I_phi - K_p p )                    roll
+    theta_c  = theta_trim + asin(hdot_c / V) + K_h (hdot_c - hdot) + I_h
+               + K_vtheta (V - V_c)                                         climb rate
+    elevator = sat( -K_theta (theta_c - theta) - I_theta + K_q q )            pitch
+    throttle = sat( throttle_trim + K_ff hdot_c + K_v (V_c - V) + I_v, 0, 1 )  airspeed
+    rudder   = sat( -K_beta beta - I_beta )                                   turn coordination
+
+``I_*`` are integrals of the same errors times ``Ki_*``, frozen while their output saturates
+(anti-windup). ``phi`` here is JSBSim's (positive right wing down); the loop converts the
+guidance's coordinated-turn roll (positive into a counter-clockwise turn) into it. The gains
+(:class:`AutopilotGains`, tuned on the c172x at 35-50 m/s) give the step responses stated in
+docs/real-dynamics.md and checked by ``tests/test_aircraft.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
+
+__all__ = ["Autopilot", "AutopilotGains"]
+
+
+def _sat(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+@dataclass(frozen=True)
+class AutopilotGains:
+    """Gains of the inner loops (units: command per rad, per rad/s, per m/s).
+
+    Examples
+    --------
+    >>> AutopilotGains().roll_kp
+    8.0
+    """
+
+    roll_kp: float = 8.0
+    roll_ki: float = 0.2
+    roll_kd: float = 1.0
+    climb_tau: float = 2.0
+    climb_kp: float = 0.08
+    climb_ki: float = 0.005
+    pitch_kp: float = 3.0
+    pitch_ki: float = 0.0
+    pitch_kd: float = 1.5
+    pitch_max: float = 0.35
+    pitch_speed: float = 0.02
+    speed_kp: float = 0.3
+    speed_ki: float = 0.05
+    climb_throttle: float = 0.1
+    beta_kp: float = 5.0
+    beta_ki: float = 0.5
+
+
+class Autopilot:
+    """The inner loops of one aircraft (state: the four integrals).
+
+    Parameters
+    ----------
+    aircraft : JSBSimAircraft
+        Gives the trim (throttle, pitch) and JSBSim's step ``dt``.
+    gains : AutopilotGains
+    """
+
+    def __init__(self, aircraft: JSBSimAircraft, gains: AutopilotGains | None = None):
+        self.gains = AutopilotGains() if gains is None else gains
+        self.dt = aircraft.dt
+        self.throttle_trim = aircraft.trim_throttle
+        self.pitch_trim = aircraft.trim_pitch
+        # the integrals start at the trim's aileron and rudder (propeller torque and slipstream)
+        self.i_roll, self.i_beta = aircraft.trim_aileron, -aircraft.trim_rudder
+        self.i_climb = self.i_speed = self.i_pitch = 0.0
+        self.climb_f = 0.0  # the climb-rate command through its first-order prefilter
+
+    def update(self, state: tuple[float, ...], roll: float, climb_rate: float,
+               airspeed: float) -> tuple[float, float, float, float]:
+        """``(aileron, elevator, rudder, throttle)`` for the commanded roll (rad, JSBSim's
+        sign: right wing down), climb rate (m/s) and true airspeed (m/s), from the aircraft's
+        :meth:`~.jsbsim_model.JSBSimAircraft.attitude` ``state``."""
+        g, dt = self.gains, self.dt
+        phi, pitch, v_air, p, q, beta, hdot = state
+        # roll by aileron, with rate damping
+        e_roll = roll - phi
+        aileron = g.roll_kp * e_roll + self.i_roll - g.roll_kd * p
+        if -1.0 < aileron < 1.0:
+            self.i_roll += g.roll_ki * e_roll * dt
+        aileron = _sat(aileron, -1.0, 1.0)
+        # climb rate by pitch (flight-path feed-forward), pitch by elevator
+        v = max(v_air, 1.0)
+        self.climb_f += (climb_rate - self.climb_f) * min(1.0, dt / g.climb_tau)
+        climb_rate = self.climb_f
+        e_climb = climb_rate - hdot
+        theta_c = self.pitch_trim + math.asin(_sat(climb_rate / v, -0.9, 0.9)) \
+            + g.climb_kp * e_climb + self.i_climb + g.pitch_speed * (v_air - airspeed)
+        theta_sat = _sat(theta_c, self.pitch_trim - g.pitch_max, self.pitch_trim + g.pitch_max)
+        if theta_sat == theta_c:
+            self.i_climb += g.climb_ki * e_climb * dt
+        e_pitch = theta_sat - pitch
+        elevator = -g.pitch_kp * e_pitch - self.i_pitch + g.pitch_kd * q
+        if -1.0 < elevator < 1.0:
+            self.i_pitch += g.pitch_ki * e_pitch * dt
+        elevator = _sat(elevator, -1.0, 1.0)
+        # airspeed by throttle
+        e_v = airspeed - v_air
+        throttle = self.throttle_trim + g.climb_throttle * climb_rate + g.speed_kp * e_v \
+            + self.i_speed
+        if 0.0 < throttle < 1.0:
+            self.i_speed += g.speed_ki * e_v * dt
+        throttle = _sat(throttle, 0.0, 1.0)
+        # turn coordination: rudder from sideslip
+        rudder = -g.beta_kp * beta - self.i_beta
+        if -1.0 < rudder < 1.0:
+            self.i_beta += g.beta_ki * beta * dt
+        rudder = _sat(rudder, -1.0, 1.0)
+        return aileron, elevator, rudder, throttle

@@ -1,0 +1,315 @@
+"""The fixed-rate guidance loop: on-board controllers fly JSBSim aircraft through autopilots.
+
+At each guidance tick (``[control] rate``, 50 Hz by default) every aircraft's
+:class:`~coopgvf.controller.Controller` — the same code that would run on board — reads what
+the aircraft measures (:class:`~.jsbsim_model.Measurement`: GNSS position and ground
+velocity, attitude, airspeed), takes its course from the ground velocity, and computes its
+command from the target's state and the ``theta`` its neighbours broadcast at the previous
+tick (ideal communication: every message arrives, one tick late). The wind triangle
+(:mod:`.wind`) turns the command into an airspeed and a roll with the aircraft's own wind
+estimate, and the command is held until the next tick; JSBSim and the autopilot
+(:mod:`.autopilot`) run at ``[control] physics_rate`` (120 Hz). A tick falls on the first
+JSBSim step at or after its time (at most one JSBSim step late), and ``theta`` advances by
+``thetadot / rate`` per tick, as the controller does on board.
+
+The target's state ``zeta(t)`` is its kinematics integrated once before the flight
+(``solve_ivp``, DOP853, ``rtol = 1e-10``), as in the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
+from coopgvf.aircraft.geodesy import LocalFrame
+from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
+from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.controller import Controller, target_rate
+from coopgvf.errors import CoopGVFError
+from coopgvf.result import SimulationResult, build_result
+from coopgvf.simulation import CooperativeSystem
+from coopgvf.vehicles import VehicleSystem
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.scenario import Scenario
+
+__all__ = ["FlightSettings", "fly", "fly_scenario"]
+
+#: Series recorded per agent at every output sample: name -> (units, long name).
+SERIES: dict[str, tuple[str, str]] = {
+    "heading": ("rad", "course of the ground velocity, from x (east), counter-clockwise, "
+                       "unwrapped"),
+    "speed": ("m/s", "ground speed |I Xdot|"),
+    "airspeed": ("m/s", "true airspeed"),
+    "roll": ("rad", "roll angle, positive into a counter-clockwise turn (left wing down; "
+                    "minus JSBSim's phi), as roll_command"),
+    "pitch": ("rad", "pitch angle, positive nose up"),
+    "yaw": ("rad", "heading of the nose, from x (east), counter-clockwise, unwrapped"),
+    "speed_command": ("m/s", "the guidance's speed command (airspeed in calm air)"),
+    "airspeed_command": ("m/s", "airspeed commanded to the autopilot (wind triangle)"),
+    "roll_command": ("rad", "roll commanded to the autopilot, positive into a "
+                            "counter-clockwise turn"),
+    "turn_rate_command": ("rad/s", "the guidance's course-rate command omega"),
+    "climb_rate_command": ("m/s", "the guidance's climb-rate command"),
+    "latitude": ("degrees_north", "WGS84 geodetic latitude"),
+    "longitude": ("degrees_east", "WGS84 longitude"),
+    "altitude": ("m", "height above the WGS84 ellipsoid"),
+}
+
+
+class FlightSettings:
+    """Everything besides the system that a flight needs (from the scenario's sections).
+
+    Parameters
+    ----------
+    aircraft : sequence of str
+        One JSBSim model per agent.
+    initial_speeds : sequence of float
+        Trimmed airspeed of each agent at ``t = 0``, m/s.
+    origin : LocalFrame
+    rate, physics_rate : float
+        Guidance and JSBSim rates, Hz.
+    wind : array_like, shape (3,)
+        Steady wind in ``{I}``, m/s.
+    turbulence : str
+    seed : int
+    gains : AutopilotGains, optional
+    wind_tau : float
+        Time constant of the wind estimate's filter, s.
+    """
+
+    def __init__(self, aircraft, initial_speeds, origin: LocalFrame, *, rate: float = 50.0,
+                 physics_rate: float = 120.0, wind=(0.0, 0.0, 0.0), turbulence: str = "none",
+                 seed: int = 0, gains: AutopilotGains | None = None, wind_tau: float = 5.0):
+        self.aircraft = tuple(aircraft)
+        self.initial_speeds = tuple(float(v) for v in initial_speeds)
+        self.origin = origin
+        self.rate, self.physics_rate = float(rate), float(physics_rate)
+        self.wind = np.asarray(wind, dtype=float)
+        self.turbulence, self.seed = turbulence, int(seed)
+        self.gains = gains if gains is not None else AutopilotGains()
+        self.wind_tau = float(wind_tau)
+
+
+def _target_states(system: CooperativeSystem, t_end: float) -> Callable[[float], tuple]:
+    """``t -> (zeta, zetadot, zetaddot)``: the target's motion integrated once, its rate from
+    its kinematics and the second derivative a central difference of the rate (``h = 1e-4``
+    s): what the controllers take as the measured target state, computed once per tick for
+    all agents."""
+    kin = system.kinematics
+    rate = target_rate(kin)
+    sol = solve_ivp(lambda t, z: rate(t, z), (0.0, t_end + 1.0), kin.initial_state(),
+                    method="DOP853", rtol=1e-10, atol=1e-10, dense_output=True)
+    if not sol.success:
+        raise CoopGVFError(f"the target's motion could not be integrated: {sol.message}")
+    zeta_of, h = sol.sol, 1e-4
+
+    def state(t: float) -> tuple:
+        zeta = zeta_of(t)
+        zdd = (rate(t + h, zeta_of(t + h)) - rate(t - h, zeta_of(max(t - h, 0.0)))) / (
+            h + min(h, t))
+        return zeta, np.asarray(rate(t, zeta), dtype=float), np.asarray(zdd, dtype=float)
+
+    return state
+
+
+def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
+        output_interval: float = 0.1, name: str = "",
+        progress: Callable[[float], None] | None = None,
+        recorder: Callable[[float, list[JSBSimAircraft]], None] | None = None
+        ) -> SimulationResult:
+    """Fly ``system``'s agents on JSBSim for ``t_end`` seconds.
+
+    Parameters
+    ----------
+    system : VehicleSystem
+        The problem; each agent's vehicle is the fixed-wing model of its guidance, and its
+        position and heading (course) the start of its aircraft.
+    settings : FlightSettings
+    t_end : float
+        Seconds of flight.
+    output_interval : float
+        Sampling of the stored results, s (a whole number of JSBSim steps, rounded).
+    progress : callable, optional
+        Called with the flown time after every guidance tick.
+    recorder : callable, optional
+        Called with ``(t, aircraft)`` at every output sample (tests read JSBSim's truth).
+
+    Returns
+    -------
+    SimulationResult
+        The usual arrays, and in ``extra`` the series of :data:`SERIES` plus
+        ``wind_estimate (time, agent, axis)``; ``attrs`` holds the settings, the real-time
+        factor and, for a closed path, ``theta_period`` (as every run).
+    """
+    n_agents = system.n_agents
+    if system.dim != 3:
+        raise CoopGVFError(f"JSBSim aircraft fly in 3-D; the problem is {system.dim}-D")
+    s = settings
+    wall0 = _time.perf_counter()
+    zeta_of = _target_states(system, t_end)
+    ctrls = [Controller.from_system(system, i + 1, rate=s.rate) for i in range(n_agents)]
+    planes: list[JSBSimAircraft] = []
+    try:
+        for i in range(n_agents):
+            planes.append(JSBSimAircraft(
+                s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
+                s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
+                turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}"))
+        return _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name,
+                     progress, recorder, wall0)
+    finally:
+        for p in planes:
+            p.close()
+
+
+def _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name, progress,
+          recorder, wall0) -> SimulationResult:
+    n_agents = system.n_agents
+    aps = [Autopilot(p, s.gains) for p in planes]
+    winds = [WindEstimator(s.wind_tau) for _ in planes]
+    vehicles = system.vehicles
+    dt = planes[0].dt
+    n_steps = round(t_end / dt)
+    every = max(1, round(output_interval / dt))
+    tick = 1.0 / s.rate
+    thetas = np.array([c.theta for c in ctrls])
+    held = [(0.0, 0.0, p.trim_airspeed) for p in planes]  # (roll JSBSim sign, climb, airspeed)
+    rec: dict[str, list] = {k: [] for k in ("t", "x", "theta", "zeta", "w", *SERIES)}
+    cmd_rec = np.full((n_agents, 6), np.nan)  # speed, airspeed, roll, omega, climb, (unused)
+    w_est = np.zeros((n_agents, 3))
+    next_tick = 0.0
+    status, message = "success", ""
+    gravity = [v.gravity for v in vehicles]
+    bank = [v.bank_max for v in vehicles]
+    v_lo = [v.v_min for v in vehicles]
+    v_hi = [v.v_max if v.v_max is not None else math.inf for v in vehicles]
+    k = 0
+    try:
+        for k in range(n_steps + 1):
+            t = k * dt
+            meas = None
+            target = None
+            if t >= next_tick - 1e-9 or k % every == 0:
+                meas = [p.measure() for p in planes]
+                target = zeta_of(t)
+            if t >= next_tick - 1e-9:
+                known = {i + 1: float(thetas[i]) for i in range(n_agents)}
+                new = np.empty(n_agents)
+                for i, (c, m) in enumerate(zip(ctrls, meas, strict=True)):
+                    v = m.velocity
+                    chi = math.atan2(v[1], v[0])
+                    cmd = c.command(t, [*m.position, chi], target, known)
+                    new[i] = cmd.theta
+                    w = winds[i].update(v, m.airspeed, m.heading, tick)
+                    w_est[i] = w
+                    climb = cmd.climb_rate
+                    vg_h = math.sqrt(max(cmd.speed ** 2 - climb ** 2, 0.0))
+                    air, roll = air_commands(vg_h, climb, cmd.turn_rate, chi, m.heading,
+                                             math.hypot(v[0], v[1]), w, gravity=gravity[i])
+                    air = min(max(air, v_lo[i]), v_hi[i])
+                    roll = min(max(roll, -bank[i]), bank[i])
+                    held[i] = (-roll, climb, air)
+                    cmd_rec[i, :5] = (cmd.speed, air, roll, cmd.turn_rate, climb)
+                thetas = new
+                next_tick += tick
+                if progress is not None:
+                    progress(min(t, t_end))
+            if k % every == 0:
+                _record(rec, t, meas, target[0], thetas, cmd_rec, w_est)
+                if recorder is not None:
+                    recorder(t, planes)
+            if k == n_steps:
+                break
+            for i, p in enumerate(planes):
+                p.controls(*aps[i].update(p.attitude(), *held[i]))
+                p.step()
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {k * dt:.3f} s"
+    wall = _time.perf_counter() - wall0
+    return _result(system, s, rec, status, message, wall, name)
+
+
+def _record(rec, t, meas, zeta, thetas, cmd_rec, w_est) -> None:
+    rec["t"].append(t)
+    rec["x"].append([m.position for m in meas])
+    rec["theta"].append(thetas.copy())
+    rec["zeta"].append(np.asarray(zeta, dtype=float))
+    rec["w"].append(w_est.copy())
+    rec["heading"].append([math.atan2(m.velocity[1], m.velocity[0]) for m in meas])
+    rec["speed"].append([float(np.linalg.norm(m.velocity)) for m in meas])
+    rec["airspeed"].append([m.airspeed for m in meas])
+    rec["roll"].append([-m.roll for m in meas])
+    rec["pitch"].append([m.pitch for m in meas])
+    rec["yaw"].append([m.heading for m in meas])
+    for j, key in enumerate(("speed_command", "airspeed_command", "roll_command",
+                             "turn_rate_command", "climb_rate_command")):
+        rec[key].append(cmd_rec[:, j].copy())
+
+
+def _result(system, s: FlightSettings, rec, status, message, wall, name) -> SimulationResult:
+    t = np.asarray(rec["t"], dtype=float)
+    x = np.asarray(rec["x"], dtype=float).reshape(len(t), system.n_agents, 3)
+    theta = np.asarray(rec["theta"], dtype=float).reshape(len(t), system.n_agents)
+    zeta = np.asarray(rec["zeta"], dtype=float).reshape(len(t), -1)
+    y = np.concatenate([zeta, x.reshape(len(t), -1), theta], axis=1)
+    plain = CooperativeSystem(system.field, system.kinematics, positions=system.positions,
+                              thetas=system.thetas, formation=system.formation, k_c=system.k_c,
+                              transform=system.transform)
+    result = build_result(plain, t, y, status=status, message=message, nfev=0, wall_time=wall,
+                          method=f"jsbsim {s.physics_rate:g} Hz, guidance {s.rate:g} Hz",
+                          name=name)
+    for key in ("heading", "yaw"):
+        rec[key] = np.unwrap(np.asarray(rec[key], dtype=float).reshape(len(t), -1), axis=0)
+    lat, lon, alt = s.origin.to_geodetic(x)
+    series = {k: np.asarray(rec[k], dtype=float).reshape(len(t), -1) for k in SERIES
+              if k not in ("latitude", "longitude", "altitude")}
+    series.update(latitude=np.asarray(lat), longitude=np.asarray(lon), altitude=np.asarray(alt))
+    for key, (units, long_name) in SERIES.items():
+        result.extra[key] = (("time", "agent"), series[key],
+                             {"units": units, "long_name": long_name})
+    result.extra["wind_estimate"] = (("time", "agent", "axis"),
+                                     np.asarray(rec["w"], dtype=float).reshape(len(t), -1, 3),
+                                     {"units": "m/s", "long_name": "the aircraft's own wind "
+                                      "estimate in {I} (its vertical part is taken as 0)"})
+    flown = float(t[-1]) if len(t) else 0.0
+    result.attrs.update({
+        "vehicle_models": ",".join("jsbsim" for _ in range(system.n_agents)),
+        "aircraft": ",".join(s.aircraft),
+        "guidance_rate_hz": s.rate,
+        "physics_rate_hz": s.physics_rate,
+        "wind": [float(w) for w in s.wind],
+        "turbulence": s.turbulence,
+        "turbulence_seed": s.seed,
+        "origin": [s.origin.latitude, s.origin.longitude, s.origin.altitude],
+        "altitude_reference": "WGS84 ellipsoid",
+        "real_time_factor": flown / wall if wall > 0 else math.inf,
+    })
+    return result
+
+
+def fly_scenario(scenario: Scenario, *, progress=None, **kwargs) -> SimulationResult:
+    """Fly a scenario whose agents have ``model = "jsbsim"`` (see :func:`fly`)."""
+    from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec
+
+    system = scenario.build_system()
+    control = scenario.control or ControlSpec()
+    env = scenario.environment or EnvironmentSpec()
+    origin = scenario.origin or OriginSpec()
+    speeds = []
+    for a, v in zip(scenario.agents, system.vehicles, strict=True):
+        speeds.append(a.initial_speed if a.initial_speed is not None
+                      else 0.5 * (v.v_min + v.v_max))
+    settings = FlightSettings(
+        [a.aircraft for a in scenario.agents], speeds,
+        LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
+        physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
+        seed=env.seed)
+    return fly(system, settings, scenario.t_end, output_interval=scenario.output_interval(),
+               name=scenario.name, progress=progress, **kwargs)

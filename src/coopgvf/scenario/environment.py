@@ -1,0 +1,133 @@
+"""The sections of a flight on JSBSim: ``[control]``, ``[environment]`` and ``[origin]``, and
+the checks of ``model = "jsbsim"`` agents (:mod:`coopgvf.aircraft`)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Annotated, Literal
+
+from pydantic import Field
+
+from coopgvf.errors import ScenarioError
+from coopgvf.scenario.base import _check_length, _Model, key_path
+from coopgvf.scenario.values import Number, PositiveNumber, Vector
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.scenario.scenario import Scenario
+
+
+class ControlSpec(_Model):
+    """The on-board loop of JSBSim aircraft."""
+
+    rate: PositiveNumber = Field(
+        50.0, description="Hz. Guidance rate: each aircraft's controller runs at this rate and "
+        "its command is held until the next tick.")
+    physics_rate: PositiveNumber = Field(
+        120.0, description="Hz. JSBSim's integration rate (the autopilot runs at it too); at "
+        "least the guidance rate.")
+
+
+class EnvironmentSpec(_Model):
+    """The air the aircraft fly in (JSBSim agents)."""
+
+    wind: Vector = Field(
+        [0.0, 0.0, 0.0], description="m/s. Steady wind, the air's velocity in {I} "
+        "[east, north, up]; its horizontal speed must stay below every agent's v_min.")
+    turbulence: Literal["none", "light", "moderate", "severe"] = Field(
+        "none", description="JSBSim's MIL-F-8785C (Dryden) turbulence at the standard's light, "
+        "moderate or severe intensity.")
+    seed: Annotated[int, Field(strict=True, ge=0)] = Field(
+        0, description="Seed of the turbulence (agent i uses seed + i).")
+
+
+class OriginSpec(_Model):
+    """The geodetic origin of {I} (x east, y north, z up)."""
+
+    latitude: Number = Field(47.0, description="deg, WGS84 geodetic latitude.")
+    longitude: Number = Field(8.0, description="deg, WGS84 longitude.")
+    altitude: Number = Field(
+        500.0, description="m, height above the WGS84 ellipsoid (JSBSim's sea level; not above "
+        "mean sea level).")
+
+
+def uses_jsbsim(scenario: Scenario) -> bool:
+    """True when the scenario's agents are flown on JSBSim."""
+    return any(a.model == "jsbsim" for a in scenario.agents)
+
+
+def check_jsbsim(scenario: Scenario) -> None:
+    """Refuse what a JSBSim flight cannot do, with the key and the value."""
+    agents = scenario.agents
+    jsb = [a.model == "jsbsim" for a in agents]
+    if scenario.environment is not None:
+        _check_length(scenario.environment.wind, 3, "environment.wind", 3)
+    if not any(jsb):
+        for section in ("control", "environment", "origin"):
+            if getattr(scenario, section) is not None:
+                raise ScenarioError(
+                    f"{section}: [{section}] applies to model = \"jsbsim\" agents only; remove "
+                    "it or fly the agents on JSBSim"
+                )
+        return
+    if not all(jsb):
+        k = jsb.index(False)
+        raise ScenarioError(
+            f"{key_path('agents', k, 'model')}: a scenario flies all its agents on JSBSim or "
+            f"none; agent {k + 1} has model {agents[k].model!r}"
+        )
+    from coopgvf.aircraft.jsbsim_model import available_aircraft
+
+    names = available_aircraft()
+    wind = scenario.environment.wind if scenario.environment is not None else [0.0, 0.0, 0.0]
+    w_h = math.hypot(wind[0], wind[1])
+    control = scenario.control if scenario.control is not None else ControlSpec()
+    if control.physics_rate < control.rate:
+        raise ScenarioError(
+            f"control.physics_rate: {control.physics_rate:g} Hz is below the guidance rate "
+            f"control.rate = {control.rate:g} Hz"
+        )
+    for k, a in enumerate(agents):
+        if a.aircraft not in names:
+            raise ScenarioError(
+                f"{key_path('agents', k, 'aircraft')}: unknown JSBSim aircraft {a.aircraft!r}; "
+                f"the installed jsbsim ships: {', '.join(names)}"
+            )
+        vehicle = a.vehicle()
+        if w_h >= vehicle.v_min:
+            raise ScenarioError(
+                f"environment.wind: a horizontal wind of {w_h:g} m/s is not below "
+                f"{key_path('agents', k, 'v_min')} = {vehicle.v_min:g} m/s: the aircraft "
+                "could not keep its course against it"
+            )
+        v0 = a.initial_speed
+        if v0 is not None and not vehicle.v_min <= v0 <= vehicle.v_max:
+            raise ScenarioError(
+                f"{key_path('agents', k, 'initial_speed')}: {v0:g} m/s is outside "
+                f"[v_min, v_max] = [{vehicle.v_min:g}, {vehicle.v_max:g}] m/s"
+            )
+
+
+def kinematic_twin(scenario: Scenario) -> Scenario:
+    """The same scenario with its JSBSim agents as kinematic ``fixed-wing`` agents (same
+    limits, positions, headings and ``theta``; the JSBSim-only keys and sections dropped):
+    what the ideal fixed-wing makes of the same problem.
+
+    Examples
+    --------
+    >>> from coopgvf.scenario import load_scenario
+    >>> twin = kinematic_twin(load_scenario("escort-c172"))
+    >>> {a.model for a in twin.agents}, twin.control is None
+    ({'fixed-wing'}, True)
+    """
+    from coopgvf.scenario.scenario import Scenario as _Scenario
+
+    data = scenario.model_dump(exclude_none=True)
+    for key in ("control", "environment", "origin"):
+        data.pop(key, None)
+    for agent in data["agents"]:
+        if agent.get("model") == "jsbsim":
+            agent["model"] = "fixed-wing"
+            agent.pop("aircraft", None)
+            agent.pop("initial_speed", None)
+    data["name"] = f"{scenario.name}-kinematic"
+    return _Scenario.model_validate(data)

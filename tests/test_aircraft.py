@@ -1,0 +1,226 @@
+"""JSBSim aircraft flown by the guidance: autopilot step responses, the loop, geodesy, wind,
+errors (coopgvf.aircraft)."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pymap3d
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coopgvf.aircraft import (
+    JSBSimAircraft,
+    LocalFrame,
+    WindEstimator,
+    air_commands,
+    available_aircraft,
+    fly_scenario,
+)
+from coopgvf.aircraft.jsbsim_model import FT
+from coopgvf.aircraft.steps import step_response
+from coopgvf.errors import CoopGVFError, ScenarioError
+from coopgvf.scenario import load_scenario
+
+FRAME = LocalFrame(43.2, 5.3, 0.0)
+
+
+# ----------------------------------------------------------------------------- autopilot
+
+
+@pytest.mark.parametrize(
+    ("loop", "amplitude", "band", "max_overshoot", "max_settling"),
+    [
+        # the figures docs/real-dynamics.md states, with a small margin
+        ("roll", 0.2, 0.05, 0.08, 1.0),
+        ("roll", -0.4, 0.05, 0.08, 1.5),
+        ("climb_rate", 2.0, 0.10, 0.12, 5.0),
+        ("climb_rate", -2.0, 0.10, 0.12, 5.0),
+        ("airspeed", 5.0, 0.10, 0.10, 7.0),
+        ("airspeed", -5.0, 0.10, 0.10, 9.0),
+    ],
+)
+def test_step_responses_on_jsbsim(loop, amplitude, band, max_overshoot, max_settling):
+    t, y, m = step_response(loop, amplitude, band=band)
+    assert m.overshoot <= max_overshoot, m
+    assert m.settling_time <= max_settling, m
+    assert abs(m.final / amplitude - 1.0) < band
+    assert np.all(np.abs(y[t < 1.0]) < 0.05 * abs(amplitude))  # trimmed before the step
+
+
+def test_roll_holds_a_coordinated_turn():
+    """A held bank with the rudder from sideslip: the sideslip stays small."""
+    with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0) as plane:
+        from coopgvf.aircraft import Autopilot
+
+        pilot = Autopilot(plane)
+        beta = []
+        for _ in range(round(15.0 / plane.dt)):
+            state = plane.attitude()
+            plane.controls(*pilot.update(state, 0.3, 0.0, plane.trim_airspeed))
+            plane.step()
+            beta.append(state[5])
+        m = plane.measure()
+        rate = plane["velocities/psidot-rad_sec"]
+    assert abs(m.roll - 0.3) < 0.01
+    assert np.max(np.abs(beta[len(beta) // 2:])) < 0.01
+    # the coordinated turn: psidot = g tan(phi) / V
+    assert rate == pytest.approx(9.80665 * math.tan(0.3) / m.airspeed, rel=0.05)
+
+
+# ----------------------------------------------------------------------------- JSBSim
+
+
+def test_jsbsim_is_silent_and_leaves_no_file(tmp_path, monkeypatch, capfd):
+    monkeypatch.chdir(tmp_path)
+    plane = JSBSimAircraft("c172x", FRAME, [100.0, 200.0, 600.0], 0.5, 40.0)
+    for _ in range(120):
+        plane.step()
+    private = plane._tmp
+    plane.close()
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    assert os.listdir(tmp_path) == []
+    assert not os.path.exists(private)
+
+
+def test_trimmed_start_matches_the_request():
+    with JSBSimAircraft("c172x", FRAME, [300.0, -200.0, 650.0], math.radians(30), 45.0) as p:
+        m = p.measure()
+        # JSBSim starts at h-sl, its sea level within millimetres of the WGS84 ellipsoid
+        np.testing.assert_allclose(m.position, [300.0, -200.0, 650.0], atol=0.01)
+        assert m.airspeed == pytest.approx(45.0, abs=1e-6)
+        assert m.heading == pytest.approx(math.radians(30), abs=1e-9)
+        course = math.atan2(m.velocity[1], m.velocity[0])
+        assert course == pytest.approx(math.radians(30), abs=2e-4)  # the curvature only
+        for _ in range(240):
+            p.step()
+        # trimmed: two seconds later still level and at speed
+        m = p.measure()
+        assert abs(m.velocity[2]) < 0.05 and abs(m.airspeed - 45.0) < 0.05
+
+
+def test_unknown_aircraft_lists_the_shipped_ones():
+    with pytest.raises(CoopGVFError, match=r"unknown JSBSim aircraft 'c999'.*c172x.*J3Cub"):
+        JSBSimAircraft("c999", FRAME, [0.0, 0.0, 600.0], 0.0, 40.0)
+    assert {"c172x", "c172p", "c182", "J3Cub"} <= set(available_aircraft())
+
+
+def test_trim_failure_is_one_line_naming_aircraft_speed_altitude():
+    with pytest.raises(CoopGVFError) as info:
+        JSBSimAircraft("J3Cub", FRAME, [0.0, 0.0, 600.0], 0.0, 60.0)
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert "'J3Cub'" in msg and "60 m/s" in msg and "600 m" in msg
+
+
+# ----------------------------------------------------------------------------- geodesy
+
+
+@settings(max_examples=60, deadline=None)
+@given(lat=st.floats(-80, 80), lon=st.floats(-179, 179), alt=st.floats(-100, 3000),
+       e=st.floats(-5e3, 5e3), n=st.floats(-5e3, 5e3), u=st.floats(-500, 2000))
+def test_geodetic_round_trip(lat, lon, alt, e, n, u):
+    frame = LocalFrame(lat, lon, alt)
+    la, lo, h = frame.to_geodetic([e, n, u])
+    np.testing.assert_allclose(frame.to_enu(la, lo, h), [e, n, u], atol=1e-6)
+
+
+def test_geodesy_against_pymap3d_and_jsbsim():
+    frame = LocalFrame(47.0, 8.0, 500.0)
+    la, lo, h = frame.to_geodetic([1000.0, 2000.0, 100.0])
+    ref = pymap3d.enu2geodetic(1000.0, 2000.0, 100.0, 47.0, 8.0, 500.0)
+    np.testing.assert_allclose([la, lo, h], ref, rtol=0, atol=1e-9)
+    # 2 km north is 0.018 deg of latitude; 1 km east at 47 N is 0.0132 deg of longitude
+    assert la == pytest.approx(47.0 + 2000.0 / 111_180.0, abs=2e-5)
+    assert lo == pytest.approx(8.0 + 1000.0 / (111_320.0 * math.cos(math.radians(47))), abs=3e-5)
+    # JSBSim's own geodetic position and height (WGS84) agree with pymap3d's
+    with JSBSimAircraft("c172x", frame, [1000.0, 2000.0, 100.0], 0.0, 40.0) as plane:
+        assert plane["position/lat-geod-deg"] == pytest.approx(la, abs=1e-9)
+        assert plane["position/long-gc-deg"] == pytest.approx(lo, abs=1e-9)
+        assert plane["position/geod-alt-ft"] * FT == pytest.approx(h, abs=0.01)
+        np.testing.assert_allclose(plane.measure().position, [1000.0, 2000.0, 100.0],
+                                   atol=0.01)
+
+
+# ----------------------------------------------------------------------------- wind
+
+
+def test_air_commands_reduce_to_the_fixed_wing_in_calm_air():
+    v, roll = air_commands(38.0, 1.0, -0.08, 0.3, 0.3, 38.0, np.zeros(3), gravity=9.80665)
+    assert v == pytest.approx(math.hypot(38.0, 1.0))
+    assert roll == pytest.approx(math.atan(38.0 * -0.08 / 9.80665))
+
+
+def test_air_commands_cancel_a_head_wind():
+    # course east at 30 m/s ground speed into a 5 m/s wind from the east: 35 m/s of air
+    v, _ = air_commands(30.0, 0.0, 0.0, 0.0, 0.0, 30.0, np.array([-5.0, 0.0, 0.0]),
+                        gravity=9.80665)
+    assert v == pytest.approx(35.0)
+
+
+def test_wind_estimate_follows_a_steady_wind():
+    est = WindEstimator(tau=1.0)
+    w = np.array([3.0, -4.0, 0.0])
+    heading = 0.7
+    for _ in range(500):
+        ground = 30.0 * np.array([math.cos(heading), math.sin(heading), 0.0]) + w
+        out = est.update(ground, 30.0, heading, 0.02)
+    np.testing.assert_allclose(out, w, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- scenarios
+
+
+def _escort(*sets: str):
+    return load_scenario("escort-c172", list(sets))
+
+
+def test_jsbsim_in_a_2d_scenario_is_refused():
+    with pytest.raises(ScenarioError, match=r"agents\.0\.model.*'jsbsim' is 3-D only.*2-D"):
+        load_scenario("paper-2d", ["agents.0.model=jsbsim", "agents.0.aircraft=c172x"])
+
+
+def test_unknown_aircraft_in_a_scenario():
+    with pytest.raises(ScenarioError, match=r"agents\.1\.aircraft.*'c999'.*c172x"):
+        _escort("agents.1.aircraft=c999")
+
+
+def test_wind_faster_than_v_min_is_refused():
+    with pytest.raises(ScenarioError, match=r"environment\.wind.*31 m/s.*v_min \(agent 1\) = 30"):
+        _escort("environment.wind=[31.0, 0.0, 0.0]")
+
+
+def test_sections_need_jsbsim_agents():
+    with pytest.raises(ScenarioError, match=r"origin: \[origin\] applies"):
+        load_scenario("paper-3d", ["origin.latitude=10.0"])
+
+
+def test_short_calm_escort_converges(tmp_path, monkeypatch, capfd):
+    """40 s of the built-in: the four aircraft close on the path and on their slots."""
+    monkeypatch.chdir(tmp_path)
+    r = fly_scenario(_escort("t_end=40"))
+    assert r.success
+    assert os.listdir(tmp_path) == []
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    pe, ce = r.path_error, np.abs(r.coordination_error)
+    assert np.all(pe[-1] < 0.25 * pe[0])          # 190-280 m at the start
+    assert np.max(pe[-1]) < 60.0
+    assert np.max(ce[-1]) < 0.2 * np.max(ce[0])   # 7-9 (s of theta) at the start
+    ex = r.extra
+    assert r.attrs["theta_period"] == pytest.approx(2 * math.pi / 0.06)
+    for key in ("latitude", "longitude", "altitude", "roll", "pitch", "yaw", "airspeed",
+                "roll_command", "airspeed_command", "climb_rate_command", "wind_estimate"):
+        assert np.all(np.isfinite(ex[key][1])), key
+    # the geodetic series agree with the positions in {I}
+    frame = LocalFrame(43.2, 5.3, 0.0)
+    enu = frame.to_enu(ex["latitude"][1], ex["longitude"][1], ex["altitude"][1])
+    np.testing.assert_allclose(enu, r.position, atol=1e-6)
+    # the autopilot tracks the commands: roll within a few degrees after the transient
+    late = r.t > 20
+    assert np.max(np.abs(ex["roll"][1][late] - ex["roll_command"][1][late])) < 0.05
+    assert np.max(np.abs(ex["roll"][1])) <= 0.52 + 0.05
