@@ -224,3 +224,24 @@ def test_short_calm_escort_converges(tmp_path, monkeypatch, capfd):
     late = r.t > 20
     assert np.max(np.abs(ex["roll"][1][late] - ex["roll_command"][1][late])) < 0.05
     assert np.max(np.abs(ex["roll"][1])) <= 0.52 + 0.05
+
+
+def test_velocity_in_i_agrees_with_jsbsim_ned():
+    """The ground velocity from JSBSim's ECEF velocity equals its local NED velocity rotated
+    into {I} (the axes differ by the curvature between the aircraft and the origin)."""
+    with JSBSimAircraft("c172x", FRAME, [3000.0, -2000.0, 600.0], 1.0, 45.0) as plane:
+        for _ in range(60):
+            plane.step()
+        m = plane.measure()
+        ned = FRAME.local_to_enu_vector(m.latitude, m.longitude,
+                                        plane["velocities/v-east-fps"] * FT,
+                                        plane["velocities/v-north-fps"] * FT,
+                                        -plane["velocities/v-down-fps"] * FT)
+    np.testing.assert_allclose(m.velocity, ned, atol=1e-6)
+
+
+def test_ecef_to_enu_is_pymap3d():
+    frame = LocalFrame(-33.9, 151.2, 40.0)
+    pts = np.array(pymap3d.geodetic2ecef([-33.91, -33.89], [151.19, 151.22], [10.0, 900.0])).T
+    ref = np.array(pymap3d.ecef2enu(pts[:, 0], pts[:, 1], pts[:, 2], -33.9, 151.2, 40.0)).T
+    np.testing.assert_allclose(frame.ecef_to_enu(pts), ref, atol=1e-6)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pymap3d
@@ -73,13 +74,26 @@ class LocalFrame:
         return np.stack([np.asarray(e, dtype=float), np.asarray(n, dtype=float),
                          np.asarray(u, dtype=float)], axis=-1)
 
+    @cached_property
+    def _ecef(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The origin in ECEF and the rotation ECEF -> ENU, both from pymap3d (ECEF to ENU
+        is this rotation of the offset from the origin: pymap3d's ``ecef2enu`` is
+        ``uvw2enu(x - x0, ...)``)."""
+        x0 = np.array(pymap3d.geodetic2ecef(self.latitude, self.longitude, self.altitude,
+                                            ell=_WGS84), dtype=float)
+        eye = np.eye(3)
+        rot = np.array(pymap3d.uvw2enu(eye[0], eye[1], eye[2], self.latitude,
+                                       self.longitude), dtype=float)
+        return x0, rot
+
     def ecef_to_enu(self, ecef: ArrayLike) -> NDArray[np.float64]:
         """ENU coordinates ``(..., 3)`` of ECEF points ``(..., 3)`` (m)."""
-        p = np.asarray(ecef, dtype=float)
-        e, n, u = pymap3d.ecef2enu(p[..., 0], p[..., 1], p[..., 2], self.latitude,
-                                   self.longitude, self.altitude, ell=_WGS84)
-        return np.stack([np.asarray(e, dtype=float), np.asarray(n, dtype=float),
-                         np.asarray(u, dtype=float)], axis=-1)
+        x0, rot = self._ecef
+        return (np.asarray(ecef, dtype=float) - x0) @ rot.T
+
+    def ecef_vector_to_enu(self, vector: ArrayLike) -> NDArray[np.float64]:
+        """``{I}`` components ``(..., 3)`` of vectors given in ECEF axes (e.g. a velocity)."""
+        return np.asarray(vector, dtype=float) @ self._ecef[1].T
 
     def local_to_enu_vector(self, lat: float, lon: float, east: float, north: float,
                             up: float) -> NDArray[np.float64]:

@@ -11,7 +11,7 @@ Conventions. JSBSim's attitude is the aerospace one: ``phi`` positive right wing
 ``theta`` positive nose up, ``psi`` the true heading from north, clockwise. The project's
 heading and course are from ``x`` = east, counter-clockwise: ``psi_project = pi/2 - psi``.
 Positions and velocities come in ``{I}``, the ENU frame of :class:`~.geodesy.LocalFrame`,
-from JSBSim's ECEF position and its local NED velocity (both converted by pymap3d).
+from JSBSim's ECEF position and velocity (rotated into ``{I}`` by pymap3d's rotation).
 """
 
 from __future__ import annotations
@@ -261,12 +261,12 @@ class JSBSimAircraft:
         fdm = self._fdm
         ecef = (fdm["position/ecef-x-ft"] * FT, fdm["position/ecef-y-ft"] * FT,
                 fdm["position/ecef-z-ft"] * FT)
+        vel = (fdm["velocities/ecef-x-fps"] * FT, fdm["velocities/ecef-y-fps"] * FT,
+               fdm["velocities/ecef-z-fps"] * FT)
         lat, lon = fdm["position/lat-geod-deg"], fdm["position/long-gc-deg"]
-        vel = self.frame.local_to_enu_vector(lat, lon, fdm["velocities/v-east-fps"] * FT,
-                                             fdm["velocities/v-north-fps"] * FT,
-                                             -fdm["velocities/v-down-fps"] * FT)
         return Measurement(
-            t=self.t, position=self.frame.ecef_to_enu(ecef), velocity=vel,
+            t=self.t, position=self.frame.ecef_to_enu(ecef),
+            velocity=self.frame.ecef_vector_to_enu(vel),
             roll=fdm["attitude/phi-rad"], pitch=fdm["attitude/theta-rad"],
             heading=math.pi / 2 - fdm["attitude/psi-rad"],
             airspeed=fdm["velocities/vt-fps"] * FT, p=fdm["velocities/p-rad_sec"],

@@ -97,26 +97,35 @@ class FlightSettings:
         self.wind_tau = float(wind_tau)
 
 
-def _target_states(system: CooperativeSystem, t_end: float) -> Callable[[float], tuple]:
-    """``t -> (zeta, zetadot, zetaddot)``: the target's motion integrated once, its rate from
-    its kinematics and the second derivative a central difference of the rate (``h = 1e-4``
-    s): what the controllers take as the measured target state, computed once per tick for
-    all agents."""
-    kin = system.kinematics
-    rate = target_rate(kin)
-    sol = solve_ivp(lambda t, z: rate(t, z), (0.0, t_end + 1.0), kin.initial_state(),
-                    method="DOP853", rtol=1e-10, atol=1e-10, dense_output=True)
-    if not sol.success:
-        raise CoopGVFError(f"the target's motion could not be integrated: {sol.message}")
-    zeta_of, h = sol.sol, 1e-4
+def _tick_steps(t_end: float, dt: float, rate: float) -> np.ndarray:
+    """The JSBSim steps at which the guidance ticks: the first step at or after each
+    ``n / rate``."""
+    n = np.arange(math.floor(t_end * rate + 1e-9) + 1)
+    return np.unique(np.ceil(n / rate / dt - 1e-6).astype(np.int64))
 
-    def state(t: float) -> tuple:
-        zeta = zeta_of(t)
-        zdd = (rate(t + h, zeta_of(t + h)) - rate(t - h, zeta_of(max(t - h, 0.0)))) / (
-            h + min(h, t))
-        return zeta, np.asarray(rate(t, zeta), dtype=float), np.asarray(zdd, dtype=float)
 
-    return state
+class _Target:
+    """The target's motion integrated once (``solve_ivp``, DOP853, ``rtol = 1e-10``), and
+    ``(zeta, zetadot, zetaddot)`` at the guidance ticks, computed once for all agents: the
+    rate from the target's kinematics, the second derivative by second-order differences of
+    the rate between ticks (what an on-board estimator of a measured target would give)."""
+
+    def __init__(self, system: CooperativeSystem, times: np.ndarray):
+        kin = system.kinematics
+        rate = target_rate(kin)
+        t_end = float(times[-1])
+        sol = solve_ivp(lambda t, z: rate(t, z), (0.0, t_end + 1.0), kin.initial_state(),
+                        method="DOP853", rtol=1e-10, atol=1e-10, dense_output=True)
+        if not sol.success:
+            raise CoopGVFError(f"the target's motion could not be integrated: {sol.message}")
+        self.at = sol.sol
+        self.zeta = np.ascontiguousarray(sol.sol(times).T)
+        self.zetadot = np.array([rate(t, z) for t, z in zip(times, self.zeta, strict=True)],
+                                dtype=float)
+        if len(times) > 2:
+            self.zetaddot = np.gradient(self.zetadot, times, axis=0, edge_order=2)
+        else:
+            self.zetaddot = np.zeros_like(self.zetadot)
 
 
 def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
@@ -153,7 +162,6 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
         raise CoopGVFError(f"JSBSim aircraft fly in 3-D; the problem is {system.dim}-D")
     s = settings
     wall0 = _time.perf_counter()
-    zeta_of = _target_states(system, t_end)
     ctrls = [Controller.from_system(system, i + 1, rate=s.rate) for i in range(n_agents)]
     planes: list[JSBSimAircraft] = []
     try:
@@ -162,14 +170,14 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
                 s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
                 s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
                 turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}"))
-        return _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name,
+        return _loop(system, s, ctrls, planes, t_end, output_interval, name,
                      progress, recorder, wall0)
     finally:
         for p in planes:
             p.close()
 
 
-def _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name, progress,
+def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
           recorder, wall0) -> SimulationResult:
     n_agents = system.n_agents
     aps = [Autopilot(p, s.gains) for p in planes]
@@ -179,12 +187,15 @@ def _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name, progr
     n_steps = round(t_end / dt)
     every = max(1, round(output_interval / dt))
     tick = 1.0 / s.rate
+    ticks = _tick_steps(t_end, dt, s.rate)
+    ticks = ticks[ticks <= n_steps]
+    target = _Target(system, ticks * dt)
+    n_tick = 0
     thetas = np.array([c.theta for c in ctrls])
     held = [(0.0, 0.0, p.trim_airspeed) for p in planes]  # (roll JSBSim sign, climb, airspeed)
     rec: dict[str, list] = {k: [] for k in ("t", "x", "theta", "zeta", "w", *SERIES)}
     cmd_rec = np.full((n_agents, 6), np.nan)  # speed, airspeed, roll, omega, climb, (unused)
     w_est = np.zeros((n_agents, 3))
-    next_tick = 0.0
     status, message = "success", ""
     gravity = [v.gravity for v in vehicles]
     bank = [v.bank_max for v in vehicles]
@@ -195,17 +206,18 @@ def _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name, progr
         for k in range(n_steps + 1):
             t = k * dt
             meas = None
-            target = None
-            if t >= next_tick - 1e-9 or k % every == 0:
+            is_tick = n_tick < len(ticks) and k == ticks[n_tick]
+            if is_tick or k % every == 0:
                 meas = [p.measure() for p in planes]
-                target = zeta_of(t)
-            if t >= next_tick - 1e-9:
+            if is_tick:
+                zeta = target.zeta[n_tick]
+                state = (zeta, target.zetadot[n_tick], target.zetaddot[n_tick])
                 known = {i + 1: float(thetas[i]) for i in range(n_agents)}
                 new = np.empty(n_agents)
                 for i, (c, m) in enumerate(zip(ctrls, meas, strict=True)):
                     v = m.velocity
                     chi = math.atan2(v[1], v[0])
-                    cmd = c.command(t, [*m.position, chi], target, known)
+                    cmd = c.command(t, [*m.position, chi], state, known)
                     new[i] = cmd.theta
                     w = winds[i].update(v, m.airspeed, m.heading, tick)
                     w_est[i] = w
@@ -218,11 +230,12 @@ def _loop(system, s, ctrls, planes, zeta_of, t_end, output_interval, name, progr
                     held[i] = (-roll, climb, air)
                     cmd_rec[i, :5] = (cmd.speed, air, roll, cmd.turn_rate, climb)
                 thetas = new
-                next_tick += tick
+                n_tick += 1
                 if progress is not None:
                     progress(min(t, t_end))
             if k % every == 0:
-                _record(rec, t, meas, target[0], thetas, cmd_rec, w_est)
+                _record(rec, t, meas, zeta if is_tick else target.at(t), thetas, cmd_rec,
+                        w_est)
                 if recorder is not None:
                     recorder(t, planes)
             if k == n_steps:
