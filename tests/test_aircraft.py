@@ -9,6 +9,7 @@ import os
 import numpy as np
 import pymap3d
 import pytest
+import tomli_w
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +24,7 @@ from coopgvf.aircraft import (
 from coopgvf.aircraft.jsbsim_model import FT
 from coopgvf.aircraft.steps import step_response
 from coopgvf.errors import CoopGVFError, ScenarioError
-from coopgvf.scenario import load_scenario
+from coopgvf.scenario import load_scenario, load_text
 
 FRAME = LocalFrame(43.2, 5.3, 0.0)
 
@@ -114,7 +115,7 @@ def test_trim_failure_is_one_line_naming_aircraft_speed_altitude():
         JSBSimAircraft("J3Cub", FRAME, [0.0, 0.0, 600.0], 0.0, 60.0)
     msg = str(info.value)
     assert "\n" not in msg
-    assert "'J3Cub'" in msg and "60 m/s" in msg and "600 m" in msg
+    assert "'J3Cub'" in msg and "60 m/s" in msg and "600.0 m altitude" in msg
 
 
 # ----------------------------------------------------------------------------- geodesy
@@ -245,3 +246,89 @@ def test_ecef_to_enu_is_pymap3d():
     pts = np.array(pymap3d.geodetic2ecef([-33.91, -33.89], [151.19, 151.22], [10.0, 900.0])).T
     ref = np.array(pymap3d.ecef2enu(pts[:, 0], pts[:, 1], pts[:, 2], -33.9, 151.2, 40.0)).T
     np.testing.assert_allclose(frame.ecef_to_enu(pts), ref, atol=1e-6)
+
+
+def test_wind_estimate_against_jsbsim_true_wind():
+    """Flying a steady turn in an 8 m/s wind, the aircraft's own estimate (GNSS velocity
+    minus airspeed along the heading, filtered) finds JSBSim's wind within 0.5 m/s."""
+    wind = np.array([6.0, -5.29, 0.0])
+    from coopgvf.aircraft import Autopilot
+
+    with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0, wind=wind) as plane:
+        pilot, est = Autopilot(plane), WindEstimator(tau=5.0)
+        errors = []
+        for k in range(round(60.0 / plane.dt)):
+            plane.controls(*pilot.update(plane.attitude(), 0.25, 0.0, 42.0))
+            plane.step()
+            if k % 2 == 0:
+                m = plane.measure()
+                w = est.update(m.velocity, m.airspeed, m.heading, 2 * plane.dt)
+                if m.t > 20.0:
+                    errors.append(np.linalg.norm(w[:2] - plane.true_wind()[:2]))
+        # the wind is steady in the aircraft's local axes: in {I} it turns with the curvature
+        np.testing.assert_allclose(plane.true_wind(), wind, atol=0.01)
+    assert max(errors) < 0.5
+
+
+def test_escort_in_wind_flies_the_wind_triangle():
+    """30 s of escort-c172-wind without turbulence: airspeed differs from ground speed by the
+    wind, and the estimate is near the true 8 m/s."""
+    r = fly_scenario(load_scenario("escort-c172-wind", ["t_end=30",
+                                                        "environment.turbulence=none"]))
+    ex = r.extra
+    late = r.t > 15
+    w = ex["wind_estimate"][1][late]
+    np.testing.assert_allclose(np.mean(w, axis=0), [[8.0, 0.0, 0.0]] * 4, atol=0.6)
+    assert np.max(np.abs(ex["airspeed"][1][late] - ex["speed"][1][late])) > 5.0
+    assert r.attrs["wind"] == [8.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("sets", "expected"),
+    [
+        (["agents.0.aircraft=c999"], "unknown JSBSim aircraft 'c999'"),
+        (["agents.0.v_max=90", "agents.0.initial_speed=85"], "cannot trim 'c172x'"),
+        (["environment.wind=[40.0, 0.0, 0.0]"], "wind of 40 m/s is not below"),
+    ],
+)
+def test_cli_one_line_errors(tmp_path, capsys, sets, expected):
+    from coopgvf.cli import main
+
+    args = ["run", "escort-c172", "--out", str(tmp_path / "out"), "--quiet"]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert expected in err and len(err.strip().splitlines()) == 1
+
+
+def test_kinematic_fixed_wing_in_wind_keeps_its_course():
+    """The kinematic fixed-wing's ground velocity is its air velocity plus the wind, along
+    its course; unsaturated, the ground speed is the guidance's (the wind triangle)."""
+    from coopgvf.scenario.environment import kinematic_twin
+
+    twin = kinematic_twin(load_scenario("escort-c172-wind"))
+    system = twin.build_system()
+    np.testing.assert_allclose(system.wind, [8.0, 0.0, 0.0])
+    y = system.initial_state()
+    c = system.commands(0.0, y)
+    calm = kinematic_twin(load_scenario("escort-c172")).build_system().commands(0.0, y)
+    psi = system.headings_of(y)
+    e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+    along = np.sum(c["xdot"][:, :2] * e, axis=-1)
+    cross = e[:, 0] * c["xdot"][:, 1] - e[:, 1] * c["xdot"][:, 0]
+    np.testing.assert_allclose(cross, 0.0, atol=1e-9)  # along the course
+    air = c["xdot"][:, :2] - [8.0, 0.0]
+    va = np.sqrt(np.sum(air**2, axis=-1) + c["xdot"][:, 2] ** 2)
+    np.testing.assert_allclose(va, c["airspeed"], rtol=1e-9)  # air + wind = ground
+    free = (c["airspeed"] > 30.0 + 1e-6) & (c["airspeed"] < 55.0 - 1e-6)
+    np.testing.assert_allclose(along[free], np.hypot(*calm["xdot"][free, :2].T), rtol=1e-9)
+
+
+def test_turbulence_needs_jsbsim():
+    from coopgvf.scenario.environment import kinematic_twin
+
+    data = kinematic_twin(load_scenario("escort-c172-wind")).model_dump(exclude_none=True)
+    data["environment"]["turbulence"] = "moderate"
+    with pytest.raises(ScenarioError, match=r"environment\.turbulence: 'moderate' needs"):
+        load_text(tomli_w.dumps(data))

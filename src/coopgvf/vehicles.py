@@ -580,9 +580,18 @@ class VehicleSystem(CooperativeSystem):
 
     vehicles: VehicleModel | Sequence[VehicleModel] | None = None
     headings: ArrayLike | None = None
+    #: Steady wind, the air's velocity in ``{I}`` (m/s, 3-D): fixed-wing agents then fly the
+    #: airspeed and heading that keep their course (:meth:`apply_wind`); None: calm air.
+    wind: ArrayLike | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.wind is not None:
+            w = np.asarray(self.wind, dtype=float).reshape(-1)
+            if w.shape != (3,) or self.dim != 3 or not np.all(np.isfinite(w)):
+                raise CoopGVFError(f"wind must be 3 finite numbers (m/s, a 3-D problem), got "
+                                   f"{self.wind!r}")
+            self.wind = w if np.any(w) else None
         N, n = self.n_agents, self.dim
         models = self.vehicles
         if models is None:
@@ -667,9 +676,45 @@ class VehicleSystem(CooperativeSystem):
                                                    zetadot, t)
         dudt = self._time_derivative(x, theta, zeta, zetadot, t)
         out = self.laws(u, chi_theta, coupling, dudx, dudth, dudt, psi)
+        if self.wind is not None:
+            self.apply_wind(out)
         out["zetadot"] = zetadot
         out["u"] = u
         return out
+
+    def apply_wind(self, out: dict[str, Any]) -> None:
+        """Fly the fixed-wing agents' commands in the steady wind ``w`` (in place).
+
+        The law's horizontal velocity ``V_h e`` (``e`` along the course ``psi``) is taken as
+        the ground velocity wanted; the aircraft flies the airspeed of the wind triangle,
+        ``V_a = sat(sqrt(|V_h e - w_h|^2 + hdot^2), v_min, v_max)``, with the heading that
+        keeps its course, so that its ground velocity (air velocity plus wind) is
+        ``G e + (0, 0, hdot + w_z)``, ``G = w_h.e + sqrt(V_ah^2 - (w_h x e)^2)``: ``V_h``
+        itself unless the airspeed saturates. ``out["airspeed"]`` gets ``V_a``, the roll
+        ``atan(omega G / (g0 cos(psi - psi_a)))`` (the coordinated turn in wind).
+        """
+        p = self.params
+        fw = p.fixed_wing
+        w = np.asarray(self.wind, dtype=float)
+        xdot, climb = out["xdot"], np.where(fw, out["climb"], 0.0)
+        psi = out["psi"]
+        e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+        vh = np.sqrt(np.maximum(np.where(fw, out["speed"], 0.0) ** 2 - climb**2, 0.0))
+        air = vh[:, None] * e - w[:2]
+        va = np.clip(np.sqrt(np.sum(air * air, axis=-1) + climb**2), p.v_lo, p.v_hi)
+        vah = np.sqrt(np.maximum(va * va - climb * climb, 0.0))
+        along = e @ w[:2]
+        cross = e[:, 0] * w[1] - e[:, 1] * w[0]
+        g = along + np.sqrt(np.maximum(vah * vah - cross * cross, 0.0))
+        psi_a = np.arctan2(g * e[:, 1] - w[1], g * e[:, 0] - w[0])
+        with np.errstate(invalid="ignore"):
+            roll = np.arctan(np.where(fw, out["omega"], 0.0) * g / (
+                p.g0 * np.maximum(np.cos(psi - psi_a), 0.5)))
+        xdot[:, 0] = np.where(fw, g * e[:, 0], xdot[:, 0])
+        xdot[:, 1] = np.where(fw, g * e[:, 1], xdot[:, 1])
+        xdot[:, 2] = np.where(fw, climb + w[2], xdot[:, 2])
+        out["roll"] = np.where(fw, np.clip(roll, -p.bank, p.bank), out["roll"])
+        out["airspeed"] = np.where(fw, va, np.nan)
 
     def rhs(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         """``dy/dt``: the target, every agent's motion, theta and the headings."""

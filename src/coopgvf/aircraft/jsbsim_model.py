@@ -48,6 +48,7 @@ TURBULENCE: dict[str, tuple[int, float]] = {"none": (0, 0.0), "light": (3, 15.0)
 _KT = 1852.0 / 3600.0
 
 
+
 @cache
 def _jsbsim():
     """Import jsbsim once, its log routed to :data:`_LOG` (nothing printed, no banner)."""
@@ -196,27 +197,26 @@ class JSBSimAircraft:
             fdm["ic/lat-geod-deg"] = float(lat)
             fdm["ic/long-gc-deg"] = float(lon)
             fdm["ic/h-sl-ft"] = float(alt) / FT
-            fdm["ic/vt-fps"] = float(airspeed) / FT
             fdm["ic/psi-true-deg"] = math.degrees(math.pi / 2 - float(heading)) % 360.0
+            fdm["ic/vt-fps"] = float(airspeed) / FT
             fdm["ic/gamma-deg"] = 0.0
-            w = frame.enu_to_local_vector(self.lat0, self.lon0, np.asarray(wind, dtype=float))
-            fdm["atmosphere/wind-east-fps"] = w[0] / FT
-            fdm["atmosphere/wind-north-fps"] = w[1] / FT
-            fdm["atmosphere/wind-down-fps"] = -w[2] / FT
             fdm.run_ic()
             fdm["propulsion/set-running"] = -1
             fdm["fcs/mixture-cmd-norm"] = 1.0
             _LOG.clear()
-            try:
+            try:  # in calm air: JSBSim's full trim fails in a crosswind ("rdot")
                 fdm["simulation/do_simple_trim"] = 1
             except jsbsim.TrimFailureError as err:
                 why = "; ".join([str(err).strip() or "trim failed", *_LOG[-2:]])
                 raise CoopGVFError(
                     f"{label}: JSBSim cannot trim {aircraft!r} in level flight at "
-                    f"{float(airspeed):g} m/s airspeed and {float(alt):g} m altitude "
+                    f"{float(airspeed):g} m/s airspeed and {float(alt):.1f} m altitude "
                     f"({why}); choose a speed inside its envelope (initial_speed, or v_min "
                     "and v_max)"
                 ) from None
+            w = frame.enu_to_local_vector(self.lat0, self.lon0, np.asarray(wind, dtype=float))
+            if np.any(w):
+                self._start_in_wind(fdm, w)
             severity, w20 = TURBULENCE[turbulence]
             if severity:
                 fdm["atmosphere/randomseed"] = int(seed)
@@ -235,6 +235,34 @@ class JSBSimAircraft:
         self.trim_airspeed = float(fdm["velocities/vt-fps"]) * FT
         self.trim_aileron = float(fdm["fcs/aileron-cmd-norm"])
         self.trim_rudder = float(fdm["fcs/rudder-cmd-norm"])
+
+    @staticmethod
+    def _start_in_wind(fdm, w: NDArray[np.float64]) -> None:
+        """Start again from the calm-air trim, in the wind ``w`` (local east, north, up).
+
+        In a uniform steady wind the motion relative to the air is that of calm air, so the
+        calm trim (attitude, angles of attack and sideslip, controls, engine) is the trim in
+        wind: the initial conditions are set again with the same air-relative state and the
+        wind (``ic/vw-dir-deg`` is the direction the air moves to, clockwise from north), and
+        the trimmed controls are kept: the same attitude, and the ground velocity the calm
+        trim's plus the wind.
+        """
+        att = [fdm[k] for k in ("attitude/psi-rad", "attitude/theta-rad", "attitude/phi-rad")]
+        # in calm air the ground velocity is the air velocity; in wind it is that plus w
+        ned = [fdm[k] for k in ("velocities/v-north-fps", "velocities/v-east-fps",
+                                "velocities/v-down-fps")]
+        fdm["ic/vw-mag-fps"] = math.hypot(w[0], w[1]) / FT
+        fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(w[0], w[1])) % 360.0
+        fdm["ic/psi-true-rad"], fdm["ic/theta-rad"], fdm["ic/phi-rad"] = att
+        fdm["ic/vn-fps"] = ned[0] + w[1] / FT
+        fdm["ic/ve-fps"] = ned[1] + w[0] / FT
+        fdm["ic/vd-fps"] = ned[2]
+        fdm.run_ic()
+        fdm["propulsion/set-running"] = -1
+        fdm["atmosphere/wind-down-fps"] = -w[2] / FT
+        got = (fdm["atmosphere/wind-east-fps"] * FT, fdm["atmosphere/wind-north-fps"] * FT)
+        if not np.allclose(got, w[:2], atol=1e-6):  # pragma: no cover - a JSBSim change
+            raise CoopGVFError(f"JSBSim took the wind {w[:2]} as {got}")
 
     # -- the simulator ---------------------------------------------------------------------
     @property

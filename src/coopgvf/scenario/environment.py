@@ -62,12 +62,25 @@ def check_jsbsim(scenario: Scenario) -> None:
     if scenario.environment is not None:
         _check_length(scenario.environment.wind, 3, "environment.wind", 3)
     if not any(jsb):
+        kinematic = all(a.model == "fixed-wing" for a in agents)
         for section in ("control", "environment", "origin"):
-            if getattr(scenario, section) is not None:
-                raise ScenarioError(
-                    f"{section}: [{section}] applies to model = \"jsbsim\" agents only; remove "
-                    "it or fly the agents on JSBSim"
-                )
+            if getattr(scenario, section) is None:
+                continue
+            if section == "environment" and kinematic:  # the kinematic fixed-wing's wind
+                env = scenario.environment
+                if env.turbulence != "none":
+                    raise ScenarioError(
+                        f"environment.turbulence: {env.turbulence!r} needs model = \"jsbsim\" "
+                        "agents (JSBSim's turbulence); the kinematic fixed-wing flies in a "
+                        "steady wind only"
+                    )
+                _check_wind(scenario, env.wind)
+                continue
+            raise ScenarioError(
+                f"{section}: [{section}] applies to model = \"jsbsim\" agents only"
+                + (" (and [environment] to fixed-wing agents)" if section == "environment"
+                   else "") + "; remove it or fly the agents on JSBSim"
+            )
         return
     if not all(jsb):
         k = jsb.index(False)
@@ -79,13 +92,13 @@ def check_jsbsim(scenario: Scenario) -> None:
 
     names = available_aircraft()
     wind = scenario.environment.wind if scenario.environment is not None else [0.0, 0.0, 0.0]
-    w_h = math.hypot(wind[0], wind[1])
     control = scenario.control if scenario.control is not None else ControlSpec()
     if control.physics_rate < control.rate:
         raise ScenarioError(
             f"control.physics_rate: {control.physics_rate:g} Hz is below the guidance rate "
             f"control.rate = {control.rate:g} Hz"
         )
+    _check_wind(scenario, wind)
     for k, a in enumerate(agents):
         if a.aircraft not in names:
             raise ScenarioError(
@@ -93,12 +106,6 @@ def check_jsbsim(scenario: Scenario) -> None:
                 f"the installed jsbsim ships: {', '.join(names)}"
             )
         vehicle = a.vehicle()
-        if w_h >= vehicle.v_min:
-            raise ScenarioError(
-                f"environment.wind: a horizontal wind of {w_h:g} m/s is not below "
-                f"{key_path('agents', k, 'v_min')} = {vehicle.v_min:g} m/s: the aircraft "
-                "could not keep its course against it"
-            )
         v0 = a.initial_speed
         if v0 is not None and not vehicle.v_min <= v0 <= vehicle.v_max:
             raise ScenarioError(
@@ -107,10 +114,23 @@ def check_jsbsim(scenario: Scenario) -> None:
             )
 
 
+def _check_wind(scenario: Scenario, wind: list[float]) -> None:
+    """A wind at least as fast as an agent's least airspeed is refused."""
+    w_h = math.hypot(wind[0], wind[1])
+    for k, a in enumerate(scenario.agents):
+        v_min = a.vehicle().v_min
+        if w_h >= v_min:
+            raise ScenarioError(
+                f"environment.wind: a horizontal wind of {w_h:g} m/s is not below "
+                f"{key_path('agents', k, 'v_min')} = {v_min:g} m/s: the aircraft could not "
+                "keep its course against it"
+            )
+
+
 def kinematic_twin(scenario: Scenario) -> Scenario:
     """The same scenario with its JSBSim agents as kinematic ``fixed-wing`` agents (same
-    limits, positions, headings and ``theta``; the JSBSim-only keys and sections dropped):
-    what the ideal fixed-wing makes of the same problem.
+    limits, positions, headings and ``theta``, the same steady wind; the JSBSim-only keys,
+    sections and the turbulence dropped): what the ideal fixed-wing makes of the problem.
 
     Examples
     --------
@@ -122,8 +142,10 @@ def kinematic_twin(scenario: Scenario) -> Scenario:
     from coopgvf.scenario.scenario import Scenario as _Scenario
 
     data = scenario.model_dump(exclude_none=True)
-    for key in ("control", "environment", "origin"):
+    for key in ("control", "origin"):
         data.pop(key, None)
+    if "environment" in data:  # the steady wind; turbulence is JSBSim's alone
+        data["environment"]["turbulence"] = "none"
     for agent in data["agents"]:
         if agent.get("model") == "jsbsim":
             agent["model"] = "fixed-wing"

@@ -236,6 +236,9 @@ class Scenario(_Model):
                     field, kinematics, positions=positions, thetas=thetas,
                     formation=formation, k_c=f.k_c, transform=transform, vehicles=vehicles,
                     headings=headings,
+                    # the kinematic fixed-wing in [environment] wind (JSBSim agents: their own)
+                    wind=(self.environment.wind if self.environment is not None and all(
+                        a.model == "fixed-wing" for a in self.agents) else None),
                 )
         with _section("scenario"):
             return CooperativeSystem(
