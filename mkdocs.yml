@@ -20,6 +20,7 @@ nav:
   - Conventions: conventions.md
   - Bad inputs and their messages: bad-inputs.md
   - Vehicles and the controller API: vehicles.md
+  - Real dynamics (JSBSim): real-dynamics.md
   - Imperfect communication: communication.md
   - Swarms, batches and speed: performance.md
   - Studies:

@@ -22,6 +22,7 @@ from coopgvf.aircraft import (
     fly_scenario,
 )
 from coopgvf.aircraft.jsbsim_model import FT
+from coopgvf.aircraft.measures import flight_metrics
 from coopgvf.aircraft.steps import step_response
 from coopgvf.errors import CoopGVFError, ScenarioError
 from coopgvf.scenario import load_scenario, load_text
@@ -225,6 +226,14 @@ def test_short_calm_escort_converges(tmp_path, monkeypatch, capfd):
     late = r.t > 20
     assert np.max(np.abs(ex["roll"][1][late] - ex["roll_command"][1][late])) < 0.05
     assert np.max(np.abs(ex["roll"][1])) <= 0.52 + 0.05
+    # the measures of docs/real-dynamics.md
+    m = flight_metrics(r, window=10.0)
+    assert m["size_m"] == pytest.approx(1400.0, rel=1e-3)  # the loop's long axis
+    assert m["path_error_max_m"] == pytest.approx(np.max(pe[r.t >= 30.0]))
+    assert m["coordination_max_pct_lap"] == pytest.approx(
+        100 * np.max(ce[r.t >= 30.0]) / (2 * math.pi / 0.06))
+    assert m["reach_s"] is None  # 40 s is too short to reach 2 % (28 m)
+    assert 0.1 < m["roll_rms_rad"] < 0.3
 
 
 def test_velocity_in_i_agrees_with_jsbsim_ned():

@@ -6,13 +6,15 @@ elevator pitches nose down, positive rudder yaws nose left)::
     aileron  = sat( K_phi (phi_c - phi) + I_phi - K_p p )                    roll
     theta_c  = theta_trim + asin(hdot_c / V) + K_h (hdot_c - hdot) + I_h
                + K_vtheta (V - V_c)                                         climb rate
-    elevator = sat( -K_theta (theta_c - theta) - I_theta + K_q q )            pitch
+    elevator = sat( -K_theta (theta_c - theta) + K_q q )                      pitch
     throttle = sat( throttle_trim + K_ff hdot_c + K_v (V_c - V) + I_v, 0, 1 )  airspeed
     rudder   = sat( -K_beta beta - I_beta )                                   turn coordination
 
 ``I_*`` are integrals of the same errors times ``Ki_*``, frozen while their output saturates
-(anti-windup). ``phi`` here is JSBSim's (positive right wing down); the loop converts the
-guidance's coordinated-turn roll (positive into a counter-clockwise turn) into it. The gains
+(anti-windup); the roll and sideslip integrals start at the trim's aileron and rudder.
+``hdot_c`` goes through a first-order prefilter (``climb_tau``) first. ``phi`` here is
+JSBSim's (positive right wing down); the loop converts the guidance's coordinated-turn roll
+(positive into a counter-clockwise turn) into it. The gains
 (:class:`AutopilotGains`, tuned on the c172x at 35-50 m/s) give the step responses stated in
 docs/real-dynamics.md and checked by ``tests/test_aircraft.py``.
 """
@@ -33,7 +35,28 @@ def _sat(x: float, lo: float, hi: float) -> float:
 
 @dataclass(frozen=True)
 class AutopilotGains:
-    """Gains of the inner loops (units: command per rad, per rad/s, per m/s).
+    """Gains of the inner loops; commands are JSBSim's normalised ones (-1..1, throttle 0..1).
+
+    ==================  =====================================  ======================
+    gain                meaning                                unit
+    ==================  =====================================  ======================
+    ``roll_kp``         ``K_phi``: aileron per roll error      1/rad
+    ``roll_ki``         integral of the roll error             1/(rad s)
+    ``roll_kd``         ``K_p``: roll-rate damping             s/rad
+    ``climb_tau``       first-order prefilter of ``hdot_c``    s
+    ``climb_kp``        ``K_h``: pitch per climb-rate error    rad s/m
+    ``climb_ki``        integral of the climb-rate error       rad/m
+    ``pitch_kp``        ``K_theta``: elevator per pitch error  1/rad
+    ``pitch_kd``        ``K_q``: pitch-rate damping            s/rad
+    ``pitch_max``       pitch command within trim +- this      rad
+    ``pitch_speed``     ``K_vtheta``: pitch per airspeed       rad s/m
+                        excess (damps the phugoid)
+    ``speed_kp``        ``K_v``: throttle per airspeed error   s/m
+    ``speed_ki``        integral of the airspeed error         1/m
+    ``climb_throttle``  ``K_ff``: throttle per m/s of climb    s/m
+    ``beta_kp``         ``K_beta``: rudder per sideslip        1/rad
+    ``beta_ki``         integral of the sideslip               1/(rad s)
+    ==================  =====================================  ======================
 
     Examples
     --------
@@ -48,7 +71,6 @@ class AutopilotGains:
     climb_kp: float = 0.08
     climb_ki: float = 0.005
     pitch_kp: float = 3.0
-    pitch_ki: float = 0.0
     pitch_kd: float = 1.5
     pitch_max: float = 0.35
     pitch_speed: float = 0.02
@@ -76,7 +98,7 @@ class Autopilot:
         self.pitch_trim = aircraft.trim_pitch
         # the integrals start at the trim's aileron and rudder (propeller torque and slipstream)
         self.i_roll, self.i_beta = aircraft.trim_aileron, -aircraft.trim_rudder
-        self.i_climb = self.i_speed = self.i_pitch = 0.0
+        self.i_climb = self.i_speed = 0.0
         self.climb_f = 0.0  # the climb-rate command through its first-order prefilter
 
     def update(self, state: tuple[float, ...], roll: float, climb_rate: float,
@@ -102,11 +124,7 @@ class Autopilot:
         theta_sat = _sat(theta_c, self.pitch_trim - g.pitch_max, self.pitch_trim + g.pitch_max)
         if theta_sat == theta_c:
             self.i_climb += g.climb_ki * e_climb * dt
-        e_pitch = theta_sat - pitch
-        elevator = -g.pitch_kp * e_pitch - self.i_pitch + g.pitch_kd * q
-        if -1.0 < elevator < 1.0:
-            self.i_pitch += g.pitch_ki * e_pitch * dt
-        elevator = _sat(elevator, -1.0, 1.0)
+        elevator = _sat(-g.pitch_kp * (theta_sat - pitch) + g.pitch_kd * q, -1.0, 1.0)
         # airspeed by throttle
         e_v = airspeed - v_air
         throttle = self.throttle_trim + g.climb_throttle * climb_rate + g.speed_kp * e_v \
