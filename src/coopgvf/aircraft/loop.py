@@ -194,7 +194,7 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
     thetas = np.array([c.theta for c in ctrls])
     held = [(0.0, 0.0, p.trim_airspeed) for p in planes]  # (roll JSBSim sign, climb, airspeed)
     rec: dict[str, list] = {k: [] for k in ("t", "x", "theta", "zeta", "w", *SERIES)}
-    cmd_rec = np.full((n_agents, 6), np.nan)  # speed, airspeed, roll, omega, climb, (unused)
+    cmd_rec = np.full((n_agents, 5), np.nan)  # speed, airspeed, roll, omega, climb
     w_est = np.zeros((n_agents, 3))
     status, message = "success", ""
     gravity = [v.gravity for v in vehicles]
@@ -228,7 +228,7 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
                     air = min(max(air, v_lo[i]), v_hi[i])
                     roll = min(max(roll, -bank[i]), bank[i])
                     held[i] = (-roll, climb, air)
-                    cmd_rec[i, :5] = (cmd.speed, air, roll, cmd.turn_rate, climb)
+                    cmd_rec[i] = (cmd.speed, air, roll, cmd.turn_rate, climb)
                 thetas = new
                 n_tick += 1
                 if progress is not None:
