@@ -268,7 +268,8 @@ class Scenario(_Model):
         """Build the system and simulate it (``progress`` as in ``simulate``).
 
         With a ``[communication]`` section the run goes through
-        :func:`coopgvf.communication.run_scenario` (which also returns the message log).
+        :func:`coopgvf.communication.run_scenario` (which also returns the message log);
+        ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly_scenario`).
         """
         if any(a.model == "jsbsim" for a in self.agents):
             from coopgvf.aircraft import fly_scenario
