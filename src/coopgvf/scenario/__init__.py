@@ -14,8 +14,9 @@ paths in overrides and in error messages are dotted with 0-based list indices, s
 Examples
 --------
 >>> from coopgvf.scenario import builtin_names, load_scenario
->>> builtin_names()
-['paper-2d', 'paper-2d-unicycle', 'paper-3d', 'paper-3d-fixed-wing', 'ring-2d']
+>>> builtin_names()  # doctest: +NORMALIZE_WHITESPACE
+['escort-c172', 'escort-c172-wind', 'paper-2d', 'paper-2d-unicycle', 'paper-3d',
+'paper-3d-fixed-wing', 'ring-2d']
 >>> sc = load_scenario("paper-2d", ["t_end=30", "field.k=[2, 2]"])
 >>> sc.t_end, sc.field.k
 (30.0, [2.0, 2.0])
