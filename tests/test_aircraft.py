@@ -341,3 +341,9 @@ def test_turbulence_needs_jsbsim():
     data["environment"]["turbulence"] = "moderate"
     with pytest.raises(ScenarioError, match=r"environment\.turbulence: 'moderate' needs"):
         load_text(tomli_w.dumps(data))
+
+
+def test_environment_needs_aircraft():
+    """A wind would be ignored by integrators (here a [ring]): refused."""
+    with pytest.raises(ScenarioError, match=r"environment: \[environment\] applies"):
+        load_scenario("ring-2d", ["environment.wind=[1.0, 0.0, 0.0]"])

@@ -62,7 +62,7 @@ def check_jsbsim(scenario: Scenario) -> None:
     if scenario.environment is not None:
         _check_length(scenario.environment.wind, 3, "environment.wind", 3)
     if not any(jsb):
-        kinematic = all(a.model == "fixed-wing" for a in agents)
+        kinematic = bool(agents) and all(a.model == "fixed-wing" for a in agents)
         for section in ("control", "environment", "origin"):
             if getattr(scenario, section) is None:
                 continue

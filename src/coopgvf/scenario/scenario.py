@@ -65,7 +65,8 @@ class Scenario(_Model):
     control: ControlSpec | None = Field(
         None, description="JSBSim agents: the rates of the on-board guidance and of JSBSim.")
     environment: EnvironmentSpec | None = Field(
-        None, description="JSBSim agents: steady wind and turbulence (calm air when absent).")
+        None, description="JSBSim or fixed-wing agents: steady wind, and JSBSim's turbulence "
+        "(calm air when absent).")
     origin: OriginSpec | None = Field(
         None, description="JSBSim agents: the WGS84 point where {I} (east, north, up) starts.")
 
