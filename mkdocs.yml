@@ -20,6 +20,7 @@ nav:
   - Conventions: conventions.md
   - Bad inputs and their messages: bad-inputs.md
   - Vehicles and the controller API: vehicles.md
+  - Real dynamics (JSBSim): real-dynamics.md
   - Imperfect communication: communication.md
   - ROS 2 logs (MCAP): export.md
   - The theta exchange over MAVLink: mavlink-theta.md

@@ -14,6 +14,7 @@ from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
 from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, _ring_positions
 from coopgvf.scenario.base import _check_length, _Model, _section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
+from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import PathSpec
 from coopgvf.scenario.solver import SolverSpec
@@ -61,6 +62,14 @@ class Scenario(_Model):
     ring: RingSpec | None = None
     solver: SolverSpec = SolverSpec()
     communication: CommunicationSpec | None = None
+    # JSBSim flights (coopgvf.aircraft)
+    control: ControlSpec | None = Field(
+        None, description="JSBSim agents: the rates of the on-board guidance and of JSBSim.")
+    environment: EnvironmentSpec | None = Field(
+        None, description="JSBSim or fixed-wing agents: steady wind, and JSBSim's turbulence "
+        "(calm air when absent).")
+    origin: OriginSpec | None = Field(
+        None, description="JSBSim agents: the WGS84 point where {I} (east, north, up) starts.")
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
@@ -78,6 +87,11 @@ class Scenario(_Model):
         # the library's own checks (graph, path, transform); the objects are kept for the run
         self._system = self._build_system()
         self._check_size()
+        return self
+
+    @model_validator(mode="after")
+    def _check_jsbsim(self) -> Scenario:
+        check_jsbsim(self)
         return self
 
     @model_validator(mode="after")
@@ -104,7 +118,7 @@ class Scenario(_Model):
             )
         for k, agent in enumerate(self.agents):
             _check_length(agent.position, dim, key_path("agents", k, "position"), dim)
-            wanted = {"unicycle": 2, "fixed-wing": 3}.get(agent.model, dim)
+            wanted = {"unicycle": 2, "fixed-wing": 3, "jsbsim": 3}.get(agent.model, dim)
             if wanted != dim:
                 raise ScenarioError(
                     f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
@@ -243,6 +257,9 @@ class Scenario(_Model):
                     field, kinematics, positions=positions, thetas=thetas,
                     formation=formation, k_c=f.k_c, transform=transform, vehicles=vehicles,
                     headings=headings,
+                    # the kinematic fixed-wing in [environment] wind (JSBSim agents: their own)
+                    wind=(self.environment.wind if self.environment is not None and all(
+                        a.model == "fixed-wing" for a in self.agents) else None),
                 )
         with _section("scenario"):
             return CooperativeSystem(
@@ -273,8 +290,13 @@ class Scenario(_Model):
         """Build the system and simulate it (``progress`` as in ``simulate``).
 
         With a ``[communication]`` section the run goes through
-        :func:`coopgvf.communication.run_scenario` (which also returns the message log).
+        :func:`coopgvf.communication.run_scenario` (which also returns the message log);
+        ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly_scenario`).
         """
+        if any(a.model == "jsbsim" for a in self.agents):
+            from coopgvf.aircraft import fly_scenario
+
+            return fly_scenario(self, progress=progress)
         if self.communication is not None:
             from coopgvf.communication import run_scenario
 
