@@ -125,7 +125,8 @@ def test_forced_run_removes_the_earlier_runs_figures_and_message_log(tmp_path):
     assert sorted(p.name for p in (out / "figures").iterdir()) == ["notes.txt"]
     notes.unlink()
     assert run(*base, "--no-figures", "--force") == 0
-    assert not (out / "figures").exists()
+    # the figures went with the run that held notes.txt; the folder, emptied by the user, stays
+    assert list((out / "figures").iterdir()) == []
 
 
 def test_set_overrides(tmp_path):

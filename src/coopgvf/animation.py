@@ -671,6 +671,8 @@ def cli_main(args) -> int:
     fps = getattr(args, "fps", 20)
     if fps is None or not (np.isfinite(float(fps)) and float(fps) > 0):
         raise AnimationError(f"--fps must be a positive number of frames per second, got {fps}")
+    from coopgvf.rundir import check_output_path, write_managed
+
     directory = Path(args.directory)
     out = Path(args.out) if getattr(args, "out", None) else directory / f"animation.{fmt}"
     suffix = out.suffix.lower().lstrip(".")
@@ -682,13 +684,15 @@ def cli_main(args) -> int:
     if out.is_dir():
         raise AnimationError(f"--out {str(out)!r} is a directory; give a file name")
     result = load_run(directory)
+    check_output_path(out, kind="file")  # before any frame is drawn
     bar, update = _progress_bar(sys.stderr.isatty(), f"animating ({fmt})")
     start = time.perf_counter()
     if bar is not None:
         with bar:
-            written = animate(result, out, fmt=fmt, fps=fps, progress=update)
+            write_managed(out, lambda p: animate(result, p, fmt=fmt, fps=fps, progress=update))
     else:
-        written = animate(result, out, fmt=fmt, fps=fps)
+        write_managed(out, lambda p: animate(result, p, fmt=fmt, fps=fps))
+    written = out
     elapsed = time.perf_counter() - start
     print(f"animation written to {written} ({elapsed:.1f} s)")
     return 0

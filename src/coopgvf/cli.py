@@ -207,27 +207,36 @@ def _not_started(system, kwargs):
 
 
 class _interruptible:
-    """Progress callback that turns Ctrl-C into a stop at the next step of the integration.
+    """Progress callback that turns Ctrl-C (or SIGTERM) into a stop at the next step.
 
-    The first SIGINT only sets a flag, which the callback checks after every step (the
-    compiled kernel calls back at least every ~0.1 s of work): a signal that arrives inside
-    compiled code (where Python defers it, or drops it inside a ctypes callback) or while the
-    target's trajectory is prepared is not lost. A second
-    SIGINT interrupts at once. Nothing is installed where SIGINT is ignored (a background job).
+    The first SIGINT or SIGTERM only sets a flag, which the callback checks after every step
+    (the compiled kernel calls back at least every ~0.1 s of work): a signal that arrives
+    inside compiled code (where Python defers it, or drops it inside a ctypes callback) or
+    while the target's trajectory is prepared is not lost. A second one interrupts at once.
+    Nothing is installed for a signal that is ignored (SIGINT in a background job).
     """
 
     def __init__(self, update):
         import signal
 
+        from coopgvf.signals import _raise
+
         self._update = update
         self._hit = False
-        self._previous = None
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+        self._previous = {}
+        for signum, default in ((signal.SIGINT, signal.default_int_handler),
+                                (signal.SIGTERM, _raise)):
+            if signal.getsignal(signum) is default:
+                self._previous[signum] = signal.signal(signum, self._on_signal)
 
-    def _on_sigint(self, signum, frame):
+    def _on_signal(self, signum, frame):
+        import signal
+
+        from coopgvf.signals import Terminated, note
+
+        note(signum)
         if self._hit:
-            raise KeyboardInterrupt
+            raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
         self._hit = True
 
     def __call__(self, t: float) -> None:
@@ -239,21 +248,35 @@ class _interruptible:
     def restore(self) -> None:
         import signal
 
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous = {}
+
+
+def _by_signal(result) -> None:
+    """Say "by SIGTERM" rather than "by the user" in an interrupted result's message."""
+    import signal
+
+    from coopgvf.signals import received
+
+    if result.status == "interrupted" and received() == signal.SIGTERM:
+        result.message = result.message.replace("by the user", "by SIGTERM")
 
 
 def _cmd_run(args) -> int:
     import numpy as np
 
     from coopgvf.io import prepare_output, write_results
+    from coopgvf.rundir import check_output_path, default_output
     from coopgvf.scenario import load_scenario
 
+    if args.out:  # a path that cannot be written is refused before the scenario is loaded
+        check_output_path(args.out, kind="directory")
     sc = load_scenario(args.scenario, args.overrides)
     system = sc.build_system()
     kwargs = sc.simulate_kwargs()
-    out = prepare_output(Path(args.out) if args.out else Path("out") / sc.name, force=args.force)
+    directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
+    out = prepare_output(directory, force=args.force, figures=not args.no_figures)
     from coopgvf.simulation import simulate
 
     show = not args.quiet and sys.stderr.isatty()
@@ -280,22 +303,26 @@ def _cmd_run(args) -> int:
         result = _not_started(system, kwargs)
     finally:
         update.restore()
+    _by_signal(result)
     result.attrs["scenario_source"] = str(args.scenario)
-    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures)
+    extra = {}
     if log is not None:
         from coopgvf.communication import communication_log_to_xarray
-        from coopgvf.io import atomic_write
 
         ds = communication_log_to_xarray(log)
-        atomic_write(out / "communication.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
-    else:  # an earlier run's message log (replaced with --force) would not match
-        (out / "communication.nc").unlink(missing_ok=True)
+        extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
+    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
+                  extra=extra)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")
     if result.status == "interrupted":
         print(f"coopgvf: {result.message}; partial results written to {out}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        import signal
+
+        from coopgvf.signals import EXIT_TERMINATED, received
+
+        return EXIT_TERMINATED if received() == signal.SIGTERM else EXIT_INTERRUPTED
     if not result.success:
         print(f"coopgvf: run failed: {result.message}; partial results written to {out}",
               file=sys.stderr)
@@ -307,17 +334,40 @@ def _cmd_plot(args) -> int:
     from coopgvf.io import read_results
     from coopgvf.plots import save_figures
     from coopgvf.result import SimulationResult
+    from coopgvf.rundir import (
+        Commit,
+        FolderLock,
+        check_output_path,
+        check_replaceable,
+        read_manifest,
+        recover,
+    )
     from coopgvf.scenario import load_text
 
-    ds = read_results(args.directory)
-    text = str(ds.attrs.get("scenario", ""))
-    path = transform = None
-    if text:
-        system = load_text(text, source=f"{args.directory}/results.nc").build_system()
-        path, transform = system.field.path, system.transform
-    result = SimulationResult.from_xarray(ds, path=path, transform=transform)
-    written = save_figures(result, Path(args.directory) / "figures")
-    print(f"{len(written)} figure files written to {Path(args.directory) / 'figures'}")
+    directory = Path(args.directory)
+    if not (directory / "results.nc").is_file():
+        read_results(directory)  # the one-line refusal of a directory without results
+    check_output_path(directory / "figures", option="plot", kind="directory")
+    with FolderLock(directory):
+        recover(directory)
+        ds = read_results(directory)
+        text = str(ds.attrs.get("scenario", ""))
+        path = transform = None
+        if text:
+            system = load_text(text, source=f"{args.directory}/results.nc").build_system()
+            path, transform = system.field.path, system.transform
+        result = SimulationResult.from_xarray(ds, path=path, transform=transform)
+        manifest = read_manifest(directory)
+        old = [n for n in (manifest.files if manifest else ()) if n.startswith("figures/")]
+        from coopgvf.io import _run_files
+
+        names = [n for n in _run_files(True) if n.startswith("figures/")]
+        check_replaceable(directory, [*names, *old], manifest)
+        with Commit(directory, kind="run", run_id=manifest.run_id if manifest else None,
+                    keep=lambda name: not name.startswith("figures/")) as commit:
+            commit.write("figures", lambda p: save_figures(result, p))
+            written = commit.commit()
+    print(f"{len(written)} figure files written to {directory / 'figures'}")
     return 0
 
 
@@ -347,8 +397,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.debug:
         warnings.showwarning = _one_line
 
+    from coopgvf.signals import EXIT_TERMINATED, Terminated, terminate_as_interrupt
+
     try:
-        return _COMMANDS[args.command](args)
+        with terminate_as_interrupt():
+            return _COMMANDS[args.command](args)
     except CoopGVFError as err:
         if args.debug:
             raise
@@ -359,6 +412,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"coopgvf: error: {err}", file=sys.stderr)
         return EXIT_ERROR
+    except Terminated:
+        print("coopgvf: terminated by SIGTERM", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("coopgvf: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -1,9 +1,10 @@
 """Writing and reading a run's outputs: ``results.nc``, ``summary.json``, ``scenario.toml``.
 
-Every file is written to a temporary name in the same directory and moved onto its final
-name with :func:`os.replace`, so an interrupted or failed run never leaves a half-written file
-under the final name, and earlier results are never overwritten silently (see
-:func:`prepare_output`).
+A run's files are written into a stage folder inside the output directory and switched in
+together with the run's manifest (:class:`coopgvf.rundir.Commit`), so the directory holds
+exactly the earlier run or exactly the new one, whatever happens while writing. Earlier
+results are never overwritten silently, and ``force`` replaces only files coopgvf wrote
+(see :func:`prepare_output`). Single files elsewhere are written with :func:`atomic_write`.
 """
 
 from __future__ import annotations
@@ -11,11 +12,22 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from coopgvf.errors import CoopGVFError
+from coopgvf.rundir import (
+    Commit,
+    FolderLock,
+    OutputError,
+    check_output_path,
+    check_replaceable,
+    read_manifest,
+    recover,
+    release,
+    settle,
+    verify,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.result import SimulationResult
@@ -31,43 +43,72 @@ __all__ = [
 
 #: The files a run writes at the top of its output directory.
 RESULT_FILES = ("results.nc", "summary.json", "scenario.toml")
+#: Variables every coopgvf ``results.nc`` holds (a NetCDF file without them is not a run's).
+_RUN_VARIABLES = ("time", "position", "position_moving", "theta", "path_error",
+                  "coordination_error", "field_norm", "target_position", "target_attitude",
+                  "edge_tail", "edge_head", "edge_offset")
 
 
-class OutputError(CoopGVFError):
-    """The output directory cannot be used (exists with results, not writable)."""
+def _run_files(figures: bool) -> list[str]:
+    """Every name a run may write in its directory (relative paths)."""
+    names = [*RESULT_FILES, "communication.nc"]
+    if figures:
+        from coopgvf.plots import PANEL_NAMES
+
+        names += [f"figures/{stem}.{fmt}" for stem in ("summary", *PANEL_NAMES)
+                  for fmt in ("png", "pdf")]
+    return names
 
 
-def prepare_output(directory: str | os.PathLike, *, force: bool = False) -> Path:
-    """Create ``directory`` (and parents) and check that results may be written there.
+def prepare_output(directory: str | os.PathLike, *, force: bool = False,
+                   figures: bool = True) -> Path:
+    """Check and lock ``directory`` for a run, before the run computes anything.
+
+    The directory is created (with its parents) and locked (:class:`coopgvf.rundir.FolderLock`,
+    released by :func:`write_results` or when the process ends); what a killed earlier
+    command left there is finished or removed (:func:`coopgvf.rundir.recover`).
 
     Raises
     ------
     OutputError
-        If it holds earlier results and ``force`` is false, if it is a file, or if it is not
-        writable.
+        If the path is unusable (not UTF-8, a dangling link, a file, not writable), if
+        another command holds the directory, if it holds earlier results and ``force`` is
+        false, or, with ``force``, if a file the run would replace or remove was not written
+        by coopgvf (no manifest lists it unchanged; with ``figures`` false the figure names
+        are not checked).
     """
     out = Path(directory)
     try:  # probing can fail too, e.g. EACCES under /proc: refuse it as one clear error
         if out.exists() and not out.is_dir():
             raise OutputError(f"output path {str(out)!r} exists and is not a directory")
-        existing = [f for f in (*RESULT_FILES, "figures") if (out / f).exists()]
+        (out / "results.nc").exists()
     except OSError as err:
         raise OutputError(
             f"output directory {str(out)!r} cannot be used: {err.strerror or err}"
         ) from err
-    if existing and not force:
-        raise OutputError(
-            f"output directory {str(out)!r} already holds results ({', '.join(existing)}); "
-            "choose another --out or pass --force to replace them"
-        )
+    check_output_path(out, kind="directory")
+    lock = FolderLock(out)
+    lock.acquire()
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
-            pass
-    except OSError as err:
-        raise OutputError(
-            f"output directory {str(out)!r} is not writable: {err.strerror or err}"
-        ) from err
+        recover(out)
+        manifest = read_manifest(out)
+        existing = [f for f in (*RESULT_FILES, "figures") if (out / f).exists()]
+        if manifest is not None and manifest.kind != "run":
+            raise OutputError(f"output directory {str(out)!r} holds a coopgvf {manifest.kind}, "
+                              "not a run; choose another --out")
+        if manifest is not None and not existing and manifest.files:
+            existing = sorted(manifest.files)[:3]
+        if existing and not force:
+            raise OutputError(
+                f"output directory {str(out)!r} already holds results ({', '.join(existing)}); "
+                "choose another --out or pass --force to replace them"
+            )
+        if force:
+            old = sorted(manifest.files) if manifest is not None else []
+            check_replaceable(out, [*_run_files(figures), *old], manifest)
+    except BaseException:
+        lock.release()
+        raise
     return out
 
 
@@ -105,41 +146,54 @@ def write_results(
     *,
     scenario_text: str = "",
     figures: bool = True,
+    extra: Mapping[str, Callable[[Path], Any]] | None = None,
 ) -> list[Path]:
-    """Write ``results.nc``, ``summary.json``, ``scenario.toml`` and (optionally) figures.
+    """Write ``results.nc``, ``summary.json``, ``scenario.toml``, figures and ``extra`` files.
 
-    The directory must have been checked with :func:`prepare_output`. Returns the paths
-    written.
+    All are staged and committed together with the run's manifest, replacing the earlier run
+    (if any) whole: its files that this run does not write again (figures, a message log)
+    are removed. ``extra`` maps a file name to a function writing it at the path given.
+    The directory should have been checked with :func:`prepare_output`, whose lock is
+    released here. Returns the paths written.
+
+    Raises
+    ------
+    OutputError
+        If a file cannot be written (a full disk: the message names the file); the directory
+        then holds the earlier run unchanged.
     """
     from coopgvf import __version__
 
     out = Path(directory)
-    extra = {"scenario": scenario_text, "coopgvf_version": __version__,
-             "solver_status": result.status}
-    written = [atomic_write(out / "results.nc", lambda p: write_netcdf(result, p, extra))]
-    summary = result.summary()
-    summary["coopgvf_version"] = __version__
-    text = json.dumps(summary, indent=2) + "\n"
-    written.append(atomic_write(out / "summary.json", lambda p: p.write_text(text)))
-    if scenario_text:
-        written.append(atomic_write(out / "scenario.toml", lambda p: p.write_text(scenario_text)))
-    _remove_stale_figures(out / "figures")  # an earlier run's figures would not match
-    if figures:
-        from coopgvf.plots import save_figures
+    prepared = FolderLock.held(out)
+    lock = FolderLock(out)
+    lock.acquire()
+    try:
+        if not prepared:
+            recover(out)
+            manifest = read_manifest(out)
+            check_replaceable(out, [*_run_files(figures), *(manifest.files if manifest else ())],
+                              manifest)
+        attrs = {"scenario": scenario_text, "coopgvf_version": __version__,
+                 "solver_status": result.status}
+        summary = result.summary()
+        summary["coopgvf_version"] = __version__
+        text = json.dumps(summary, indent=2) + "\n"
+        with Commit(out, kind="run") as commit:
+            commit.write("results.nc", lambda p: write_netcdf(result, p, attrs))
+            commit.write("summary.json", lambda p: p.write_text(text))
+            if scenario_text:
+                commit.write("scenario.toml", lambda p: p.write_text(scenario_text))
+            for name, writer in (extra or {}).items():
+                commit.write(name, writer)
+            if figures:
+                from coopgvf.plots import save_figures
 
-        written.extend(save_figures(result, out / "figures"))
-    return written
-
-
-def _remove_stale_figures(directory: Path) -> None:
-    """Delete the figure files (PNG, PDF) of an earlier run replaced with ``--force``."""
-    if not directory.is_dir():
-        return
-    for old in directory.iterdir():
-        if old.suffix in (".png", ".pdf") and old.is_file():
-            old.unlink()
-    if not any(directory.iterdir()):
-        directory.rmdir()
+                commit.write("figures", lambda p: save_figures(result, p))
+            return commit.commit()
+    finally:
+        lock.release()
+        release(out)
 
 
 def _netcdf_attr(value):
@@ -185,17 +239,32 @@ def write_netcdf(result: SimulationResult, path: str | os.PathLike, attrs: dict)
 def read_results(directory: str | os.PathLike):
     """Read ``results.nc`` of a run directory back as an :class:`xarray.Dataset`.
 
+    A commit left half done by a killed command is finished first
+    (:func:`coopgvf.rundir.settle`), and the file is checked against the directory's manifest.
+
     Raises
     ------
     OutputError
-        If the directory holds no ``results.nc``.
+        If the directory holds no ``results.nc``, if it does not match the manifest, or if
+        it is not a NetCDF file written by coopgvf.
     """
     import xarray as xr
 
+    settle(directory)
     path = Path(directory) / "results.nc"
     if not path.is_file():
         raise OutputError(
             f"{str(directory)!r} holds no results.nc (is it a run's --out directory?)"
         )
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
+    verify(directory, "results.nc")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except (OSError, ValueError, RuntimeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise OutputError(f"{str(path)!r} cannot be read as NetCDF: {reason}") from err
+    missing = [v for v in _RUN_VARIABLES if v not in ds.variables]
+    if missing:
+        raise OutputError(f"{str(path)!r} is not the results of a coopgvf run (it has no "
+                          f"variable {', '.join(repr(m) for m in missing[:3])})")
+    return ds

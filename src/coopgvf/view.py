@@ -228,8 +228,11 @@ def cli_main(args) -> int:
     out = Path(args.out) if getattr(args, "out", None) else directory / "view.html"
     if out.is_dir():
         raise AnimationError(f"--out {str(out)!r} is a directory; give a file name")
+    from coopgvf.rundir import check_output_path, write_managed
+
     result = load_run(directory)
-    written = write_view(result, out=out)
+    check_output_path(out, kind="file")
+    written = write_managed(out, lambda p: write_view(result, out=p))
     print(f"view written to {written}")
     return 0
 

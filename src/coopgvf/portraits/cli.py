@@ -20,14 +20,18 @@ def cli_main(args) -> int:
     # when coopgvf.portraits was one module: replacing coopgvf.portraits.field_portrait (a test
     # spy, say) still changes what the command draws.
     from coopgvf import portraits
+    from coopgvf.rundir import check_name, check_output_path, write_managed
 
     out = getattr(args, "out", None)
     if out:
         _output_format(Path(out))  # refuse a bad file name before drawing
+        check_output_path(out, kind="file")
     fig, name = portraits.field_portrait(
         args.source, getattr(args, "theta", None), getattr(args, "overrides", None) or ()
     )
-    target = Path(out) if out else Path("out") / f"field-{name}.png"
-    written = portraits.save_portrait(fig, target)
+    target = Path(out) if out else Path("out") / f"field-{check_name(name)}.png"
+    if not out:
+        check_output_path(target, kind="file")
+    written = write_managed(target, lambda p: portraits.save_portrait(fig, p))
     print(f"field portrait written to {written}")
     return 0

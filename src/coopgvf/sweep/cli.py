@@ -13,7 +13,8 @@ def cli_main(args) -> int:
     """``coopgvf sweep SWEEP [--workers N] [--scheduler ADDRESS] [--out DIR] [--force]``.
 
     Exit codes: 0 every run succeeded; 1 the sweep finished but some runs failed (recorded
-    in the results); 130 interrupted (resume with the same command).
+    in the results); 130 interrupted, 143 terminated by SIGTERM (resume with the same
+    command).
     """
     sweep = load_sweep(args.sweep)
     outcome = run_sweep(
@@ -33,9 +34,15 @@ def cli_main(args) -> int:
     for index, message in outcome.lost[:5]:
         print(f"coopgvf: run {index} was lost: {message}", file=sys.stderr)
     if outcome.interrupted:
-        print(f"coopgvf: sweep interrupted with {outcome.n_pending} of {outcome.n_runs} runs "
+        import signal
+
+        from coopgvf.signals import EXIT_TERMINATED, received
+
+        term = received() == signal.SIGTERM
+        how = "terminated by SIGTERM" if term else "interrupted"
+        print(f"coopgvf: sweep {how} with {outcome.n_pending} of {outcome.n_runs} runs "
               "not done; run the same command again to resume", file=sys.stderr)
-        return 130
+        return EXIT_TERMINATED if term else 130
     if outcome.n_pending:
         print(f"coopgvf: {outcome.n_pending} of {outcome.n_runs} runs were lost to worker "
               "errors; run the same command again to retry them", file=sys.stderr)

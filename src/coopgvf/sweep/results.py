@@ -149,18 +149,46 @@ def _csv_text(sweep: Sweep, records: Mapping[int, Mapping[str, Any]]) -> str:
     return buf.getvalue()
 
 
+#: The list of the records a sweep wrote in ``DIR/runs/`` (in ``DIR``, one JSON line each).
+RECORDS_LOG = ".coopgvf-records.jsonl"
+
+
+def logged_records(directory: str | os.PathLike) -> dict[str, set[str]]:
+    """The records log of ``DIR/runs/``: file name to the SHA-256 values written under it."""
+    logged: dict[str, set[str]] = {}
+    try:
+        lines = (Path(directory) / RECORDS_LOG).read_text(encoding="utf-8").splitlines()
+    except (OSError, ValueError):
+        return logged
+    for line in lines:
+        try:
+            item = json.loads(line)
+            logged.setdefault(str(item["file"]), set()).add(str(item["sha256"]))
+        except (ValueError, KeyError, TypeError):
+            continue  # a line cut short by a kill
+    return logged
+
+
 def read_records(directory: str | os.PathLike) -> dict[int, dict[str, Any]]:
     """The finished runs' records in ``DIR/runs/`` by index (unreadable files are skipped,
-    so that run is done again)."""
+    so that run is done again). Where the sweep keeps a records log, only the records it
+    lists with the same contents are read."""
+    import hashlib
+
     records: dict[int, dict[str, Any]] = {}
     folder = Path(directory) / "runs"
     if not folder.is_dir():
         return records
+    logged = logged_records(directory) if (Path(directory) / RECORDS_LOG).is_file() else None
     for path in folder.glob("*.json"):
         if not path.stem.isdigit():
             continue
         try:
-            rec = json.loads(path.read_text(encoding="utf-8"))
+            data = path.read_bytes()
+            if logged is not None and (hashlib.sha256(data).hexdigest()
+                                       not in logged.get(path.name, ())):
+                continue
+            rec = json.loads(data.decode("utf-8"))
         except (OSError, ValueError):
             continue
         if isinstance(rec, dict) and rec.get("index") == int(path.stem):

@@ -13,7 +13,7 @@ from typing import Any
 from coopgvf.sweep.cluster import _dask_client
 from coopgvf.sweep.errors import SweepError
 from coopgvf.sweep.load import load_sweep
-from coopgvf.sweep.output import _prepare_directory
+from coopgvf.sweep.output import _prepare_directory, release_directory, write_record
 from coopgvf.sweep.plan import Sweep
 from coopgvf.sweep.plot import _plottable, plot_sweep
 from coopgvf.sweep.progress import _progress_bar
@@ -81,8 +81,6 @@ def run_sweep(
         Counts, and whether the sweep was interrupted; ``sweep.nc`` and ``sweep.csv`` are
         written in every case (runs not done yet have ``status = "pending"``).
     """
-    from coopgvf.io import atomic_write
-
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep)
     if scheduler and workers is not None:
@@ -91,8 +89,25 @@ def run_sweep(
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise SweepError(f"--workers must be >= 1, got {workers!r}")
     start = time.perf_counter()
-    directory = Path(out) if out is not None else Path("out") / sweep.name
+    if out is not None:
+        directory = Path(out)
+    else:
+        from coopgvf.rundir import OutputError, default_output
+
+        try:
+            directory = default_output(sweep.name, "sweep name")
+        except OutputError as err:
+            raise SweepError(str(err)) from err
     _prepare_directory(sweep, directory, force)
+    try:
+        return _run_prepared(sweep, directory, workers, scheduler, progress, figures,
+                             on_record, start)
+    finally:
+        release_directory(directory)
+
+
+def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, figures,
+                  on_record, start: float) -> SweepOutcome:
     records = read_records(directory)
     points = sweep.points()
     records = {i: r for i, r in records.items() if i < len(points)}
@@ -138,9 +153,7 @@ def run_sweep(
                         rec = {"index": p.index,
                                "parameters": dict(zip(sweep.dims, p.values, strict=True)),
                                "overrides": list(p.overrides), **result}
-                        text = json.dumps(rec, indent=1) + "\n"
-                        atomic_write(directory / "runs" / f"{p.index}.json",
-                                     lambda f, text=text: f.write_text(text, encoding="utf-8"))
+                        write_record(directory, p.index, json.dumps(rec, indent=1) + "\n")
                         records[p.index] = rec
                         computed += 1
                         failed_count += rec["status"] != "success"
@@ -174,12 +187,17 @@ def run_sweep(
 
 
 def _write_outputs(sweep: Sweep, directory: Path, records, *, figures: bool) -> None:
-    from coopgvf.io import atomic_write
+    """Commit ``sweep.nc``, ``sweep.csv`` and (if drawn) ``sweep.png`` together."""
+    from coopgvf.rundir import Commit, read_manifest
 
     ds = assemble(sweep, records)
-    atomic_write(directory / "sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
     text = _csv_text(sweep, records)
-    atomic_write(directory / "sweep.csv", lambda p: p.write_text(text, encoding="utf-8"))
-    if figures and _plottable(ds):
-        fig = plot_sweep(ds)
-        atomic_write(directory / "sweep.png", lambda p: fig.savefig(p, format="png", dpi=120))
+    manifest = read_manifest(directory)
+    with Commit(directory, kind="sweep", run_id=manifest.run_id if manifest else None,
+                keep=lambda name: name in ("sweep.json", "sweep.toml")) as commit:
+        commit.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
+        commit.write("sweep.csv", lambda p: p.write_text(text, encoding="utf-8"))
+        if figures and _plottable(ds):
+            fig = plot_sweep(ds)
+            commit.write("sweep.png", lambda p: fig.savefig(p, format="png", dpi=120))
+        commit.commit()
