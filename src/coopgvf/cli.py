@@ -227,7 +227,10 @@ class _interruptible:
         for signum, default in ((signal.SIGINT, signal.default_int_handler),
                                 (signal.SIGTERM, _raise)):
             if signal.getsignal(signum) is default:
-                self._previous[signum] = signal.signal(signum, self._on_signal)
+                try:
+                    self._previous[signum] = signal.signal(signum, self._on_signal)
+                except ValueError:  # not the main thread: signals go to the main thread
+                    break
 
     def _on_signal(self, signum, frame):
         import signal

@@ -124,7 +124,7 @@ def atomic_write(target: str | os.PathLike, writer: Callable[[Path], Any]) -> Pa
 
     The temporary file gets the usual permissions (``mkstemp`` makes 0600 files) and is
     removed if ``writer`` fails or is interrupted, so ``target`` is either the old file or
-    the complete new one.
+    the complete new one. An :class:`OSError` of the writer is raised naming ``target``.
     """
     target = Path(target)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
@@ -134,6 +134,11 @@ def atomic_write(target: str | os.PathLike, writer: Callable[[Path], Any]) -> Pa
         writer(tmp_path)
         os.chmod(tmp_path, _file_mode())
         os.replace(tmp_path, target)
+    except OSError as err:  # e.g. a full disk: name the file, not its temporary name
+        tmp_path.unlink(missing_ok=True)
+        if err.filename is None or str(err.filename) == str(tmp_path):
+            raise OSError(err.errno, err.strerror or str(err), str(target)) from err
+        raise
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise

@@ -473,7 +473,11 @@ class Commit:
             reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
             if isinstance(err, RuntimeError) and "HDF" in reason:
                 reason += " (is the disk full?)"
-            raise OutputError(f"cannot write {_show(self.directory / name)}: {reason}; "
+            final = self.directory / name
+            where = Path(err.filename) if isinstance(err, OSError) and err.filename else None
+            if where is not None and where.is_relative_to(self.stage):
+                final = self.directory / where.relative_to(self.stage)  # a file inside name/
+            raise OutputError(f"cannot write {_show(final)}: {reason}; "
                               f"{self._nothing_kept()}") from err
 
     def _nothing_kept(self) -> str:
