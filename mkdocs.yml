@@ -19,6 +19,7 @@ nav:
   - Adding a path or a transformation: extending.md
   - Conventions: conventions.md
   - Bad inputs and their messages: bad-inputs.md
+  - Your data is safe: data-safety.md
   - Vehicles and the controller API: vehicles.md
   - Imperfect communication: communication.md
   - Swarms, batches and speed: performance.md

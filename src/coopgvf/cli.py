@@ -38,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scenario (a TOML file or a built-in name)")
     r.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
-    r.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
+    r.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/<name>; checked before the run starts)")
     r.add_argument(
         "--set",
         dest="overrides",
@@ -48,7 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a scenario value, e.g. --set t_end=30 --set solver.method=rk4",
     )
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
-    r.add_argument("--force", action="store_true", help="replace results already in DIR")
+    r.add_argument("--force", action="store_true",
+                   help="replace the earlier run in DIR (only files coopgvf wrote there)")
     r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
 
     sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -89,7 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, default=None, help="local Dask workers")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="address of an existing scheduler")
     sw.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
-    sw.add_argument("--force", action="store_true", help="start again, discarding earlier runs")
+    sw.add_argument("--force", action="store_true",
+                    help="start again, discarding this sweep's earlier records (only coopgvf's)")
     return p
 
 
