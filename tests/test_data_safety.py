@@ -361,7 +361,8 @@ def test_every_documented_row_is_tested():
     section = text.split("\n## Output folders and files\n", 1)[1].split("\n## ", 1)[0]
     documented = set(re.findall(r"\| `([\w-]+)` \|\s*$", section, flags=re.M))
     named = {"full-disk-results", "full-disk-figures", "full-disk-enospc", "sigterm-run",
-             "sigterm-sweep", "kill-during-writes", "concurrent-runs"}
+             "sigterm-sweep", "kill-during-writes", "kill-between-renames", "concurrent-runs",
+             "sweep-force-keeps-user-files"}
     assert documented == {r.id for r in ROWS} | named
 
 
@@ -578,7 +579,8 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
 
 
 def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
-    """A commit cut after its first rename (the kill test's worst moment, made certain):
+    """id kill-between-renames: a commit cut after its first rename (the kill test's worst
+    moment, made certain):
     reading the folder finishes the moves, and the folder is the new run."""
     import coopgvf.rundir as rundir
 
@@ -606,3 +608,42 @@ def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     assert _identity(out) == 2.0
     assert not list(out.glob(".coopgvf-commit-*"))
     assert MANIFEST_NAME in os.listdir(out)
+
+
+# ----------------------------------------------------------------------------- sweep --force
+
+
+def test_sweep_force_discards_only_its_own_records(tmp_path):
+    """id sweep-force-keeps-user-files: ``sweep --force`` over an earlier sweep: its records
+    and files are replaced, the user's files in the folder and in runs/ stay; a record-like
+    file of the user's makes the sweep refuse (with and without --force) and is kept."""
+    import distributed
+
+    from coopgvf.sweep import SweepError, load_sweep_text, read_records, run_sweep
+
+    out = tmp_path / "s"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}
+                                  ) as cluster:
+        address = cluster.scheduler_address
+        first = load_sweep_text(TINY_SWEEP.format(name="tiny", values="0.5, 2.0"))
+        assert run_sweep(first, out, scheduler=address, figures=False).complete
+        old_records = {p.name: p.read_bytes() for p in (out / "runs").iterdir()}
+        mine = {"data.csv": b"measured\n", "runs/notes.txt": b"mine", "sweep-mine.png": b"x"}
+        for name, data in mine.items():
+            (out / name).write_bytes(data)
+        second = load_sweep_text(TINY_SWEEP.format(name="tiny", values="0.5, 3.0"))
+        forced = run_sweep(second, out, scheduler=address, force=True, figures=False)
+        assert forced.complete and forced.n_skipped == 0 and forced.n_computed == 2
+        for name, data in mine.items():
+            assert (out / name).read_bytes() == data, name
+        new_records = {p.name: p.read_bytes() for p in (out / "runs").glob("*.json")}
+        assert set(new_records) == set(old_records) and new_records != old_records
+        assert sorted(read_records(out)) == [0, 1]
+        (out / "runs" / "5.json").write_bytes(b'{"index": 5}')
+        for force in (False, True):
+            with pytest.raises(SweepError, match=r"did not write \(5\.json;"):
+                run_sweep(second, out, scheduler=address, force=force, figures=False)
+        assert (out / "runs" / "5.json").read_bytes() == b'{"index": 5}'
+        assert sorted(read_records(out)) == [0, 1]

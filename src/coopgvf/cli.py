@@ -424,6 +424,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("coopgvf: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:  # a command that stopped between preparing its folder and writing it
+        from coopgvf.rundir import release_all
+
+        release_all()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -69,6 +69,7 @@ __all__ = [
     "read_manifest",
     "recover",
     "release",
+    "release_all",
     "settle",
     "verify",
     "write_managed",
@@ -285,23 +286,10 @@ def release(directory: str | os.PathLike) -> None:
         held._fd, held._depth = None, 0
 
 
-def _lock_is_free(directory: Path) -> bool:
-    """Whether no process holds the lock of ``directory`` (it is not created if missing)."""
-    import fcntl
-
-    if FolderLock.held(directory):
-        return True
-    try:
-        fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
-    except OSError:
-        return True
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return False
-    finally:
-        os.close(fd)
-    return True
+def release_all() -> None:
+    """Release every folder lock this process holds (a command's end, however it ended)."""
+    for key in list(_HELD):
+        release(key)
 
 
 # -- the manifest --------------------------------------------------------------------------------
