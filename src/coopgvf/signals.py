@@ -23,7 +23,7 @@ import contextlib
 import signal
 from collections.abc import Iterator
 
-__all__ = ["EXIT_TERMINATED", "Terminated", "received", "terminate_as_interrupt"]
+__all__ = ["EXIT_TERMINATED", "Terminated", "deferred", "received", "terminate_as_interrupt"]
 
 #: The exit code of a command stopped by SIGTERM.
 EXIT_TERMINATED = 128 + signal.SIGTERM
@@ -38,6 +38,11 @@ class Terminated(KeyboardInterrupt):
 def received() -> int | None:
     """The signal that stopped the current command (``SIGINT`` or ``SIGTERM``), or None."""
     return _received[-1] if _received else None
+
+
+def count() -> int:
+    """How many stop signals were noted so far (to tell the new ones from earlier ones)."""
+    return len(_received)
 
 
 def note(signum: int) -> None:
@@ -66,3 +71,35 @@ def terminate_as_interrupt() -> Iterator[None]:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """A first SIGINT or SIGTERM inside the block is noted and raised when the block ends.
+
+    For work that an exception must not cut in the middle (starting a Dask cluster, whose
+    half-started processes would otherwise be reported at exit, or swallow the signal): the
+    signal is raised after it, as :class:`KeyboardInterrupt` or :class:`Terminated`. A
+    second signal is raised at once. Only signals with coopgvf's usual handlers are deferred.
+    """
+    pending: list[int] = []
+
+    def hold(signum, frame):
+        note(signum)
+        pending.append(signum)
+        if len(pending) > 1:
+            raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+    previous = {}
+    for signum, usual in ((signal.SIGINT, signal.default_int_handler),
+                          (signal.SIGTERM, _raise)):
+        with contextlib.suppress(ValueError):  # not the main thread
+            if signal.getsignal(signum) is usual:
+                previous[signum] = signal.signal(signum, hold)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if pending:
+        raise Terminated if pending[0] == signal.SIGTERM else KeyboardInterrupt

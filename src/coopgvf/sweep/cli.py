@@ -34,7 +34,13 @@ def cli_main(args) -> int:
     for index, message in outcome.lost[:5]:
         print(f"coopgvf: run {index} was lost: {message}", file=sys.stderr)
     if outcome.interrupted:
+        import atexit
+        import logging
         import signal
+
+        # the stopped cluster's tasks are reported when collected as the process ends (this
+        # runs before distributed's own exit handlers, registered earlier)
+        atexit.register(logging.disable, logging.CRITICAL)
 
         from coopgvf.signals import EXIT_TERMINATED, received
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from contextlib import contextmanager
 
@@ -38,6 +39,26 @@ def _dask_client(workers: int | None, scheduler: str | None):
 
     import distributed
 
+    from coopgvf.signals import count, deferred
+
+    signals_before = count()
+
+    class _QuietOnceStopped(logging.Filter):
+        """Drop distributed's log lines once Ctrl-C or SIGTERM asked the sweep to stop (the
+        workers get the signal too, and the scheduler reports each one gone)."""
+
+        def filter(self, record: logging.LogRecord) -> bool:
+            return count() == signals_before
+
+    quiet = _QuietOnceStopped()
+    handlers = [*logging.getLogger("distributed").handlers, *logging.getLogger().handlers,
+                *([logging.lastResort] if logging.lastResort is not None else [])]
+    for handler in handlers:
+        handler.addFilter(quiet)
+    # a Ctrl-C or SIGTERM while the cluster starts acts once it has started (cut short, a
+    # half-started cluster swallows the signal or is reported at exit)
+    starting = contextlib.ExitStack()
+    starting.enter_context(deferred())
     cluster = client = None
     try:
         if scheduler:
@@ -79,6 +100,7 @@ def _dask_client(workers: int | None, scheduler: str | None):
 
             warnings.warn(f"the Dask workers run coopgvf {', '.join(other)}, this is "
                           f"{__version__}", UserWarning, stacklevel=3)
+        starting.close()
         yield client
     finally:
         # shutting down (above all after Ctrl-C, which the workers receive too) makes
@@ -93,3 +115,6 @@ def _dask_client(workers: int | None, scheduler: str | None):
                 cluster.close()
         finally:
             log.setLevel(level)
+            for handler in handlers:
+                handler.removeFilter(quiet)
+            starting.close()  # if the start failed: the signal handlers back

@@ -117,6 +117,11 @@ def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, f
     interrupted = False
     collect = sweep.collect()
     if todo:
+        # imported before a Ctrl-C or SIGTERM is taken as "stop and write what is done": one
+        # cut short inside an import would leave the module half made for the writing below
+        import distributed
+        import xarray  # noqa: F401
+
         bar, task = _progress_bar(len(points), n_skipped, progress)
         failed_count = sum(r.get("status") != "success" for r in records.values())
         try:
@@ -124,8 +129,6 @@ def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, f
                 bar.start()
             with _dask_client(workers, scheduler) as client:
                 import uuid
-
-                import distributed
 
                 tag = uuid.uuid4().hex[:8]
                 futures = {}
@@ -162,9 +165,11 @@ def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, f
                         if on_record is not None:
                             on_record(p.index, rec)
                 except KeyboardInterrupt:
+                    _stopping()
                     interrupted = True
                     client.cancel(list(futures))
         except KeyboardInterrupt:
+            _stopping()
             interrupted = True
         finally:
             if bar is not None:
@@ -184,6 +189,16 @@ def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, f
         failures=failures,
         lost=sorted(lost),
     )
+
+
+def _stopping() -> None:
+    """Note a Ctrl-C (SIGTERM notes itself), which silences distributed's shutdown logs."""
+    import signal
+
+    from coopgvf.signals import note, received
+
+    if received() is None:
+        note(signal.SIGINT)
 
 
 def _write_outputs(sweep: Sweep, directory: Path, records, *, figures: bool) -> None:
