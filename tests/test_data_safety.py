@@ -547,14 +547,25 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
     earlier_run(out, t_end=1.0, figures=True)
     mine = plant(out)
     outcomes = {"old": 0, "new": 0}
+
+    def command(t_end: float, figures: bool) -> list[str]:
+        args = ["run", "paper-2d", "--out", str(out), "--force", "--quiet", "--set",
+                f"t_end={t_end:g}", "--set", "solver.output_interval=0.1"]
+        return args + ([] if figures else ["--no-figures"])
+
+    durations = {}
+    for figures, t_end in ((True, 2.0), (False, 1.0)):  # how long a whole run takes here
+        start = time.monotonic()
+        assert coopgvf(*command(t_end, figures), cwd=tmp_path).returncode == 0
+        durations[figures] = time.monotonic() - start
     t_old = 1.0
     for attempt in range(20):
         figures = attempt % 5 == 0  # 4 of the 20 write figures (slower)
         t_new = 2.0 if t_old == 1.0 else 1.0
-        args = ["run", "paper-2d", "--out", str(out), "--force", "--quiet", "--set",
-                f"t_end={t_new:g}", "--set", "solver.output_interval=0.1"]
-        proc = _start(args + ([] if figures else ["--no-figures"]), tmp_path)
-        delay = rng.uniform(0.8, 4.5 if figures else 2.5)  # start-up ~1 s, then the writes
+        proc = _start(command(t_new, figures), tmp_path)
+        # from the start-up to a little after a whole run: most kills fall before the commit
+        # (computing, writing the stage), some in it, some after it
+        delay = rng.uniform(0.3, 1.1) * durations[figures]
         try:
             proc.wait(timeout=delay)
         except subprocess.TimeoutExpired:
