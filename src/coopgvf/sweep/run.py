@@ -13,7 +13,7 @@ from typing import Any
 from coopgvf.sweep.cluster import _dask_client, check_scheduler_address
 from coopgvf.sweep.errors import SweepError
 from coopgvf.sweep.load import load_sweep
-from coopgvf.sweep.output import _prepare_directory
+from coopgvf.sweep.output import _prepare_directory, release_directory, write_record
 from coopgvf.sweep.plan import Sweep
 from coopgvf.sweep.plot import _plottable, plot_sweep
 from coopgvf.sweep.progress import _progress_bar
@@ -81,8 +81,6 @@ def run_sweep(
         Counts, and whether the sweep was interrupted; ``sweep.nc`` and ``sweep.csv`` are
         written in every case (runs not done yet have ``status = "pending"``).
     """
-    from coopgvf.io import atomic_write
-
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep)
     if scheduler and workers is not None:
@@ -93,8 +91,25 @@ def run_sweep(
     if scheduler:
         check_scheduler_address(scheduler)
     start = time.perf_counter()
-    directory = Path(out) if out is not None else Path("out") / sweep.name
+    if out is not None:
+        directory = Path(out)
+    else:
+        from coopgvf.rundir import OutputError, default_output
+
+        try:
+            directory = default_output(sweep.name, "sweep name")
+        except OutputError as err:
+            raise SweepError(str(err)) from err
     _prepare_directory(sweep, directory, force)
+    try:
+        return _run_prepared(sweep, directory, workers, scheduler, progress, figures,
+                             on_record, start)
+    finally:
+        release_directory(directory)
+
+
+def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, figures,
+                  on_record, start: float) -> SweepOutcome:
     records = read_records(directory)
     points = sweep.points()
     records = {i: r for i, r in records.items() if i < len(points)}
@@ -104,6 +119,11 @@ def run_sweep(
     interrupted = False
     collect = sweep.collect()
     if todo:
+        # imported before a Ctrl-C or SIGTERM is taken as "stop and write what is done": one
+        # cut short inside an import would leave the module half made for the writing below
+        import distributed
+        import xarray  # noqa: F401
+
         bar, task = _progress_bar(len(points), n_skipped, progress)
         failed_count = sum(r.get("status") != "success" for r in records.values())
         try:
@@ -111,8 +131,6 @@ def run_sweep(
                 bar.start()
             with _dask_client(workers, scheduler) as client:
                 import uuid
-
-                import distributed
 
                 tag = uuid.uuid4().hex[:8]
                 futures = {}
@@ -140,9 +158,7 @@ def run_sweep(
                         rec = {"index": p.index,
                                "parameters": dict(zip(sweep.dims, p.values, strict=True)),
                                "overrides": list(p.overrides), **result}
-                        text = json.dumps(rec, indent=1) + "\n"
-                        atomic_write(directory / "runs" / f"{p.index}.json",
-                                     lambda f, text=text: f.write_text(text, encoding="utf-8"))
+                        write_record(directory, p.index, json.dumps(rec, indent=1) + "\n")
                         records[p.index] = rec
                         computed += 1
                         failed_count += rec["status"] != "success"
@@ -151,9 +167,11 @@ def run_sweep(
                         if on_record is not None:
                             on_record(p.index, rec)
                 except KeyboardInterrupt:
+                    _stopping()
                     interrupted = True
                     client.cancel(list(futures))
         except KeyboardInterrupt:
+            _stopping()
             interrupted = True
         finally:
             if bar is not None:
@@ -175,13 +193,28 @@ def run_sweep(
     )
 
 
+def _stopping() -> None:
+    """Note a Ctrl-C (SIGTERM notes itself), which silences distributed's shutdown logs."""
+    import signal
+
+    from coopgvf.signals import note, received
+
+    if received() is None:
+        note(signal.SIGINT)
+
+
 def _write_outputs(sweep: Sweep, directory: Path, records, *, figures: bool) -> None:
-    from coopgvf.io import atomic_write
+    """Commit ``sweep.nc``, ``sweep.csv`` and (if drawn) ``sweep.png`` together."""
+    from coopgvf.rundir import Commit, read_manifest
 
     ds = assemble(sweep, records)
-    atomic_write(directory / "sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
     text = _csv_text(sweep, records)
-    atomic_write(directory / "sweep.csv", lambda p: p.write_text(text, encoding="utf-8"))
-    if figures and _plottable(ds):
-        fig = plot_sweep(ds)
-        atomic_write(directory / "sweep.png", lambda p: fig.savefig(p, format="png", dpi=120))
+    manifest = read_manifest(directory)
+    with Commit(directory, kind="sweep", run_id=manifest.run_id if manifest else None,
+                keep=lambda name: name in ("sweep.json", "sweep.toml")) as commit:
+        commit.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
+        commit.write("sweep.csv", lambda p: p.write_text(text, encoding="utf-8"))
+        if figures and _plottable(ds):
+            fig = plot_sweep(ds)
+            commit.write("sweep.png", lambda p: fig.savefig(p, format="png", dpi=120))
+        commit.commit()
