@@ -158,8 +158,12 @@ def a_dangling_symlink(tmp: Path) -> None:
 
 
 def a_run_with_a_foreign_scenario(tmp: Path) -> None:
-    """A real paper-2d run whose results.nc then says it ran paper-3d (an edited file)."""
+    """A real paper-2d run whose results.nc then says it ran paper-3d (an edited file, in a
+    folder without coopgvf's manifest, as a run of an earlier version: the manifest would
+    refuse the edited file first)."""
     import netCDF4
+
+    from coopgvf.rundir import MANIFEST_NAME
 
     out = tmp / "out"
     subprocess.run([sys.executable, "-m", "coopgvf.cli", "run", "paper-2d", "--set", "t_end=0.5",
@@ -167,6 +171,7 @@ def a_run_with_a_foreign_scenario(tmp: Path) -> None:
                    check=True, capture_output=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
     with netCDF4.Dataset(out / "results.nc", "a") as nc:
         nc.setncattr("scenario", builtin_text("paper-3d"))
+    (out / MANIFEST_NAME).unlink()
 
 
 #: An integer beyond the float range (TOML integers are unbounded), and one beyond the 4300

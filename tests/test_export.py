@@ -366,7 +366,11 @@ def test_default_output_is_run_mcap(tmp_path, dir2d, capsys):
     assert coopgvf_main(["export", str(run)]) == 0
     assert "run.mcap written" in capsys.readouterr().out
     assert written_by_coopgvf(run / "run.mcap")
-    assert sorted(p.name for p in run.iterdir() if p.name.startswith(".")) == []
+    # no temporary file is left beside the run's own manifest
+    from coopgvf.rundir import MANIFEST_NAME
+
+    hidden = sorted(p.name for p in run.iterdir() if p.name.startswith("."))
+    assert hidden == [MANIFEST_NAME]
 
 
 def test_existing_output_needs_force_and_is_replaced(tmp_path, dir2d, capsys):
@@ -442,6 +446,6 @@ def test_a_foreign_netcdf_is_not_a_run(tmp_path, capsys):
     run.mkdir()
     xr.Dataset({"temperature": ("x", np.arange(3.0))}).to_netcdf(run / "results.nc")
     assert coopgvf_main(["export", str(run)]) == 2
-    assert "is not a coopgvf run" in one_line_error(capsys)
-    with pytest.raises(ExportError, match="is not a coopgvf run"):
+    assert "is not the results of a coopgvf run" in one_line_error(capsys)
+    with pytest.raises(ExportError, match="is not the results of a coopgvf run"):
         export_run(run)
