@@ -116,9 +116,26 @@ class GuidingField:
         """``(chi_x, chi_theta)`` with shapes ``(..., n)`` and ``(...)``."""
         theta = np.asarray(theta, dtype=float)
         f, d1 = self.path.evaluate_with_derivatives(theta, 1)
-        kp = self.k * (np.asarray(x_p, dtype=float) - f)
-        chi_x = self.sign * d1 - self.g_x * kp
-        chi_theta = self.sign + self.g * np.sum(kp * d1, axis=-1)
+        return self.components_from_error(np.asarray(x_p, dtype=float) - f, d1)
+
+    def components_from_error(
+        self, phi: NDArray[np.float64], d1: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(chi_x, chi_theta)`` from ``phi = P X - f(theta)`` and ``f'(theta)``, ``(..., n)``.
+
+        What :meth:`components` computes once ``f`` and ``f'`` are known (the outputs of a
+        run reuse ``phi`` for the path error).
+        """
+        phi, d1 = np.broadcast_arrays(phi, d1)
+        chi_x = np.empty(phi.shape)
+        dot = np.zeros(phi.shape[:-1])
+        # component by component on arrays the shape of theta (short inner axes are slow)
+        for i in range(self.dim):
+            kp = self.k[i] * phi[..., i]
+            chi_x[..., i] = self.sign * d1[..., i] - self.g_x[i] * kp
+            kp *= d1[..., i]
+            dot += kp
+        chi_theta = self.sign + self.g * dot
         return chi_x, chi_theta
 
     def extended(self, x_p: ArrayLike, theta: ArrayLike) -> NDArray[np.float64]:

@@ -290,12 +290,14 @@ def build_result(
     name: str = "",
 ) -> SimulationResult:
     """Compute the derived quantities of a run from its stored states ``y (n_t, size)``."""
+    from coopgvf.derived import edge_error_series, field_series
+
     zeta, x, theta = system.split(y)
     tf, fld = system.transform, system.field
-    x_p = tf.forward_series(x, zeta, t)
+    x_p, path_error, field_norm = field_series(fld, tf, t, zeta, x, theta)
     form = system.formation
     if form is not None:
-        coord = form.edge_errors(theta)
+        coord = edge_error_series(form, theta)
         edges, offsets = form.edges, form.offsets
     else:
         coord = np.zeros((len(t), 0))
@@ -306,9 +308,9 @@ def build_result(
         position_moving=x_p,
         theta=np.ascontiguousarray(theta),
         target_state=np.ascontiguousarray(zeta),
-        path_error=np.linalg.norm(x_p - fld.path.evaluate(theta), axis=-1),
+        path_error=path_error,
         coordination_error=coord,
-        field_norm=fld.norm(x_p, theta),
+        field_norm=field_norm,
         edges=tuple(edges),
         offsets=np.asarray(offsets, dtype=float),
         status=status,

@@ -108,24 +108,70 @@ class TrigPath(AbstractPath):
         self.period = (
             None if np.any(self._slope != 0) else _common_period(self._freq[active])
         )
+        self._groups = self.frequency_groups()
 
-    def _terms(self, theta: NDArray[np.float64], order: int) -> NDArray[np.float64]:
-        arg = theta[..., None, None] * self._freq + (self._phase + order * _HALF_PI)
-        return np.sum(self._amp * self._freq**order * np.cos(arg), axis=-1)
+    def frequency_groups(self) -> list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
+        """The cosine terms gathered by frequency: ``[(w, a (n,), b (n,))]``.
+
+        ``sum_k A_ik cos(w theta + p_ik) = a_i cos(w theta) + b_i sin(w theta)`` with
+        ``a_i = sum A cos(p)``, ``b_i = -sum A sin(p)`` over the terms of frequency ``w``
+        (terms with amplitude 0 are left out), so that one cosine and one sine per frequency
+        give the path and all its derivatives.
+
+        Examples
+        --------
+        >>> [(w, a.round(12).tolist(), b.round(12).tolist())
+        ...  for w, a, b in Ellipse(2.0, 1.0).frequency_groups()]
+        [(1.0, [2.0, 0.0], [0.0, 1.0])]
+        """
+        groups: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        for i in range(self.dim):
+            for amp, frq, pha in zip(self._amp[i], self._freq[i], self._phase[i], strict=True):
+                if amp == 0.0:
+                    continue
+                a, b = groups.setdefault(float(frq), (np.zeros(self.dim), np.zeros(self.dim)))
+                a[i] += amp * np.cos(pha)
+                b[i] -= amp * np.sin(pha)
+        return [(w, a, b) for w, (a, b) in groups.items()]
+
+    def _orders(self, theta: ArrayLike, order: int) -> list[NDArray[np.float64]]:
+        """``[f, f', ..., f^(order)]``: one cosine and one sine per frequency, component by
+        component on arrays the shape of ``theta`` (no ``(..., n, K)`` temporaries)."""
+        theta = np.asarray(theta, dtype=float)
+        outs = [np.zeros(theta.shape + (self.dim,)) for _ in range(order + 1)]
+        for i in range(self.dim):
+            outs[0][..., i] = self._offset[i] + self._slope[i] * theta
+            if order >= 1:
+                outs[1][..., i] = self._slope[i]
+        buf = np.empty(theta.shape)
+        cos, sin = np.empty(theta.shape), np.empty(theta.shape)
+        for w, a, b in self._groups:
+            if w == 0.0:  # constant terms: A cos(p)
+                outs[0] += a
+                continue
+            np.multiply(theta, w, out=buf)
+            np.cos(buf, out=cos)
+            np.sin(buf, out=sin)
+            for out in outs:  # d/dtheta (a cos + b sin) = w b cos - w a sin
+                for i in range(self.dim):
+                    for coef, wave in ((a[i], cos), (b[i], sin)):
+                        if coef != 0.0:
+                            np.multiply(wave, coef, out=buf)
+                            out[..., i] += buf
+                a, b = w * b, -w * a
+        return outs
 
     def evaluate(self, theta: ArrayLike) -> NDArray[np.float64]:
-        theta = np.asarray(theta, dtype=float)
-        return self._offset + self._slope * theta[..., None] + self._terms(theta, 0)
+        return self._orders(theta, 0)[0]
 
     def derivative(self, theta: ArrayLike, order: int = 1) -> NDArray[np.float64]:
         order = _check_order(order)
-        if order == 0:
-            return self.evaluate(theta)
-        theta = np.asarray(theta, dtype=float)
-        out = self._terms(theta, order)
-        if order == 1:
-            out = out + self._slope
-        return out
+        return self._orders(theta, order)[order]
+
+    def evaluate_with_derivatives(
+        self, theta: ArrayLike, order: int = 1
+    ) -> tuple[NDArray[np.float64], ...]:
+        return tuple(self._orders(theta, _check_order(order)))
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(dim={self.dim})"
