@@ -218,6 +218,13 @@ KEYS: dict[str, tuple[str, str]] = {
         "Sampling interval of the stored results; by default the step for `rk4`, else "
         "`min(0.01, t_end / 1500)`. With `rk4`, a whole multiple of `step`.",
     ),
+    "SolverSpec.output_precision": (
+        "",
+        "How `results.nc` stores the agents' and edges' time series (positions, `theta`, "
+        "errors, field norms): `float64` as computed, or `float32`, half the size with about "
+        "7 significant digits. Time, the target and the edge offsets stay `float64`; "
+        "`summary.json` is computed before rounding.",
+    ),
     # [communication]
     "Scenario.communication": (
         "",

@@ -166,3 +166,285 @@ def test_build_result_uses_the_blocks_and_threads_give_the_same_numbers(monkeypa
 
 if __name__ == "__main__":  # pragma: no cover
     pytest.main([__file__])
+
+
+# -- the results file: chunks, checksums, compression, precision ----------------------------
+
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import netCDF4  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from coopgvf.cli import main  # noqa: E402
+from coopgvf.encoding import CHUNK_BYTES, COMPRESS_MAX_BYTES, chunk_shape  # noqa: E402
+from coopgvf.io import read_results  # noqa: E402
+from coopgvf.result import SimulationResult  # noqa: E402
+
+#: 300 agents sampled every step for 5 s: positions of 2.4 MB, stored uncompressed
+SWARM = ["--set", "ring.agents=300", "--set", "t_end=5", "--set", "solver.method=rk4",
+         "--set", "solver.step=0.01", "--set", "solver.output_interval=0.01"]
+
+
+def run_swarm(out: Path, *more: str) -> Path:
+    assert main(["run", "ring-2d", *SWARM, *more, "--out", str(out), "--quiet",
+                 "--no-figures"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def swarm64(tmp_path_factory) -> Path:
+    return run_swarm(tmp_path_factory.mktemp("swarm") / "f64")
+
+
+@pytest.fixture(scope="module")
+def swarm32(tmp_path_factory) -> Path:
+    return run_swarm(tmp_path_factory.mktemp("swarm") / "f32",
+                     "--set", "solver.output_precision=float32")
+
+
+def test_every_variable_is_chunked_with_a_checksum(swarm64):
+    with netCDF4.Dataset(swarm64 / "results.nc") as nc:
+        assert len(nc.variables) >= 15
+        for name, var in nc.variables.items():
+            filters = var.filters()
+            assert filters["fletcher32"], name
+            chunks = var.chunking()
+            assert chunks != "contiguous", name
+            itemsize = 8 if var.dtype is str else var.dtype.itemsize
+            assert np.prod(chunks) * itemsize <= CHUNK_BYTES, name
+            nbytes = var.size * itemsize
+            if var.dtype is not str:  # compressed (zlib 1, shuffle) exactly when small
+                assert filters["zlib"] == (nbytes <= COMPRESS_MAX_BYTES), name
+                assert filters["shuffle"] == filters["zlib"], name
+                assert filters["complevel"] == (1 if filters["zlib"] else 0), name
+        assert nc["position"].chunking() == list(chunk_shape(("time", "agent", "axis"),
+                                                              (501, 300, 2), 8))
+        assert nc["position"].chunking()[0] < 501  # split along time and agents
+        assert not nc["position"].filters()["zlib"] and nc["time"].filters()["zlib"]
+    with xr.open_dataset(swarm64 / "results.nc") as ds:  # xarray's own choice of engine
+        assert ds["position"].shape == (501, 300, 2)
+        assert ds["position"].dtype == np.float64
+
+
+@given(st.lists(st.integers(0, 3000), min_size=1, max_size=3),
+       st.sampled_from([4, 8]))
+def test_chunks_are_bounded_and_split_evenly(shape, itemsize):
+    dims = ("time", "agent", "axis")[: len(shape)]
+    chunks = chunk_shape(dims, tuple(shape), itemsize)
+    assert all(c >= 1 for c in chunks)
+    assert all(c <= max(1, n) for c, n in zip(chunks, shape, strict=True))
+    if len(shape) > 1:  # at most CHUNK_BYTES, unless one agent alone is larger
+        one_agent = itemsize * chunks[0] * int(np.prod(chunks[2:]))
+        assert np.prod(chunks) * itemsize <= max(CHUNK_BYTES, one_agent)
+    for c, n in zip(chunks, shape, strict=True):  # pieces differ by less than one piece
+        if n:
+            pieces = -(-n // c)
+            assert pieces * c - n < c
+
+
+def test_float32_option_halves_the_file_and_reads_back_as_float64(swarm64, swarm32, capsys):
+    big = (swarm64 / "results.nc").stat().st_size
+    small = (swarm32 / "results.nc").stat().st_size
+    assert 0.3 < small / big < 0.55  # half, and the smaller variables compress better
+    with netCDF4.Dataset(swarm32 / "results.nc") as nc:
+        for name in ("position", "position_moving", "theta", "path_error",
+                     "coordination_error", "field_norm"):
+            assert nc[name].dtype == np.float32, name
+        for name in ("time", "target_position", "target_attitude", "edge_offset"):
+            assert nc[name].dtype == np.float64, name
+    a = SimulationResult.from_xarray(read_results(swarm64))
+    b = SimulationResult.from_xarray(read_results(swarm32))
+    for name in ("position", "position_moving", "theta", "path_error", "coordination_error",
+                 "field_norm"):
+        got, want = getattr(b, name), getattr(a, name)
+        assert got.dtype == np.float64, name
+        np.testing.assert_array_equal(got, want.astype(np.float32).astype(np.float64))
+    np.testing.assert_array_equal(b.t, a.t)
+    np.testing.assert_array_equal(b.target_state, a.target_state)
+    # summary.json comes from the unrounded numbers
+    s64 = json.loads((swarm64 / "summary.json").read_text())
+    s32 = json.loads((swarm32 / "summary.json").read_text())
+    assert s32["max_final_path_error"] == s64["max_final_path_error"]
+
+
+def test_every_command_reads_a_float32_file(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["run", "paper-2d", "--set", "solver.output_precision=float32", "--set",
+                 "t_end=3", "--out", str(out), "--quiet"]) == 0
+    with xr.open_dataset(out / "results.nc") as ds:
+        assert ds["position"].dtype == np.float32
+    assert main(["plot", str(out)]) == 0
+    assert (out / "figures" / "summary.png").stat().st_size > 10_000
+    assert main(["view", str(out), "--out", str(out / "view.html")]) == 0
+    assert (out / "view.html").stat().st_size > 10_000
+    assert main(["animate", str(out), "--fps", "5"]) == 0
+    assert (out / "animation.gif").stat().st_size > 1_000
+
+
+def test_unknown_precision_is_refused(tmp_path, capsys):
+    code = main(["run", "paper-2d", "--set", "solver.output_precision=float16",
+                 "--out", str(tmp_path / "x"), "--quiet", "--no-figures"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "output_precision" in err[0]
+    assert not (tmp_path / "x" / "results.nc").exists()
+
+
+def _flip_a_byte_in_a_chunk(path: Path, variable: str) -> None:
+    """Change one byte inside the first stored chunk of an uncompressed variable."""
+    with netCDF4.Dataset(path) as nc:
+        var = nc[variable]
+        assert not var.filters()["zlib"]
+        index = tuple(slice(0, c) for c in var.chunking())
+        chunk = np.ascontiguousarray(var[index]).astype(var.dtype.newbyteorder("<")).tobytes()
+    data = bytearray(path.read_bytes())
+    at = data.find(chunk)
+    assert at > 0 and data.find(chunk, at + 1) < 0  # found exactly once
+    data[at + len(chunk) // 2] ^= 0x5A
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("command", ["plot", "view", "animate"])
+def test_a_corrupted_results_file_is_refused(tmp_path, capsys, command):
+    out = run_swarm(tmp_path / "run")
+    _flip_a_byte_in_a_chunk(out / "results.nc", "position")
+    capsys.readouterr()
+    assert main([command, str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert str(out / "results.nc") in err[0] and "damaged" in err[0]
+    assert "Traceback" not in err[0]
+    assert not (out / "figures").exists() and not (out / "view.html").exists()
+
+
+def test_a_results_file_without_checksums_still_reads(tmp_path):
+    """Files written before the checksums (contiguous, no filters) open as before."""
+    out = tmp_path / "run"
+    assert main(["run", "paper-2d", "--set", "t_end=2", "--out", str(out), "--quiet",
+                 "--no-figures"]) == 0
+    with xr.open_dataset(out / "results.nc") as ds:
+        ds.load()
+        for var in ds.variables.values():
+            var.encoding = {}
+        ds.to_netcdf(tmp_path / "old.nc", engine="netcdf4")
+    (tmp_path / "old.nc").replace(out / "results.nc")
+    with netCDF4.Dataset(out / "results.nc") as nc:
+        assert not nc["position"].filters()["fletcher32"]
+    assert main(["plot", str(out)]) == 0
+
+
+# -- summary.json: bounded and strict --------------------------------------------------------
+
+
+def _refuse(name: str):
+    raise ValueError(f"not strict JSON: {name}")
+
+
+def synthetic_result(n_agents: int, n_t: int = 50, seed: int = 0, **bad) -> SimulationResult:
+    """A ring result with random numbers (no simulation), ``bad``: entries to overwrite."""
+    rng = np.random.default_rng(seed)
+    edges = tuple((i, i % n_agents + 1) for i in range(1, n_agents + 1)) if n_agents > 2 else (
+        ((1, 2),) if n_agents == 2 else ())
+    t = np.linspace(0.0, 10.0, n_t)
+    decay = np.exp(-t)[:, None]
+    res = SimulationResult(
+        t=t, position=rng.normal(size=(n_t, n_agents, 2)),
+        position_moving=rng.normal(size=(n_t, n_agents, 2)),
+        theta=rng.normal(size=(n_t, n_agents)), target_state=rng.normal(size=(n_t, 3)),
+        path_error=decay * rng.uniform(0.5, 2, (n_t, n_agents)),
+        coordination_error=decay * rng.normal(size=(n_t, len(edges))),
+        field_norm=rng.uniform(0.5, 2, (n_t, n_agents)), edges=edges,
+        offsets=np.zeros(len(edges)), status="success", message="ok", name="synthetic",
+    )
+    res.extra["speed"] = (("time", "agent"), rng.uniform(0, 3, (n_t, n_agents)), {})
+    for name, (index, value) in bad.items():
+        getattr(res, name)[index] = value
+    return res
+
+
+def _text(result: SimulationResult) -> str:
+    return json.dumps(result.summary(), indent=2, allow_nan=False)
+
+
+def test_small_runs_list_every_agent_and_edge():
+    for n in (1, 2, 5, 20):
+        s = json.loads(_text(synthetic_result(n)), parse_constant=_refuse)
+        assert list(s["final_path_error"]) == [str(i) for i in range(1, n + 1)]
+        assert len(s["final_coordination_error"]) == s["n_edges"]
+        assert len(s["max_abs"]["speed"]) == n
+        assert s["listed"]["rule"] == "every agent and edge"
+
+
+def test_summary_size_does_not_grow_with_the_number_of_agents():
+    sizes = {}
+    for n in (21, 100, 1000, 20000):
+        res = synthetic_result(n)
+        s = json.loads(_text(res), parse_constant=_refuse)
+        sizes[n] = len(_text(res))
+        pe = res.path_error[-1]
+        worst = np.argsort(-pe)[:10] + 1
+        assert list(s["final_path_error"]) == [str(i) for i in worst]  # largest first
+        assert s["max_final_path_error"] == pe.max()
+        assert s["final_path_error_stats"] == pytest.approx(
+            {"max": pe.max(), "median": np.median(pe), "mean": pe.mean()})
+        ce = np.abs(res.coordination_error[-1])
+        assert list(s["final_coordination_error"]) == [res.edge_labels[k]
+                                                       for k in np.argsort(-ce)[:10]]
+        assert s["final_coordination_error_stats"]["max"] == ce.max()
+        assert len(s["max_abs"]["speed"]) == 10
+        assert s["max_abs"]["speed"][str(np.argmax(res.extra["speed"][1].max(0)) + 1)] == (
+            res.extra["speed"][1].max())
+        assert s["listed"]["agents"] == 10 and s["n_agents"] == n
+    assert max(sizes.values()) < 6000
+    assert max(sizes.values()) - min(sizes.values()) < 300  # only the digits of labels grow
+
+
+def test_settling_statistics():
+    res = synthetic_result(30, n_t=101)
+    s = res.summary()["settling_time_stats"]
+    above = res.path_error >= 1e-3
+    per_agent = []
+    for i in range(30):
+        idx = np.nonzero(above[:, i])[0]
+        if len(idx) and idx[-1] == len(res.t) - 1:
+            continue
+        per_agent.append(res.t[idx[-1] + 1] if len(idx) else res.t[0])
+    assert s["agents_settled"] == len(per_agent)
+    assert s["agents_not_settled"] == 30 - len(per_agent)
+    if per_agent:
+        assert s["max"] == pytest.approx(max(per_agent))
+        assert s["median"] == pytest.approx(np.median(per_agent))
+    assert res.summary()["path_error_below_1e-3_after"] == s["max"]
+
+
+@pytest.mark.parametrize("n", [3, 50])
+def test_non_finite_values_are_null_with_a_reason(n):
+    res = synthetic_result(n, path_error=((-1, 1), np.inf), coordination_error=((-1, 0), np.nan),
+                           field_norm=((3, 2), np.nan))
+    res.extra["speed"][1][:, 0] = np.nan  # never finite for agent 1
+    text = _text(res)
+    s = json.loads(text, parse_constant=_refuse)
+    reasons = s["null_reasons"]
+    assert s["max_final_path_error"] is None and reasons["max_final_path_error"] == "inf"
+    assert s["final_path_error"]["2"] is None and reasons["final_path_error.2"] == "inf"
+    assert next(iter(s["final_path_error"])) == "2" or n <= 20  # a blow-up ranks first
+    assert s["max_final_coordination_error"] is None
+    assert reasons["max_final_coordination_error"] == "nan"
+    assert s["min_field_norm"] is None and reasons["min_field_norm"] == "nan"
+    if n <= 20:
+        assert s["max_abs"]["speed"]["1"] is None
+        assert reasons["max_abs.speed.1"] == "nan"
+    else:  # an agent whose series is never finite ranks last: not among the largest
+        assert "1" not in s["max_abs"]["speed"]
+
+
+def test_a_run_that_blows_up_writes_strict_json(tmp_path, capsys):
+    out = tmp_path / "blow"
+    assert main(["run", "paper-2d", "--set", "agents.1.position=[1e200, 0]",
+                 "--set", "solver.method=rk4", "--set", "solver.step=0.01", "--set", "t_end=1",
+                 "--out", str(out), "--no-figures"]) == 0
+    text = (out / "summary.json").read_text()
+    assert "Infinity" not in text and "NaN" not in text
+    s = json.loads(text, parse_constant=_refuse)
+    assert s["max_final_path_error"] is None
+    assert s["null_reasons"]["max_final_path_error"] == "inf"

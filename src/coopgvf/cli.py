@@ -182,7 +182,8 @@ def _print_table(result) -> None:
             table.add_row(f"max coordination error, {len(ce)} edges ({unit})", f"{ce.max():.3e}")
     settle = summary["path_error_below_1e-3_after"]
     table.add_row("path errors < 1e-3 after (s)", "never" if settle is None else f"{settle:.3g}")
-    table.add_row("min field norm", f"{summary['min_field_norm']:.3g}")
+    low = summary["min_field_norm"]  # null when not a finite number
+    table.add_row("min field norm", "not finite" if low is None else f"{low:.3g}")
     table.add_row("wall time (s)", f"{result.wall_time:.3g}")
     Console().print(table)
 
@@ -281,7 +282,8 @@ def _cmd_run(args) -> int:
     finally:
         update.restore()
     result.attrs["scenario_source"] = str(args.scenario)
-    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures)
+    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
+                  precision=sc.solver.output_precision)
     if log is not None:
         from coopgvf.communication import communication_log_to_xarray
         from coopgvf.io import atomic_write

@@ -105,21 +105,24 @@ def write_results(
     *,
     scenario_text: str = "",
     figures: bool = True,
+    precision: str = "float64",
 ) -> list[Path]:
     """Write ``results.nc``, ``summary.json``, ``scenario.toml`` and (optionally) figures.
 
-    The directory must have been checked with :func:`prepare_output`. Returns the paths
-    written.
+    The directory must have been checked with :func:`prepare_output`. ``precision``
+    (``"float64"`` or ``"float32"``) is that of the swarm's time series in ``results.nc``
+    (:mod:`coopgvf.encoding`). Returns the paths written.
     """
     from coopgvf import __version__
 
     out = Path(directory)
     extra = {"scenario": scenario_text, "coopgvf_version": __version__,
              "solver_status": result.status}
-    written = [atomic_write(out / "results.nc", lambda p: write_netcdf(result, p, extra))]
+    written = [atomic_write(out / "results.nc",
+                            lambda p: write_netcdf(result, p, extra, precision=precision))]
     summary = result.summary()
     summary["coopgvf_version"] = __version__
-    text = json.dumps(summary, indent=2) + "\n"
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"  # strict JSON
     written.append(atomic_write(out / "summary.json", lambda p: p.write_text(text)))
     if scenario_text:
         written.append(atomic_write(out / "scenario.toml", lambda p: p.write_text(scenario_text)))
@@ -152,28 +155,40 @@ def _netcdf_attr(value):
     return str(value)
 
 
-def write_netcdf(result: SimulationResult, path: str | os.PathLike, attrs: dict) -> None:
+def write_netcdf(
+    result: SimulationResult,
+    path: str | os.PathLike,
+    attrs: dict,
+    *,
+    precision: str = "float64",
+) -> None:
     """Write ``result`` as NetCDF-4 with the layout of :meth:`SimulationResult.variables`.
 
-    Written with the netCDF4 library directly (importing xarray, pandas and dask for one file
-    would triple the start-up time of a small run); ``xarray.open_dataset`` reads it back.
+    Chunks, checksums, compression and ``precision`` (``"float64"`` or ``"float32"`` for the
+    swarm's time series) as :mod:`coopgvf.encoding` says. Written with the netCDF4 library
+    directly (importing xarray, pandas and dask for one file would triple the start-up time
+    of a small run); ``xarray.open_dataset`` reads it back.
     """
     import netCDF4
     import numpy as np
+
+    from coopgvf.encoding import variable_encoding
 
     coords, data, global_attrs = result.variables()
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
         for name, (dim, values, *rest) in coords.items():
             values = np.asarray(values)
             nc.createDimension(dim, len(values))
-            kind = str if values.dtype.kind in "US" or values.dtype == object else values.dtype
-            var = nc.createVariable(name, kind, (dim,))
-            var[:] = values.astype(object) if kind is str else values
+            kind, encoding = variable_encoding((dim,), values, precision)
+            var = nc.createVariable(name, kind, (dim,), **encoding)
+            if values.size:
+                var[:] = values.astype(object) if kind is str else values
             for key, val in (rest[0] if rest else {}).items():
                 var.setncattr(key, _netcdf_attr(val))
         for name, (dims, values, *rest) in data.items():
             values = np.asarray(values)
-            var = nc.createVariable(name, values.dtype, dims)
+            kind, encoding = variable_encoding(tuple(dims), values, precision)
+            var = nc.createVariable(name, kind, dims, **encoding)
             if values.size:
                 var[:] = values
             for key, val in (rest[0] if rest else {}).items():
@@ -185,10 +200,13 @@ def write_netcdf(result: SimulationResult, path: str | os.PathLike, attrs: dict)
 def read_results(directory: str | os.PathLike):
     """Read ``results.nc`` of a run directory back as an :class:`xarray.Dataset`.
 
+    Every chunk is read, so HDF5 verifies the checksum of each (see :mod:`coopgvf.encoding`).
+
     Raises
     ------
     OutputError
-        If the directory holds no ``results.nc``.
+        If the directory holds no ``results.nc``, or if the file is damaged (a chunk fails
+        its checksum, the HDF5 structure is broken).
     """
     import xarray as xr
 
@@ -197,5 +215,19 @@ def read_results(directory: str | os.PathLike):
         raise OutputError(
             f"{str(directory)!r} holds no results.nc (is it a run's --out directory?)"
         )
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            return ds.load()
+    except (OSError, RuntimeError) as err:
+        if isinstance(err, OSError) and err.errno is not None and err.errno > 0:
+            raise  # a system error (permissions, I/O), reported as such
+        raise OutputError(_damaged(path, err)) from err
+
+
+def _damaged(path: Path, err: BaseException) -> str:
+    """The one line that refuses a damaged ``results.nc``."""
+    reason = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
+    return (
+        f"{str(path)!r} is damaged and cannot be read ({reason}: a chunk fails its checksum "
+        "or the file's structure is broken); run the scenario again or restore the file"
+    )

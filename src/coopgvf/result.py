@@ -115,52 +115,11 @@ class SimulationResult:
         return None if last == len(self.t) - 1 else float(self.t[last + 1])
 
     def summary(self) -> dict[str, Any]:
-        """The numbers ``summary.json`` holds (JSON-serialisable)."""
-        settle = self.settling_time(1e-3)
-        return {
-            "name": self.name,
-            "status": self.status,
-            "message": self.message,
-            "t_final": float(self.t[-1]),
-            "n_agents": self.n_agents,
-            "dimension": self.dim,
-            "final_path_error": {
-                str(i + 1): float(v) for i, v in enumerate(self.path_error[-1])
-            },
-            "final_coordination_error": {
-                lab: float(v)
-                for lab, v in zip(self.edge_labels, self.coordination_error[-1], strict=True)
-            },
-            "max_final_path_error": float(np.max(self.path_error[-1])),
-            "max_final_coordination_error": float(np.max(np.abs(self.coordination_error[-1])))
-            if self.edges
-            else 0.0,
-            "path_error_below_1e-3_after": settle,
-            "min_field_norm": float(np.min(self.field_norm)),
-            "wall_time_s": float(self.wall_time),
-            "rhs_evaluations": int(self.nfev),
-            "method": self.method,
-            **self._summary_extra(),
-        }
+        """The numbers ``summary.json`` holds: strict JSON, bounded in size for any number
+        of agents (see :mod:`coopgvf.summary`)."""
+        from coopgvf.summary import run_summary
 
-    def _summary_extra(self) -> dict[str, Any]:
-        """Feasibility flags and the largest magnitude of each extra array, per agent."""
-        out: dict[str, Any] = {}
-        for key in ("feasible", "infeasible_first", "infeasibilities", "vehicle_models"):
-            if key in self.attrs:
-                out[key] = self.attrs[key]
-        if self.extra:
-            peaks: dict[str, Any] = {}
-            for name, (dims, arr, *_) in self.extra.items():
-                if tuple(dims) != ("time", "agent"):
-                    continue
-                mags = np.abs(np.asarray(arr, dtype=float))
-                peaks[name] = {
-                    str(i + 1): (float(np.nanmax(col)) if np.any(np.isfinite(col)) else None)
-                    for i, col in enumerate(mags.T)
-                }
-            out["max_abs"] = peaks
-        return out
+        return run_summary(self)
 
     # -- conversions ----------------------------------------------------------------------
     def to_xarray(self) -> xarray.Dataset:
@@ -240,17 +199,21 @@ class SimulationResult:
         known = {"name", "status", "message", "method", "rhs_evaluations", "wall_time_s",
                  "json_attrs"}
         encoded = set(str(ds.attrs.get("json_attrs", "")).split())
+
+        def values(name: str) -> NDArray[np.float64]:  # float32 files come back as float64
+            return np.asarray(ds[name].values, dtype=float)
+
         return cls(
-            t=ds["time"].values,
-            position=ds["position"].values,
-            position_moving=ds["position_moving"].values,
-            theta=ds["theta"].values,
+            t=values("time"),
+            position=values("position"),
+            position_moving=values("position_moving"),
+            theta=values("theta"),
             target_state=np.concatenate(
-                [ds["target_position"].values, ds["target_attitude"].values], axis=1
+                [values("target_position"), values("target_attitude")], axis=1
             ),
-            path_error=ds["path_error"].values,
-            coordination_error=ds["coordination_error"].values.reshape(len(ds["time"]), -1),
-            field_norm=ds["field_norm"].values,
+            path_error=values("path_error"),
+            coordination_error=values("coordination_error").reshape(len(ds["time"]), -1),
+            field_norm=values("field_norm"),
             edges=edges,
             offsets=ds["edge_offset"].values.reshape(-1),
             status=str(ds.attrs.get("status", "")),
@@ -264,7 +227,8 @@ class SimulationResult:
             attrs={k: json.loads(v) if k in encoded else v for k, v in ds.attrs.items()
                    if k not in known},
             extra={
-                name: (var.dims, var.values,
+                name: (var.dims,
+                       var.values.astype(float) if var.dtype == np.float32 else var.values,
                        {k: v for k, v in var.attrs.items() if k != "coopgvf_extra"})
                 for name, var in ds.data_vars.items() if var.attrs.get("coopgvf_extra")
             },

@@ -34,3 +34,4 @@ class SolverSpec(_Model):
     atol: PositiveNumber = 1e-12
     step: PositiveNumber | None = None
     output_interval: PositiveNumber | None = None
+    output_precision: Literal["float64", "float32"] = "float64"
