@@ -1,21 +1,31 @@
-"""Scale benchmarks: coopgvf against the compiled C yardstick, small runs, and batches.
+"""Scale benchmarks: ``coopgvf run`` at its default outputs against the compiled C yardstick,
+the same run without outputs, and a batch of runs.
 
 Run on demand (not part of the test suite)::
 
-    .venv/bin/python benchmarks/bench_scale.py            # full table
-    .venv/bin/python benchmarks/bench_scale.py --quick    # N up to 10,000, fewer repeats
+    .venv/bin/python benchmarks/bench_scale.py            # N = 10 ... 100,000, 3 repeats
+    .venv/bin/python benchmarks/bench_scale.py --quick    # N up to 10,000, 2 repeats
 
-It builds ``../shared/bench/limit2d.c`` with ``gcc -O3 -march=native`` when gcc is present and,
-for each N, times in the same run (medians of ``--repeat`` runs, interleaved):
+It builds ``../shared/bench/limit2d.c`` with ``gcc -O3 -march=native`` in a temporary
+directory and, for each N, measures side by side (the three commands one after the other,
+repeated ``--repeat`` times, medians reported):
 
-- C: ``limit2d N STEPS DT`` (its own integration loop; start-up excluded by the C code);
-- coopgvf: the whole ``coopgvf run ring-2d`` command (start-up included) with fixed-step RK4
-  at the same N, steps and step, and the time inside the simulation (``summary.json``);
-- peak memory (max RSS) of the coopgvf command.
+- C: ``limit2d N STEPS DT`` (its own integration loop, start-up excluded by the C code);
+- the user's command, start-up and outputs included::
 
-Then the small run (``coopgvf run paper-2d --no-figures``, end to end and inside the
-simulation) and a batch of runs of paper-2d with random starts integrated together
-(``simulate_batch``) against the same runs one by one (``simulate``, RK4).
+      coopgvf run ring-2d --set ring.agents=N --set t_end=30 --set solver.method=rk4
+          --set solver.step=0.01 --no-figures
+
+  at the scenario's default outputs (a sample every 0.1 s: 301 samples of every agent,
+  ``results.nc`` and ``summary.json``);
+- the same command storing two samples only (``solver.output_interval = t_end``): the
+  output-free figure. "outputs" is the difference of the two, the cost of sampling,
+  deriving and writing the 301 samples.
+
+For each it reports the peak memory (maximum resident set) of the command's own process
+(``os.wait4``) and the size of ``results.nc``. Then a batch of paper-2d runs with random
+starts integrated together (``simulate_batch``, RK4), per agent-step against the yardstick at
+the same number of agents and steps.
 """
 
 from __future__ import annotations
@@ -23,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import statistics
 import subprocess
@@ -34,86 +43,108 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-C_SOURCE = ROOT.parent / "shared" / "bench" / "limit2d.c"
-BUILD = HERE / "build"
+#: ``../shared/bench/limit2d.c`` beside the main checkout (a worktree lies one level deeper)
+C_SOURCES = [base / "shared" / "bench" / "limit2d.c" for base in (ROOT.parent, ROOT.parent.parent)]
 COOPGVF = [sys.executable, "-m", "coopgvf.cli"]
 
 
-def build_c() -> Path | None:
+def build_c(directory: Path) -> Path | None:
     gcc = shutil.which("gcc")
-    if gcc is None or not C_SOURCE.is_file():
+    source = next((c for c in C_SOURCES if c.is_file()), None)
+    if gcc is None or source is None:
         print("gcc or the C yardstick is missing: C columns skipped")
         return None
-    BUILD.mkdir(exist_ok=True)
-    exe = BUILD / "limit2d"
-    subprocess.run([gcc, "-O3", "-march=native", "-o", str(exe), str(C_SOURCE), "-lm"],
+    exe = directory / "limit2d"
+    subprocess.run([gcc, "-O3", "-march=native", "-o", str(exe), str(source), "-lm"],
                    check=True)
     return exe
 
 
 def time_c(exe: Path, n: int, steps: int, dt: float) -> float:
+    """Seconds of the yardstick's integration loop."""
     out = subprocess.run([str(exe), str(n), str(steps), str(dt)], capture_output=True,
                          text=True, check=True).stdout
-    return float(out.split("ns_per_agent_step=")[1].split()[0])
+    return float(out.split("wall=")[1].split("s")[0])
 
 
-def time_cli(args: list[str]) -> tuple[float, float, float]:
-    """(wall seconds of the whole command, seconds inside the simulation, max RSS in MB)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        t0 = time.perf_counter()
-        subprocess.run([*COOPGVF, *args, "--out", tmp + "/o", "--quiet", "--no-figures"],
-                       check=True)
-        wall = time.perf_counter() - t0
-        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        inside = json.loads((Path(tmp) / "o" / "summary.json").read_text())["wall_time_s"]
-    # ru_maxrss of children is the max over all children so far: report it only if it grew
-    return wall, inside, max(rss, before) / 1024
+def run_child(argv: list[str]) -> tuple[float, float]:
+    """(wall seconds, peak RSS in MB) of one child process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, argv)
+    return wall, usage.ru_maxrss / 1024
 
 
-def swarm(exe, sizes, steps, dt, repeat):
-    print(f"\n## Swarm: ring-2d, fixed-step RK4, {steps} steps of {dt} s "
-          f"(medians of {repeat})\n")
-    print("| N | C ns/agent-step | coopgvf run ns/agent-step | ratio | inside simulation "
-          "ns/agent-step | ratio | start-up + output s | peak RSS MB |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+def time_run(n: int, t_end: float, dt: float, outputs: bool, tmp: Path) -> dict[str, float]:
+    """The user's command; ``outputs`` false stores two samples only."""
+    out = tmp / f"run-{n}-{int(outputs)}"
+    args = ["run", "ring-2d", "--set", f"ring.agents={n}", "--set", f"t_end={t_end:g}",
+            "--set", "solver.method=rk4", "--set", f"solver.step={dt:g}", "--no-figures",
+            "--quiet", "--out", str(out), "--force"]
+    if not outputs:
+        args += ["--set", f"solver.output_interval={t_end:g}"]
+    wall, rss = run_child([*COOPGVF, *args])
+    summary = json.loads((out / "summary.json").read_text())
+    size = (out / "results.nc").stat().st_size / 1e6
+    shutil.rmtree(out)
+    return {"wall": wall, "inside": summary["wall_time_s"], "rss": rss, "size": size}
+
+
+def swarm(exe, sizes, steps, dt, repeat, tmp):
     t_end = steps * dt
+    print(f"\n## Swarm: `coopgvf run ring-2d`, RK4, {steps} steps of {dt:g} s, "
+          f"--no-figures (medians of {repeat})\n")
+    print("| N | C s | run s | run / C | output-free run s | output-free / C | outputs s "
+          "| inside simulation / C | peak RSS MB | output-free RSS MB | results.nc MB |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    rows = []
     for n in sizes:
-        cs, walls, insides, rss = [], [], [], 0.0
-        for _ in range(repeat):
+        cs, full, bare = [], [], []
+        for _ in range(repeat):  # side by side: C, with outputs, without
             if exe is not None:
                 cs.append(time_c(exe, n, steps, dt))
-            w, i, r = time_cli(["run", "ring-2d", "--set", f"ring.agents={n}",
-                                "--set", f"t_end={t_end}", "--set", "solver.method=rk4",
-                                "--set", f"solver.step={dt}",
-                                "--set", f"solver.output_interval={t_end}"])
-            walls.append(w)
-            insides.append(i)
-            rss = max(rss, r)
-        per = 1e9 / (n * steps)
+            full.append(time_run(n, t_end, dt, True, tmp))
+            bare.append(time_run(n, t_end, dt, False, tmp))
         c = statistics.median(cs) if cs else float("nan")
-        w, i = statistics.median(walls) * per, statistics.median(insides) * per
-        print(f"| {n:,} | {c:.1f} | {w:.1f} | {w / c:.2f} | {i:.1f} | {i / c:.2f} | "
-              f"{statistics.median(walls) - statistics.median(insides):.2f} | {rss:.0f} |")
+
+        def med(runs, key):
+            return statistics.median(r[key] for r in runs)
+
+        w, wb = med(full, "wall"), med(bare, "wall")
+        row = {"n": n, "c": c, "run": w, "bare": wb, "outputs": w - wb,
+               "inside": med(full, "inside"), "rss": max(r["rss"] for r in full),
+               "rss_bare": max(r["rss"] for r in bare), "size": med(full, "size")}
+        rows.append(row)
+        print(f"| {n:,} | {c:.3f} | {w:.3f} | {w / c:.2f} | {wb:.3f} | {wb / c:.2f} | "
+              f"{w - wb:.2f} | {row['inside'] / c:.2f} | {row['rss']:.0f} | "
+              f"{row['rss_bare']:.0f} | {row['size']:.1f} |", flush=True)
+    return rows
 
 
-def small(repeat):
-    walls, insides = [], []
+def small(repeat, tmp):
+    runs = []
     for _ in range(repeat):
-        w, i, _ = time_cli(["run", "paper-2d"])
-        walls.append(w)
-        insides.append(i)
+        wall, rss = run_child([*COOPGVF, "run", "paper-2d", "--no-figures", "--quiet",
+                               "--out", str(tmp / "small"), "--force"])
+        inside = json.loads((tmp / "small" / "summary.json").read_text())["wall_time_s"]
+        runs.append((wall, inside, rss))
     print(f"\n## Small run: coopgvf run paper-2d --no-figures (medians of {repeat})\n")
-    print(f"- end to end (Python start-up included): {statistics.median(walls):.2f} s")
+    print(f"- end to end (Python start-up included): "
+          f"{statistics.median(r[0] for r in runs):.2f} s, peak RSS "
+          f"{max(r[2] for r in runs):.0f} MB")
     print("- inside the simulation (DOP853, rtol 1e-10; includes importing scipy.integrate): "
-          f"{statistics.median(insides):.3f} s")
+          f"{statistics.median(r[1] for r in runs):.3f} s")
 
 
-def batch(n_runs, repeat):
+def batch(exe, n_runs, repeat, steps=1500, dt=0.01):
     import numpy as np
 
     from coopgvf.scenario import load_scenario
-    from coopgvf.simulation import CooperativeSystem, simulate, simulate_batch
+    from coopgvf.simulation import CooperativeSystem, simulate_batch
 
     base = load_scenario("paper-2d").build_system()
     rng = np.random.default_rng(0)
@@ -122,45 +153,61 @@ def batch(n_runs, repeat):
                           [0.0, 0.0], base.formation, base.k_c)
         for _ in range(n_runs)
     ]
-    kw = {"step": 0.01, "output_interval": 0.1}
-    simulate_batch(systems[:2], 15.0, **kw)  # load the compiled code once
-    simulate(systems[0], 15.0, method="rk4", **kw)
-    together, alone = [], []
-    sample = systems[: min(50, n_runs)]
+    n_agents = sum(s.n_agents for s in systems)
+    t_end = steps * dt
+    kw = {"step": dt, "output_interval": 0.1}
+    simulate_batch(systems[:2], t_end, **kw)  # load the compiled code once
+    together, cs = [], []
     for _ in range(repeat):
+        if exe is not None:
+            cs.append(time_c(exe, n_agents, steps, dt))
         t0 = time.perf_counter()
-        res = simulate_batch(systems, 15.0, **kw)
+        res = simulate_batch(systems, t_end, **kw)
         together.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        for s in sample:
-            simulate(s, 15.0, method="rk4", **kw)
-        alone.append((time.perf_counter() - t0) * n_runs / len(sample))
     worst = max(float(np.max(r.path_error[-1])) for r in res)
-    t, a = statistics.median(together), statistics.median(alone)
-    print(f"\n## Batch: {n_runs} runs of paper-2d with random starts, RK4 0.01 s, 15 s "
-          f"(medians of {repeat})\n")
-    print(f"- together (simulate_batch): {t:.2f} s")
-    print(f"- one by one (simulate, in one process; {len(sample)} timed, scaled): {a:.2f} s")
-    print(f"- ratio one-by-one / together: {a / t:.1f}")
+    t = statistics.median(together)
+    c = statistics.median(cs) if cs else float("nan")
+    per = 1e9 / (n_agents * steps)
+    print(f"\n## Batch: {n_runs} runs of paper-2d with random starts, simulate_batch, RK4 "
+          f"{steps} steps of {dt:g} s, a sample every 0.1 s (medians of {repeat})\n")
+    print(f"- together: {t:.3f} s = {t * per:.1f} ns per agent-step ({n_agents} agents), "
+          "derived quantities of every run included")
+    print(f"- C yardstick at {n_agents} agents, {steps} steps: {c:.3f} s = {c * per:.1f} ns "
+          "per agent-step")
+    print(f"- ratio: {t / c:.2f}")
     print(f"- worst final path error over the batch: {worst:.2e} m")
+
+
+def uptime() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return "load: " + " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true")
+    p.add_argument("--quick", action="store_true", help="N up to 10,000, 2 repeats")
     p.add_argument("--repeat", type=int, default=None)
-    p.add_argument("--steps", type=int, default=1500)
+    p.add_argument("--steps", type=int, default=3000)
     p.add_argument("--dt", type=float, default=0.01)
+    p.add_argument("--sizes", type=int, nargs="*", default=None)
+    p.add_argument("--batch", type=int, default=1000, help="runs in the batch (0: none)")
     a = p.parse_args()
     repeat = a.repeat or (2 if a.quick else 3)
-    sizes = [10, 100, 1000, 10000] + ([] if a.quick else [100000])
+    sizes = a.sizes or ([10, 100, 1000, 10000] + ([] if a.quick else [100000]))
     os.environ.setdefault("PYTHONWARNINGS", "ignore")
-    exe = build_c()
-    subprocess.run([*COOPGVF, "run", "ring-2d", "--set", "t_end=0.1", "--out",
-                    tempfile.mkdtemp() + "/warm", "--quiet", "--no-figures"], check=True)
-    swarm(exe, sizes, a.steps, a.dt, repeat)
-    small(repeat)
-    batch(100 if a.quick else 1000, repeat)
+    print(f"before: {uptime()}")
+    with tempfile.TemporaryDirectory(prefix="bench-scale-") as tmp:
+        tmp_path = Path(tmp)
+        exe = build_c(tmp_path)
+        subprocess.run([*COOPGVF, "run", "ring-2d", "--set", "t_end=0.1", "--out",
+                        str(tmp_path / "warm"), "--quiet", "--no-figures"], check=True)
+        swarm(exe, sizes, a.steps, a.dt, repeat, tmp_path)
+        small(repeat, tmp_path)
+        if a.batch:
+            batch(exe, a.batch, repeat)
+    print(f"\nafter: {uptime()}")
 
 
 if __name__ == "__main__":
