@@ -41,6 +41,7 @@ __all__ = [
     "compress",
     "stored_dtype",
     "variable_encoding",
+    "write_values",
 ]
 
 #: Largest chunk, bytes (HDF5 reads and checks a chunk as a whole).
@@ -137,3 +138,18 @@ def variable_encoding(
         if compress(values.size * itemsize):
             kw.update(compression="zlib", complevel=1, shuffle=True)
     return kind, kw
+
+
+def write_values(var: Any, values: np.ndarray) -> None:
+    """``var[:] = values`` in slabs of whole chunks along the first dimension.
+
+    Each slab is converted (to the stored type, to contiguous memory) on its own, so the
+    temporaries stay the size of one row of chunks, and every chunk is written whole once.
+    """
+    chunks = var.chunking()
+    step = chunks[0] if isinstance(chunks, list) and values.ndim else 0
+    if not step or values.shape[0] <= step:
+        var[:] = values
+        return
+    for start in range(0, values.shape[0], step):
+        var[start : start + step] = values[start : start + step]

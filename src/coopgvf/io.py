@@ -172,7 +172,7 @@ def write_netcdf(
     import netCDF4
     import numpy as np
 
-    from coopgvf.encoding import variable_encoding
+    from coopgvf.encoding import variable_encoding, write_values
 
     coords, data, global_attrs = result.variables()
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
@@ -190,7 +190,7 @@ def write_netcdf(
             kind, encoding = variable_encoding(tuple(dims), values, precision)
             var = nc.createVariable(name, kind, dims, **encoding)
             if values.size:
-                var[:] = values
+                write_values(var, values)
             for key, val in (rest[0] if rest else {}).items():
                 var.setncattr(key, _netcdf_attr(val))
         for key, val in {**global_attrs, **attrs}.items():

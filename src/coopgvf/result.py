@@ -268,10 +268,10 @@ def build_result(
         edges, offsets = (), np.zeros(0)
     result = SimulationResult(
         t=np.asarray(t, dtype=float),
-        position=np.ascontiguousarray(x),
+        position=x,  # views of the stored states: no copies of the size of the run
         position_moving=x_p,
-        theta=np.ascontiguousarray(theta),
-        target_state=np.ascontiguousarray(zeta),
+        theta=theta,
+        target_state=zeta,
         path_error=path_error,
         coordination_error=coord,
         field_norm=field_norm,
