@@ -118,12 +118,12 @@ def _settling(t: NDArray[np.float64], path_error: NDArray[np.float64]) -> dict[s
     agent's path error stays below :data:`SETTLE_THRESHOLD` (agents that never settle are
     counted, not averaged)."""
     t = np.asarray(t, dtype=float)
-    above = ~(np.asarray(path_error) < SETTLE_THRESHOLD)  # NaN counts as above
     n_t = len(t)
-    ever = np.any(above, axis=0)
-    last = n_t - 1 - np.argmax(above[::-1], axis=0)
-    settled = ~ever | (last < n_t - 1)
-    times = np.where(ever, t[np.minimum(last + 1, n_t - 1)], t[0])[settled]
+    last = np.full(np.shape(path_error)[1], -1)  # last sample above, row by row
+    for k in range(n_t):
+        last[~(path_error[k] < SETTLE_THRESHOLD)] = k  # NaN counts as above
+    settled = last < n_t - 1
+    times = np.where(last >= 0, t[np.minimum(last + 1, n_t - 1)], t[0])[settled]
     stats = _stats(times) if times.size else {"max": None, "median": None, "mean": None}
     return {"threshold": SETTLE_THRESHOLD, "agents_settled": int(np.sum(settled)),
             "agents_not_settled": int(np.sum(~settled)), **stats}
@@ -144,8 +144,9 @@ def _extra(result: SimulationResult, agents: list[str], everything: bool) -> dic
         for name, (dims, arr, *_) in result.extra.items():
             if tuple(dims) != ("time", "agent"):
                 continue
-            mags = np.abs(np.asarray(arr, dtype=float))
-            peak = np.fmax.reduce(mags, axis=0) if mags.shape[0] else np.full(len(agents), np.nan)
+            peak = np.full(len(agents), np.nan)
+            for row in np.asarray(arr, dtype=float):  # fmax: NaN only where never finite
+                np.fmax(peak, np.abs(row), out=peak)
             # a series never finite for an agent has no peak (NaN: null, and ranks last)
             peaks[name] = _table(agents, peak, everything,
                                  by=np.where(np.isnan(peak), -np.inf, peak))
