@@ -94,17 +94,19 @@ def time_run(n: int, t_end: float, dt: float, outputs: bool, tmp: Path) -> dict[
     return {"wall": wall, "inside": summary["wall_time_s"], "rss": rss, "size": size}
 
 
-def swarm(exe, sizes, steps, dt, repeat, tmp):
+def swarm(exe, sizes, steps, dt, repeat, tmp, large_repeat=None):
     t_end = steps * dt
     print(f"\n## Swarm: `coopgvf run ring-2d`, RK4, {steps} steps of {dt:g} s, "
-          f"--no-figures (medians of {repeat})\n")
+          f"--no-figures (medians of {repeat}"
+          + (f"; {large_repeat} from N = 100,000" if large_repeat else "") + ")\n")
     print("| N | C s | run s | run / C | output-free run s | output-free / C | outputs s "
           "| inside simulation / C | peak RSS MB | output-free RSS MB | results.nc MB |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     rows = []
     for n in sizes:
         cs, full, bare = [], [], []
-        for _ in range(repeat):  # side by side: C, with outputs, without
+        times = repeat if n < 100_000 or large_repeat is None else large_repeat
+        for _ in range(times):  # side by side: C, with outputs, without
             if exe is not None:
                 cs.append(time_c(exe, n, steps, dt))
             full.append(time_run(n, t_end, dt, True, tmp))
@@ -192,6 +194,8 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=3000)
     p.add_argument("--dt", type=float, default=0.01)
     p.add_argument("--sizes", type=int, nargs="*", default=None)
+    p.add_argument("--large-repeat", type=int, default=None,
+                   help="repeats for N >= 100,000 (default: --repeat)")
     p.add_argument("--batch", type=int, default=1000, help="runs in the batch (0: none)")
     a = p.parse_args()
     repeat = a.repeat or (2 if a.quick else 3)
@@ -203,7 +207,7 @@ def main() -> None:
         exe = build_c(tmp_path)
         subprocess.run([*COOPGVF, "run", "ring-2d", "--set", "t_end=0.1", "--out",
                         str(tmp_path / "warm"), "--quiet", "--no-figures"], check=True)
-        swarm(exe, sizes, a.steps, a.dt, repeat, tmp_path)
+        swarm(exe, sizes, a.steps, a.dt, repeat, tmp_path, a.large_repeat)
         small(repeat, tmp_path)
         if a.batch:
             batch(exe, a.batch, repeat)
