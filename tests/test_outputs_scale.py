@@ -133,6 +133,21 @@ def test_blocked_edge_errors_equal_the_reference(n_t, n_agents, block, seed):
     np.testing.assert_array_equal(edge_error_series(form, theta, block=block), ref)
 
 
+def test_threads_handle_floating_point_errors_as_the_caller(monkeypatch):
+    """Overflow in the workers is ignored when the caller ignores it, raised when it raises."""
+    monkeypatch.setenv("COOPGVF_THREADS", "2")
+    field = GuidingField(TrigPath([0.0, 0.0], [0.0, 0.0], [[1.0], [1.0]], [[1.0], [1.0]],
+                                  [[0.0], [-np.pi / 2]]))
+    n_t, n_agents = 40, 4000  # enough agent-samples for two threads
+    x = np.full((n_t, n_agents, 2), 1e200)
+    args = (field, Rigid2D(), np.zeros(n_t), np.zeros((n_t, 3)), x, np.zeros((n_t, n_agents)))
+    with np.errstate(all="ignore"):
+        _, err, _ = field_series(*args)
+    assert np.all(np.isinf(err))
+    with np.errstate(over="raise"), pytest.raises(FloatingPointError):
+        field_series(*args)
+
+
 @given(st.integers(0, 50), st.integers(0, 50), st.integers(1, 100))
 def test_blocks_cover_every_entry_once(n_t, n, size):
     seen = np.zeros((n_t, n), dtype=int)

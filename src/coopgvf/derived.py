@@ -139,15 +139,25 @@ def workers(n_samples: int) -> int:
 
 
 def _each(task, items: list[tuple[slice, slice]], n_workers: int) -> None:
-    """``task(*item)`` for every item, in ``n_workers`` threads (errors propagate)."""
+    """``task(*item)`` for every item, in ``n_workers`` threads (errors propagate).
+
+    The threads handle floating-point errors as the caller does (``np.errstate`` is local
+    to a thread: a run that blew up must not print warnings from the workers).
+    """
     if n_workers <= 1 or len(items) <= 1:
         for item in items:
             task(*item)
         return
     from concurrent.futures import ThreadPoolExecutor
 
+    policy = np.geterr()
+
+    def guarded(*item) -> None:
+        with np.errstate(**policy):
+            task(*item)
+
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
-        for done in [pool.submit(task, *item) for item in items]:
+        for done in [pool.submit(guarded, *item) for item in items]:
             done.result()
 
 
