@@ -463,3 +463,37 @@ def test_a_run_that_blows_up_writes_strict_json(tmp_path, capsys):
     s = json.loads(text, parse_constant=_refuse)
     assert s["max_final_path_error"] is None
     assert s["null_reasons"]["max_final_path_error"] == "inf"
+
+
+def test_a_batch_computes_its_derived_quantities_together_with_the_same_numbers():
+    from coopgvf import Ellipse, Static, Unicycle
+    from coopgvf.result import build_result, build_results
+    from coopgvf.simulation import CooperativeSystem, simulate
+
+    rng = np.random.default_rng(3)
+    field = GuidingField(Ellipse(2.0, 1.0))
+    other = GuidingField(Ellipse(1.0, 0.5), k=2.0)
+    target = Unicycle([0.0, 0.0], 0.3, speed=1.0, turn_rate=0.2)
+    form = Formation.ring(3)
+    systems = [CooperativeSystem(field, target, rng.uniform(-3, 3, (3, 2)), [0.0, 1.0, 2.0],
+                                 form, 1.0) for _ in range(4)]
+    systems.append(CooperativeSystem(other, target, rng.uniform(-3, 3, (3, 2)), np.zeros(3),
+                                     form, 1.0))  # another field
+    systems.append(CooperativeSystem(field, Static([1.0, 0.0]), rng.uniform(-3, 3, (1, 2)),
+                                     [0.0]))  # another target, one agent, no graph
+    runs = []
+    for sys_ in systems:
+        res = simulate(sys_, 2.0, method="rk4", step=0.01, output_interval=0.1)
+        y = np.concatenate([res.target_state, res.position.reshape(len(res.t), -1),
+                            res.theta], axis=1)
+        runs.append((res.t, y, res.status, res.message, res.nfev))
+    together = build_results(systems, runs, wall_time=0.0, method="rk4",
+                             names=[f"r{k}" for k in range(len(systems))])
+    for sys_, (t, y, status, msg, nfev), got in zip(systems, runs, together, strict=True):
+        want = build_result(sys_, t, y, status=status, message=msg, nfev=nfev, wall_time=0.0,
+                            method="rk4")
+        for name in ("position", "position_moving", "theta", "target_state", "path_error",
+                     "coordination_error", "field_norm", "offsets"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name), name)
+        assert got.edges == want.edges and got.path is sys_.field.path
+    assert [r.name for r in together] == [f"r{k}" for k in range(len(systems))]

@@ -19,7 +19,7 @@ from coopgvf.coordination import Formation
 from coopgvf.errors import CoopGVFError, SimulationError
 from coopgvf.field import GuidingField, inertial_command
 from coopgvf.kinematics import AbstractKinematics
-from coopgvf.result import SimulationResult, build_result
+from coopgvf.result import SimulationResult, build_result, build_results
 from coopgvf.transforms import AbstractTransform
 
 __all__ = ["ADAPTIVE_METHODS", "MAX_OUTPUT_SAMPLES", "CooperativeSystem", "simulate"]
@@ -265,11 +265,7 @@ def simulate_batch(
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         raw = FastRK4(systems).run(t_end, step, every, progress)
     wall = (_time.perf_counter() - start) / len(systems)
-    return [
-        build_result(sys_, ts, ys, status=st, message=msg, nfev=nfev, wall_time=wall,
-                     method="rk4", name=nm)
-        for sys_, (ts, ys, st, msg, nfev), nm in zip(systems, raw, names, strict=True)
-    ]
+    return build_results(systems, raw, wall_time=wall, method="rk4", names=names)
 
 
 def _output_times(t_end: float, interval: float) -> NDArray[np.float64]:
