@@ -202,7 +202,8 @@ def _print_table(result) -> None:
             table.add_row(f"max coordination error, {len(ce)} edges ({unit})", f"{ce.max():.3e}")
     settle = summary["path_error_below_1e-3_after"]
     table.add_row("path errors < 1e-3 after (s)", "never" if settle is None else f"{settle:.3g}")
-    table.add_row("min field norm", f"{summary['min_field_norm']:.3g}")
+    low = summary["min_field_norm"]  # null when not a finite number
+    table.add_row("min field norm", "not finite" if low is None else f"{low:.3g}")
     table.add_row("wall time (s)", f"{result.wall_time:.3g}")
     Console().print(table)
 
@@ -339,7 +340,7 @@ def _cmd_run(args) -> int:
         ds = communication_log_to_xarray(log)
         extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
     write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
-                  extra=extra)
+                  extra=extra, precision=sc.solver.output_precision)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")

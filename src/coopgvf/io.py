@@ -152,6 +152,7 @@ def write_results(
     scenario_text: str = "",
     figures: bool = True,
     extra: Mapping[str, Callable[[Path], Any]] | None = None,
+    precision: str = "float64",
 ) -> list[Path]:
     """Write ``results.nc``, ``summary.json``, ``scenario.toml``, figures and ``extra`` files.
 
@@ -159,7 +160,8 @@ def write_results(
     (if any) whole: its files that this run does not write again (figures, a message log)
     are removed. ``extra`` maps a file name to a function writing it at the path given.
     The directory should have been checked with :func:`prepare_output`, whose lock is
-    released here. Returns the paths written.
+    released here. ``precision`` (``"float64"`` or ``"float32"``) is that of the swarm's
+    time series in ``results.nc`` (:mod:`coopgvf.encoding`). Returns the paths written.
 
     Raises
     ------
@@ -183,9 +185,10 @@ def write_results(
                  "solver_status": result.status}
         summary = result.summary()
         summary["coopgvf_version"] = __version__
-        text = json.dumps(summary, indent=2) + "\n"
+        text = json.dumps(summary, indent=2, allow_nan=False) + "\n"  # strict JSON
         with Commit(out, kind="run") as commit:
-            commit.write("results.nc", lambda p: write_netcdf(result, p, attrs))
+            commit.write("results.nc",
+                         lambda p: write_netcdf(result, p, attrs, precision=precision))
             commit.write("summary.json", lambda p: p.write_text(text))
             if scenario_text:
                 commit.write("scenario.toml", lambda p: p.write_text(scenario_text))
@@ -211,30 +214,42 @@ def _netcdf_attr(value):
     return str(value)
 
 
-def write_netcdf(result: SimulationResult, path: str | os.PathLike, attrs: dict) -> None:
+def write_netcdf(
+    result: SimulationResult,
+    path: str | os.PathLike,
+    attrs: dict,
+    *,
+    precision: str = "float64",
+) -> None:
     """Write ``result`` as NetCDF-4 with the layout of :meth:`SimulationResult.variables`.
 
-    Written with the netCDF4 library directly (importing xarray, pandas and dask for one file
-    would triple the start-up time of a small run); ``xarray.open_dataset`` reads it back.
+    Chunks, checksums, compression and ``precision`` (``"float64"`` or ``"float32"`` for the
+    swarm's time series) as :mod:`coopgvf.encoding` says. Written with the netCDF4 library
+    directly (importing xarray, pandas and dask for one file would triple the start-up time
+    of a small run); ``xarray.open_dataset`` reads it back.
     """
     import netCDF4
     import numpy as np
+
+    from coopgvf.encoding import variable_encoding, write_values
 
     coords, data, global_attrs = result.variables()
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
         for name, (dim, values, *rest) in coords.items():
             values = np.asarray(values)
             nc.createDimension(dim, len(values))
-            kind = str if values.dtype.kind in "US" or values.dtype == object else values.dtype
-            var = nc.createVariable(name, kind, (dim,))
-            var[:] = values.astype(object) if kind is str else values
+            kind, encoding = variable_encoding((dim,), values, precision)
+            var = nc.createVariable(name, kind, (dim,), **encoding)
+            if values.size:
+                var[:] = values.astype(object) if kind is str else values
             for key, val in (rest[0] if rest else {}).items():
                 var.setncattr(key, _netcdf_attr(val))
         for name, (dims, values, *rest) in data.items():
             values = np.asarray(values)
-            var = nc.createVariable(name, values.dtype, dims)
+            kind, encoding = variable_encoding(tuple(dims), values, precision)
+            var = nc.createVariable(name, kind, dims, **encoding)
             if values.size:
-                var[:] = values
+                write_values(var, values)
             for key, val in (rest[0] if rest else {}).items():
                 var.setncattr(key, _netcdf_attr(val))
         for key, val in {**global_attrs, **attrs}.items():
@@ -246,12 +261,14 @@ def read_results(directory: str | os.PathLike):
 
     A commit left half done by a killed command is finished first
     (:func:`coopgvf.rundir.settle`), and the file is checked against the directory's manifest.
+    Every chunk is read, so HDF5 verifies the checksum of each (see :mod:`coopgvf.encoding`).
 
     Raises
     ------
     OutputError
         If the directory holds no ``results.nc``, if it does not match the manifest, or if
-        it is not a NetCDF file written by coopgvf.
+        it is not a NetCDF file written by coopgvf, or if it is damaged (a chunk fails its
+        checksum, the HDF5 structure is broken).
     """
     import xarray as xr
 
@@ -263,13 +280,28 @@ def read_results(directory: str | os.PathLike):
         )
     verify(directory, "results.nc")
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds = ds.load()
+        ds = xr.open_dataset(path, engine="netcdf4")
     except (OSError, ValueError, RuntimeError) as err:
         reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
         raise OutputError(f"{str(path)!r} cannot be read as NetCDF: {reason}") from err
+    try:
+        with ds:
+            ds = ds.load()
+    except (OSError, RuntimeError) as err:
+        if isinstance(err, OSError) and err.errno is not None and err.errno > 0:
+            raise  # a system error (permissions, I/O), reported as such
+        raise OutputError(_damaged(path, err)) from err
     missing = [v for v in _RUN_VARIABLES if v not in ds.variables]
     if missing:
         raise OutputError(f"{str(path)!r} is not the results of a coopgvf run (it has no "
                           f"variable {', '.join(repr(m) for m in missing[:3])})")
     return ds
+
+
+def _damaged(path: Path, err: BaseException) -> str:
+    """The one line that refuses a damaged ``results.nc``."""
+    reason = " ".join(str(getattr(err, "strerror", None) or err).split()) or type(err).__name__
+    return (
+        f"{str(path)!r} is damaged and cannot be read ({reason}: a chunk fails its checksum "
+        "or the file's structure is broken); run the scenario again or restore the file"
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -16,7 +17,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.simulation import CooperativeSystem
     from coopgvf.transforms import AbstractTransform
 
-__all__ = ["ATTITUDE_NAMES", "AXES", "SimulationResult", "build_result"]
+__all__ = ["ATTITUDE_NAMES", "AXES", "SimulationResult", "build_result", "build_results"]
 
 AXES = ("x", "y", "z")
 ATTITUDE_NAMES = {2: ("psi",), 3: ("roll", "pitch", "yaw")}
@@ -115,52 +116,11 @@ class SimulationResult:
         return None if last == len(self.t) - 1 else float(self.t[last + 1])
 
     def summary(self) -> dict[str, Any]:
-        """The numbers ``summary.json`` holds (JSON-serialisable)."""
-        settle = self.settling_time(1e-3)
-        return {
-            "name": self.name,
-            "status": self.status,
-            "message": self.message,
-            "t_final": float(self.t[-1]),
-            "n_agents": self.n_agents,
-            "dimension": self.dim,
-            "final_path_error": {
-                str(i + 1): float(v) for i, v in enumerate(self.path_error[-1])
-            },
-            "final_coordination_error": {
-                lab: float(v)
-                for lab, v in zip(self.edge_labels, self.coordination_error[-1], strict=True)
-            },
-            "max_final_path_error": float(np.max(self.path_error[-1])),
-            "max_final_coordination_error": float(np.max(np.abs(self.coordination_error[-1])))
-            if self.edges
-            else 0.0,
-            "path_error_below_1e-3_after": settle,
-            "min_field_norm": float(np.min(self.field_norm)),
-            "wall_time_s": float(self.wall_time),
-            "rhs_evaluations": int(self.nfev),
-            "method": self.method,
-            **self._summary_extra(),
-        }
+        """The numbers ``summary.json`` holds: strict JSON, bounded in size for any number
+        of agents (see :mod:`coopgvf.summary`)."""
+        from coopgvf.summary import run_summary
 
-    def _summary_extra(self) -> dict[str, Any]:
-        """Feasibility flags and the largest magnitude of each extra array, per agent."""
-        out: dict[str, Any] = {}
-        for key in ("feasible", "infeasible_first", "infeasibilities", "vehicle_models"):
-            if key in self.attrs:
-                out[key] = self.attrs[key]
-        if self.extra:
-            peaks: dict[str, Any] = {}
-            for name, (dims, arr, *_) in self.extra.items():
-                if tuple(dims) != ("time", "agent"):
-                    continue
-                mags = np.abs(np.asarray(arr, dtype=float))
-                peaks[name] = {
-                    str(i + 1): (float(np.nanmax(col)) if np.any(np.isfinite(col)) else None)
-                    for i, col in enumerate(mags.T)
-                }
-            out["max_abs"] = peaks
-        return out
+        return run_summary(self)
 
     # -- conversions ----------------------------------------------------------------------
     def to_xarray(self) -> xarray.Dataset:
@@ -248,17 +208,21 @@ class SimulationResult:
         known = {"name", "status", "message", "method", "rhs_evaluations", "wall_time_s",
                  "json_attrs"}
         encoded = set(str(ds.attrs.get("json_attrs", "")).split())
+
+        def values(name: str) -> NDArray[np.float64]:  # float32 files come back as float64
+            return np.asarray(ds[name].values, dtype=float)
+
         return cls(
-            t=ds["time"].values,
-            position=ds["position"].values,
-            position_moving=ds["position_moving"].values,
-            theta=ds["theta"].values,
+            t=values("time"),
+            position=values("position"),
+            position_moving=values("position_moving"),
+            theta=values("theta"),
             target_state=np.concatenate(
-                [ds["target_position"].values, ds["target_attitude"].values], axis=1
+                [values("target_position"), values("target_attitude")], axis=1
             ),
-            path_error=ds["path_error"].values,
-            coordination_error=ds["coordination_error"].values.reshape(len(ds["time"]), -1),
-            field_norm=ds["field_norm"].values,
+            path_error=values("path_error"),
+            coordination_error=values("coordination_error").reshape(len(ds["time"]), -1),
+            field_norm=values("field_norm"),
             edges=edges,
             offsets=ds["edge_offset"].values.reshape(-1),
             status=str(ds.attrs.get("status", "")),
@@ -272,7 +236,8 @@ class SimulationResult:
             attrs={k: json.loads(v) if k in encoded else v for k, v in ds.attrs.items()
                    if k not in known},
             extra={
-                name: (var.dims, var.values,
+                name: (var.dims,
+                       var.values.astype(float) if var.dtype == np.float32 else var.values,
                        {k: v for k, v in var.attrs.items() if k != "coopgvf_extra"})
                 for name, var in ds.data_vars.items() if var.attrs.get("coopgvf_extra")
             },
@@ -319,35 +284,111 @@ def build_result(
     name: str = "",
 ) -> SimulationResult:
     """Compute the derived quantities of a run from its stored states ``y (n_t, size)``."""
+    from coopgvf.derived import field_series
+
     zeta, x, theta = system.split(y)
-    tf, fld = system.transform, system.field
-    x_p = tf.forward_series(x, zeta, t)
+    derived = field_series(system.field, system.transform, t, zeta, x, theta)
+    return _assemble(system, t, y, (zeta, x, theta), derived, None, status=status,
+                     message=message, nfev=nfev, wall_time=wall_time, method=method, name=name)
+
+
+def build_results(
+    systems: Sequence[CooperativeSystem],
+    runs: Sequence[tuple],
+    *,
+    wall_time: float,
+    method: str,
+    names: Sequence[str],
+) -> list[SimulationResult]:
+    """:func:`build_result` for the runs of a batch, ``runs[k] = (t, y, status, message,
+    nfev)``.
+
+    Runs that share the field, the frame and the target's samples (random starts, other
+    agents) have their derived quantities computed together, as one swarm, then split: the
+    same numbers as run by run, without a pass of per-run overheads for each of thousands of
+    small runs.
+    """
+    from coopgvf.derived import field_series
+
+    groups: dict[tuple, list[int]] = {}
+    split = []
+    for k, (sys_, (t, y, *_)) in enumerate(zip(systems, runs, strict=True)):
+        zeta, x, theta = sys_.split(y)
+        split.append((zeta, x, theta))
+        tf = sys_.transform
+        frame = type(tf) if type(tf).__name__ in ("Rigid2D", "Rigid3D") else id(tf)
+        key = (id(sys_.field), frame, np.asarray(t, dtype=float).tobytes(),
+               np.ascontiguousarray(zeta).tobytes())
+        groups.setdefault(key, []).append(k)
+    derived: list = [None] * len(systems)
+    coords: list = [None] * len(systems)
+    for members in groups.values():
+        first = systems[members[0]]
+        t = runs[members[0]][0]
+        zeta = split[members[0]][0]
+        x = np.concatenate([split[k][1] for k in members], axis=1)
+        theta = np.concatenate([split[k][2] for k in members], axis=1)
+        x_p, path_error, field_norm = field_series(first.field, first.transform, t, zeta, x,
+                                                   theta)
+        start = 0
+        for k in members:
+            stop = start + systems[k].n_agents
+            derived[k] = (x_p[:, start:stop], path_error[:, start:stop],
+                          field_norm[:, start:stop])
+            start = stop
+        by_formation: dict[int, list[int]] = {}  # runs of one graph: edge errors together
+        for k in members:
+            if systems[k].formation is not None:
+                by_formation.setdefault(id(systems[k].formation), []).append(k)
+        for same in by_formation.values():
+            stacked = np.stack([split[k][2] for k in same])  # (runs, n_t, N)
+            errors = systems[same[0]].formation.edge_errors(stacked)
+            for j, k in enumerate(same):
+                coords[k] = errors[j]
+    return [
+        _assemble(sys_, t, y, split[k], derived[k], coords[k], status=st, message=msg,
+                  nfev=nfev, wall_time=wall_time, method=method, name=names[k])
+        for k, (sys_, (t, y, st, msg, nfev)) in enumerate(zip(systems, runs, strict=True))
+    ]
+
+
+def _assemble(
+    system: CooperativeSystem,
+    t: NDArray[np.float64],
+    y: NDArray[np.float64],
+    states: tuple,
+    derived: tuple,
+    coord: NDArray[np.float64] | None,
+    **fields: Any,
+) -> SimulationResult:
+    """The result of one run from its states ``(zeta, x, theta)``, its ``(x_p, path_error,
+    field_norm)`` and its edge errors (computed here when ``None``)."""
+    from coopgvf.derived import edge_error_series
+
+    zeta, x, theta = states
+    x_p, path_error, field_norm = derived
     form = system.formation
     if form is not None:
-        coord = form.edge_errors(theta)
+        coord = edge_error_series(form, theta) if coord is None else coord
         edges, offsets = form.edges, form.offsets
     else:
         coord = np.zeros((len(t), 0))
         edges, offsets = (), np.zeros(0)
+    fld = system.field
     result = SimulationResult(
         t=np.asarray(t, dtype=float),
-        position=np.ascontiguousarray(x),
+        position=x,  # views of the stored states: no copies of the size of the run
         position_moving=x_p,
-        theta=np.ascontiguousarray(theta),
-        target_state=np.ascontiguousarray(zeta),
-        path_error=np.linalg.norm(x_p - fld.path.evaluate(theta), axis=-1),
+        theta=theta,
+        target_state=zeta,
+        path_error=path_error,
         coordination_error=coord,
-        field_norm=fld.norm(x_p, theta),
+        field_norm=field_norm,
         edges=tuple(edges),
         offsets=np.asarray(offsets, dtype=float),
-        status=status,
-        message=message,
-        nfev=nfev,
-        wall_time=wall_time,
-        method=method,
-        name=name,
         path=fld.path,
-        transform=tf,
+        transform=system.transform,
+        **fields,
     )
     if fld.path.period is not None:  # one lap of theta, to read coordination errors by
         result.attrs["theta_period"] = float(fld.path.period)

@@ -37,6 +37,7 @@ class SolverSpec(_Model):
     step: PositiveNumber | None = None
     output_interval: PositiveNumber | None = None
     time_limit: PositiveNumber | None = None
+    output_precision: Literal["float64", "float32"] = "float64"
 
     @model_validator(mode="after")
     def _warn_ignored_step(self) -> SolverSpec:
