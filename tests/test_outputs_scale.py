@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from coopgvf.coordination import Formation
@@ -62,8 +62,10 @@ def derived_cases(draw):
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     amp = rng.uniform(-3, 3, (n, n_terms)) * (rng.random((n, n_terms)) > 0.2)
     freq = rng.choice([0.0, 0.5, 1.0, 2.0, 3.0, 1.7], (n, n_terms))
-    path = TrigPath(rng.uniform(-1, 1, n), rng.uniform(-1, 1, n) * (rng.random(n) > 0.5),
-                    amp, freq, rng.uniform(-np.pi, np.pi, (n, n_terms)))
+    offset = rng.uniform(-1, 1, n)
+    slope = rng.uniform(-1, 1, n) * (rng.random(n) > 0.5)
+    assume(np.any(slope) or np.any(amp * freq != 0))  # a single point is refused (not a path)
+    path = TrigPath(offset, slope, amp, freq, rng.uniform(-np.pi, np.pi, (n, n_terms)))
     field = GuidingField(path, k=rng.uniform(0.2, 3, n), g=rng.uniform(0.1, 2),
                          g_x=rng.uniform(0.5, 2, n), direction=int(rng.choice([-1, 1])))
     kind = draw(st.sampled_from(["rigid", "callable"]))
@@ -195,6 +197,7 @@ from coopgvf.cli import main  # noqa: E402
 from coopgvf.encoding import CHUNK_BYTES, COMPRESS_MAX_BYTES, chunk_shape  # noqa: E402
 from coopgvf.io import read_results  # noqa: E402
 from coopgvf.result import SimulationResult  # noqa: E402
+from coopgvf.rundir import MANIFEST_NAME  # noqa: E402
 
 #: 300 agents sampled every step for 5 s: positions of 2.4 MB, stored uncompressed
 SWARM = ["--set", "ring.agents=300", "--set", "t_end=5", "--set", "solver.method=rk4",
@@ -324,6 +327,12 @@ def test_a_corrupted_results_file_is_refused(tmp_path, capsys, command):
     out = run_swarm(tmp_path / "run")
     _flip_a_byte_in_a_chunk(out / "results.nc", "position")
     capsys.readouterr()
+    # in its run folder the manifest's digest refuses the changed file first
+    assert main([command, str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "changed or replaced" in err[0], err
+    # without a manifest (a copied file, an earlier version's run) the chunk checksums do
+    (out / MANIFEST_NAME).unlink()
     assert main([command, str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
@@ -343,6 +352,7 @@ def test_a_results_file_without_checksums_still_reads(tmp_path):
             var.encoding = {}
         ds.to_netcdf(tmp_path / "old.nc", engine="netcdf4")
     (tmp_path / "old.nc").replace(out / "results.nc")
+    (out / MANIFEST_NAME).unlink()  # such files came without coopgvf's manifest too
     with netCDF4.Dataset(out / "results.nc") as nc:
         assert not nc["position"].filters()["fletcher32"]
     assert main(["plot", str(out)]) == 0
