@@ -22,6 +22,8 @@ nav:
   - Vehicles and the controller API: vehicles.md
   - Real dynamics (JSBSim): real-dynamics.md
   - Imperfect communication: communication.md
+  - ROS 2 logs (MCAP): export.md
+  - The theta exchange over MAVLink: mavlink-theta.md
   - Swarms, batches and speed: performance.md
   - Studies:
       - The gain g: studies/gain-g.md
