@@ -100,6 +100,43 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--scheduler", metavar="ADDRESS", help="address of an existing scheduler")
     sw.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
     sw.add_argument("--force", action="store_true", help="start again, discarding earlier runs")
+
+    fl = sub.add_parser("fly", help="guide MAVLink 2 vehicles (ArduPlane GUIDED) by a scenario")
+    fl.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
+    fl.add_argument("--mavlink", metavar="URL", action="append", required=True,
+                    help="pymavlink connection: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT "
+                    "or DEVICE,BAUD")
+    fl.add_argument("--engage", action="store_true", help="request GUIDED from armed vehicles")
+    fl.add_argument("--agent", type=int, action="append", metavar="N",
+                    help="guide only agent N (repeatable; default every agent)")
+    fl.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
+    fl.add_argument("--telemetry-timeout", type=float, default=1.0, metavar="S",
+                    help="stop commanding a vehicle whose position is older (wall s)")
+    fl.add_argument("--wait", type=float, default=10.0, metavar="S",
+                    help="give up when no vehicle is heard for this long (wall s)")
+    fl.add_argument("--out", metavar="DIR", help="output directory (default out/<name>-fly)")
+    fl.add_argument("--force", action="store_true", help="replace results already in DIR")
+    fl.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario value")
+
+    si = sub.add_parser("sitl", help="serve a scenario's JSBSim agents as MAVLink test vehicles")
+    si.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
+    si.add_argument("--mavlink", metavar="URL", required=True, help="pymavlink connection")
+    si.add_argument("--speedup", type=float, default=1.0, metavar="K",
+                    help="vehicle time per wall second (0: as fast as possible)")
+    si.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
+    si.add_argument("--rate", type=float, default=50.0, metavar="HZ",
+                    help="telemetry rate in vehicle time")
+    si.add_argument("--guided-timeout", type=float, default=3.0, metavar="S",
+                    help="back to CRUISE after this long without an attitude target")
+    si.add_argument("--loss", type=float, default=0.0, metavar="P",
+                    help="test feature: drop each packet, both ways, with probability P")
+    si.add_argument("--seed", type=int, default=0, help="seed of --loss")
+    si.add_argument("--mute", action="append", metavar="AGENT:T",
+                    help="test feature: vehicle AGENT stops sending at vehicle time T")
+    si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
+    si.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario value")
     return p
 
 
@@ -346,6 +383,8 @@ _COMMANDS = {
     "view": _delegate("coopgvf.view"),
     "sweep": _delegate("coopgvf.sweep"),
     "export": _delegate("coopgvf.export"),
+    "fly": _delegate("coopgvf.mavlink.fly"),
+    "sitl": _delegate("coopgvf.mavlink.sitl"),
 }
 
 

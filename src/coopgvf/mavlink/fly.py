@@ -1,0 +1,538 @@
+"""``coopgvf fly``: the cooperative guidance of a scenario sent to vehicles over MAVLink 2.
+
+Agent ``i`` of the scenario is the vehicle whose MAVLink system id is ``i`` (component 1). For
+each vehicle ``fly`` reads ``HEARTBEAT`` (mode, armed), ``GLOBAL_POSITION_INT`` (position,
+ground velocity, ``time_boot_ms``), ``ATTITUDE`` (roll, pitch, yaw) and ``VFR_HUD``
+(airspeed); converts the position to ``{I}`` through ``[origin]``
+(:class:`~coopgvf.aircraft.geodesy.LocalFrame`, pymap3d); and runs the agent's
+:class:`~coopgvf.controller.Controller` at ``[control] rate`` on the vehicle's own clock: tick
+``n`` runs when a position stamped ``n / rate`` or later has arrived, so a simulator running
+faster than real time is flown the same way. The guidance's ground-velocity command goes
+through the wind triangle of the JSBSim loop (:mod:`coopgvf.aircraft.wind`, the aircraft's
+own wind estimate) and becomes, in the vehicle's guided mode:
+
+- ``SET_ATTITUDE_TARGET`` at every tick: the roll (clamped to ``bank_max``) and, as the
+  pitch, the flight-path angle ``asin(hdot_c / V_c)`` (clamped to ``climb_rate_max``); yaw
+  the current one; body rates and thrust ignored (``type_mask`` 71);
+- ``COMMAND_LONG MAV_CMD_DO_CHANGE_SPEED`` (airspeed, clamped to ``[v_min, v_max]``) every
+  0.2 s of vehicle time.
+
+Why these: the guidance commands a course *rate* (a roll, in a coordinated turn), which the
+heading command of ArduPlane's guided mode (a course to reach, through its own lateral loop)
+cannot carry without an extra lag; the roll attitude target is what ArduPlane GUIDED accepts
+directly (for ``GUIDED_TIMEOUT`` seconds, so it is streamed), and the airspeed stays with the
+autopilot's own speed loop through the standard change-speed command instead of a raw thrust.
+
+Each agent's ``theta`` is broadcast as a ``CGVF_THETA`` message (:mod:`coopgvf.mavlink.
+theta`) at the ``[communication] rate`` (the control rate without the section); what arrives,
+from this process's other agents or from the link, is kept per neighbour and estimated by the
+communication model's settings (:class:`~coopgvf.communication.Communication`: extrapolate or
+hold, the rate sent ``"guidance"`` or ``"total"``, the timeout).
+
+Safety: nothing is commanded to a vehicle that is not armed and in ``GUIDED``; ``--engage``
+requests ``GUIDED`` (once a second until the vehicle reports it, and never again after it has
+left it); without it ``fly`` waits and says for what. A vehicle whose position is older than
+``--telemetry-timeout`` (1 s, wall clock) is not commanded until fresh telemetry arrives again,
+and that is logged. With ``[safety]`` a vehicle leaving the radius around the origin or the
+altitude band is sent a ``RTL`` (or ``LOITER``) mode request and no more guidance. SIGINT and
+SIGTERM stop commanding and close the logs: DIR/results.nc, DIR/summary.json and
+DIR/flight.mcap (:func:`coopgvf.export.rosbag.write_mcap`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coopgvf.aircraft.geodesy import LocalFrame
+from coopgvf.aircraft.loop import SERIES, FlightSettings, _result, _Target
+from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.communication import Communication
+from coopgvf.controller import Controller
+from coopgvf.errors import CoopGVFError
+from coopgvf.mavlink.link import MODE_NAMES, MODES, LinkError, Receiver, open_link, quaternion
+from coopgvf.mavlink.theta import ThetaMessage, ThetaMessageError, decode, encode
+
+__all__ = ["FlyOptions", "cli_main", "fly"]
+
+#: ``SET_ATTITUDE_TARGET.type_mask``: ignore the body rates (bits 0-2) and the thrust (bit 6).
+TYPE_MASK = 0b1000111
+_SPEED_EVERY = 0.2
+#: Broadcast rate of ``CGVF_THETA`` on the link without ``[communication]``, Hz.
+THETA_RATE = 10.0
+
+
+@dataclass
+class FlyOptions:
+    """What ``coopgvf fly`` is asked to do (the command line's options)."""
+
+    url: str
+    engage: bool = False
+    agents: tuple[int, ...] | None = None
+    duration: float | None = None
+    telemetry_timeout: float = 1.0
+    wait: float = 10.0
+    out: Path | None = None
+    force: bool = False
+    source_system: int = 255
+    source_component: int = 190
+
+
+@dataclass
+class _Vehicle:
+    agent: int
+    ctrl: Controller
+    wind: WindEstimator
+    sysid: int
+    heartbeat: Any = None
+    mode: str = ""
+    armed: bool = False
+    pos: Any = None  # (t_vehicle, position, velocity, wall) of the newest GLOBAL_POSITION_INT
+    raw: Any = None  # the newest GLOBAL_POSITION_INT not yet used, as numbers
+    wind_t: float | None = None
+    roll: float = 0.0
+    pitch: float = 0.0
+    yaw_ned: float = 0.0
+    airspeed: float | None = None
+    tick: int = 0
+    engaged_once: bool = False
+    last_request: float = -math.inf
+    fenced: bool = False
+    stale: bool = False
+    waiting: str = ""
+    last_speed_cmd: float = -math.inf
+    commands: int = 0
+    last_command_wall: float = -math.inf
+    last_fresh_wall: float = -math.inf
+    rows: dict = field(default_factory=dict)
+
+
+class _Theta:
+    """The newest ``(theta, thetadot, t_sent, t_received)`` from each agent, estimated by the
+    communication model's rule."""
+
+    def __init__(self, comm: Communication):
+        self.comm = comm
+        self.held: dict[int, tuple[float, float, float, float]] = {}
+        self.received = 0
+
+    def put(self, m: ThetaMessage, t_received: float) -> None:
+        old = self.held.get(m.agent)
+        if old is not None and m.t_sent < old[2]:
+            return  # older than the one held
+        self.held[m.agent] = (m.theta, m.thetadot, m.t_sent, t_received)
+
+    def known(self, t: float, neighbours) -> dict[int, float]:
+        out = {}
+        for j in neighbours:
+            h = self.held.get(j)
+            if h is None or t - h[3] > self.comm.timeout:
+                continue
+            theta, rate, sent, _ = h
+            out[j] = theta + rate * (t - sent) if self.comm.estimator == "extrapolate" else theta
+        return out
+
+
+class _Stop:
+    def __init__(self):
+        self.flag = False
+        self.why = ""
+
+    def __call__(self, signum, frame):
+        self.flag, self.why = True, signal.Signals(signum).name
+
+
+def _say(events: list[str], text: str) -> None:
+    events.append(text)
+    print(f"fly: {text}", file=sys.stderr, flush=True)
+
+
+def fly(scenario, options: FlyOptions) -> dict[str, Any]:
+    """Fly ``scenario``'s agents over the link (see the module's notes); returns the summary."""
+    from coopgvf.scenario.environment import ControlSpec, OriginSpec
+
+    o = options
+    system = scenario.build_system()
+    n = system.n_agents
+    if system.dim != 3:
+        raise CoopGVFError(f"fly guides fixed-wing aircraft in 3-D; {scenario.name!r} is "
+                           f"{system.dim}-D")
+    control = scenario.control or ControlSpec()
+    origin = scenario.origin or OriginSpec()
+    frame = LocalFrame(origin.latitude, origin.longitude, origin.altitude)
+    rate = float(control.rate)
+    mine = tuple(range(1, n + 1)) if o.agents is None else o.agents
+    for a in mine:
+        if not 1 <= a <= n:
+            raise CoopGVFError(f"--agent must be 1..{n} (the scenario's agents), got {a}")
+    t_end = float(scenario.t_end if o.duration is None else o.duration)
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise CoopGVFError(f"--duration must be > 0 s, got {o.duration!r}")
+    if not o.telemetry_timeout > 0 or not o.wait > 0:
+        raise CoopGVFError("--telemetry-timeout and --wait must be > 0 s, got "
+                           f"{o.telemetry_timeout!r} and {o.wait!r}")
+    spec = getattr(scenario, "communication", None)
+    comm = spec.build() if spec is not None else Communication()
+    link_rate = comm.rate if comm.rate is not None else THETA_RATE
+    theta_every = max(1, round(rate / link_rate))
+    safety = getattr(scenario, "safety", None)
+    sysids = {a: _system_id(scenario, a) for a in mine}
+    vehicles = {a: _Vehicle(a, Controller.from_system(system, a, rate=rate),
+                            WindEstimator(5.0), sysids[a]) for a in mine}
+    by_sysid = {v.sysid: v for v in vehicles.values()}
+    for a, v in vehicles.items():  # compile the guidance now, not at the first tick
+        x0 = system.positions[a - 1]
+        v.ctrl.command(0.0, [*x0, float(system.headings[a - 1])],
+                       system.kinematics.initial_state(), {})
+        v.ctrl.reset()
+    vp = {a: system.vehicles[a - 1] for a in mine}
+    times = np.arange(math.floor(t_end * rate + 1e-9) + 1) / rate
+    target = _Target(system, times)
+    every_out = max(1, round(scenario.output_interval() * rate))
+    thetas = _Theta(comm)
+    events: list[str] = []
+    latencies: list[float] = []
+    if o.out is not None:
+        from coopgvf.io import prepare_output
+
+        prepare_output(o.out, force=o.force)
+    stop = _Stop()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    conn = open_link(o.url, source_system=o.source_system, source_component=o.source_component)
+    from coopgvf.mavlink.link import mavutil
+
+    ml = mavutil().mavlink
+    reader = Receiver(conn, limit=64)
+    status = "success"
+    wall0 = time.monotonic()
+    try:
+        _wait_heard(conn, o, by_sysid, events)
+        last_heard = time.monotonic()
+        while not stop.flag:
+            # read everything that has arrived, then tick on each vehicle's newest position:
+            # a backlog never turns into late commands
+            fresh: dict[int, _Vehicle] = {}
+            for msg in reader.poll(0.05):
+                v = _take(msg, by_sysid, vehicles, thetas, events, ml)
+                if v is not None:
+                    last_heard = time.monotonic()
+                    if v.raw is not None:
+                        fresh[v.agent] = v
+            now = time.monotonic()
+            for v in fresh.values():
+                if v.raw is None:
+                    continue
+                t_v, lat, lon, alt, vn, ve, vd, wall_rx = v.raw
+                v.raw = None
+                v.pos = (t_v, frame.to_enu(lat, lon, alt),
+                         frame.local_to_enu_vector(lat, lon, ve, vn, -vd), wall_rx)
+                v.last_fresh_wall = wall_rx
+                if v.stale:
+                    v.stale = False
+                    _say(events, f"agent {v.agent}: telemetry back at t = {t_v:.2f} s")
+                if v.airspeed is not None and v.heartbeat is not None:
+                    _ticks(conn, ml, v, vp[v.agent], times, target, thetas, vehicles,
+                           theta_every, every_out, safety, o, events, latencies)
+            if all(v.tick >= len(times) for v in vehicles.values()):
+                break
+            if now - last_heard > o.wait:
+                _say(events, f"nothing heard for {o.wait:g} s: stopping")
+                status = "lost"
+                break
+            _check_fresh(vehicles, now, o, events)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        conn.close()
+    if stop.flag:
+        status = "interrupted"
+        _say(events, f"{stop.why}: stopped commanding")
+    wall = time.monotonic() - wall0
+    return _write(scenario, system, vehicles, mine, frame, control, rate, target, times,
+                  every_out, events, latencies, status, wall, o, comm, thetas)
+
+
+def _take(msg, by_sysid, vehicles, thetas: _Theta, events, ml) -> _Vehicle | None:
+    """Take one message in; the vehicle it came from (None: not one of ours)."""
+    kind = msg.get_type()
+    if kind == "BAD_DATA":
+        return None
+    if kind == "DEBUG_FLOAT_ARRAY":
+        try:
+            m = decode(msg)
+        except ThetaMessageError as err:
+            _say(events, f"ignored a theta message: {err}")
+            return None
+        if m is not None and m.agent not in vehicles:
+            thetas.received += 1
+            thetas.put(m, max((v.pos[0] for v in vehicles.values() if v.pos is not None),
+                              default=0.0))
+        return None
+    v = by_sysid.get(msg.get_srcSystem())
+    if v is None or msg.get_srcComponent() != 1:
+        return None
+    if kind == "HEARTBEAT":
+        v.heartbeat = msg
+        v.mode = MODE_NAMES.get(int(msg.custom_mode), str(msg.custom_mode))
+        v.armed = bool(msg.base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED)
+        if v.mode == "GUIDED" and v.armed and not v.engaged_once:
+            v.engaged_once = True
+            _say(events, f"agent {v.agent}: armed and GUIDED, guidance on")
+        elif v.engaged_once and v.mode != "GUIDED" and not v.fenced and v.waiting != "left":
+            v.waiting = "left"
+            _say(events, f"agent {v.agent}: left GUIDED for {v.mode}; no more guidance")
+    elif kind == "ATTITUDE":
+        v.roll, v.pitch, v.yaw_ned = msg.roll, msg.pitch, msg.yaw
+    elif kind == "VFR_HUD":
+        v.airspeed = float(msg.airspeed)
+    elif kind == "GLOBAL_POSITION_INT":
+        t_v = msg.time_boot_ms / 1000.0
+        newest = v.raw[0] if v.raw is not None else v.pos[0] if v.pos is not None else -1.0
+        if t_v > newest:
+            v.raw = (t_v, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt / 1000.0, msg.vx / 100.0,
+                     msg.vy / 100.0, msg.vz / 100.0, time.monotonic())
+    return v
+
+
+def _system_id(scenario, agent: int) -> int:
+    spec = scenario.agents[agent - 1]
+    sid = getattr(spec, "system_id", None)
+    return int(sid) if sid is not None else agent
+
+
+def _vehicle_time(v: _Vehicle) -> float:
+    """The vehicle clock: the time of its newest position."""
+    if v.pos is None:
+        return 0.0
+    return v.pos[0]
+
+
+def _wait_heard(conn, o: FlyOptions, by_sysid: dict[int, _Vehicle], events) -> None:
+    deadline = time.monotonic() + o.wait
+    while time.monotonic() < deadline:
+        msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1)
+        if msg is not None and msg.get_srcSystem() in by_sysid and msg.get_srcComponent() == 1:
+            return
+    ids = ", ".join(str(s) for s in sorted(by_sysid))
+    raise LinkError(f"no vehicle heard on {o.url} within {o.wait:g} s (HEARTBEAT from system "
+                    f"id {ids}, component 1)")
+
+
+def _check_fresh(vehicles, now: float, o: FlyOptions, events) -> None:
+    for v in vehicles.values():
+        if v.pos is not None and not v.stale and now - v.last_fresh_wall > o.telemetry_timeout:
+            v.stale = True
+            _say(events, f"agent {v.agent}: no position for {o.telemetry_timeout:g} s; "
+                         "not commanded until it is heard again")
+
+
+def _ticks(conn, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehicles,
+           theta_every, every_out, safety, o: FlyOptions, events, latencies) -> None:
+    """Run the ticks of ``v`` that its newest position has reached; command after the last."""
+    t_v, pos, vel, _ = v.pos
+    heading = math.pi / 2 - v.yaw_ned
+    ctrl = v.ctrl
+    # the wind estimate takes each new measurement once
+    w = v.wind.update(vel, v.airspeed, heading, max(t_v - v.wind_t, 0.0)
+                      if v.wind_t is not None else 1.0 / ctrl.rate)
+    v.wind_t = t_v
+    chi = math.atan2(vel[1], vel[0])
+    own = [*pos, chi]
+    ran = None
+    tick_wall = time.monotonic()
+    last = len(times) - 1
+    while v.tick <= last and times[v.tick] <= t_v + 1e-6:
+        tick_wall = time.monotonic()
+        n = v.tick
+        t = float(times[n])
+        state = (target.zeta[n], target.zetadot[n], target.zetaddot[n])
+        known = thetas.known(t, ctrl.neighbours)
+        theta_before = ctrl.theta
+        cmd = ctrl.command(t, own, state, known)
+        sent = cmd.thetadot
+        if thetas.comm.thetadot == "guidance":
+            sent = cmd.thetadot - ctrl.coupling(theta_before, known)
+        m = ThetaMessage(v.agent, theta_before, sent, t)
+        thetas.put(m, t)  # the agents of this process know each other at every tick
+        if n % theta_every == 0:
+            conn.mav.send(encode(m))
+        v.tick += 1
+        is_last = v.tick > last or times[v.tick] > t_v + 1e-6
+        if n % every_out == 0 or is_last:
+            air, roll, climb = _air(cmd, vehicle, chi, heading, vel, w)
+            if n % every_out == 0:
+                v.rows[n // every_out] = (t, pos, vel, theta_before, w.copy(), v.airspeed,
+                                          v.roll, v.pitch, heading,
+                                          (cmd.speed, air, roll, cmd.turn_rate, climb))
+            ran = (t, air, roll, climb)
+    if ran is None:
+        return
+    t, air, roll, climb = ran
+    if safety is not None and not v.fenced:
+        why = safety.breach(pos)
+        if why:
+            v.fenced = True
+            mode = safety.action.upper()
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_SET_MODE, 0,
+                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODES[mode],
+                                       0, 0, 0, 0, 0)
+            _say(events, f"agent {v.agent}: {why} at t = {t:.2f} s; {mode} requested, no more "
+                         "guidance")
+    ready = v.armed and v.mode == "GUIDED" and not v.stale and not v.fenced
+    if not ready:
+        _engage_or_wait(conn, ml, v, o, events)
+        return
+    gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
+    conn.mav.set_attitude_target_send(round(t * 1000) % 2**32, v.sysid, 1, TYPE_MASK,
+                                      quaternion(-roll, gamma, v.yaw_ned), 0.0, 0.0, 0.0, 0.0)
+    if t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
+        conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, air, -1,
+                                   0, 0, 0, 0)
+        v.last_speed_cmd = t
+    done = time.monotonic()
+    latencies.append(done - tick_wall)
+    v.commands += 1
+    v.last_command_wall = done
+
+
+def _air(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float, float]:
+    """``(airspeed, roll, climb rate)`` of a command through the wind triangle, clamped to the
+    vehicle's limits (roll positive into a counter-clockwise turn)."""
+    climb = min(max(cmd.climb_rate, -vehicle.climb_rate_max), vehicle.climb_rate_max)
+    vg_h = math.sqrt(max(cmd.speed ** 2 - climb ** 2, 0.0))
+    air, roll = air_commands(vg_h, climb, cmd.turn_rate, chi, heading,
+                             math.hypot(vel[0], vel[1]), w, gravity=vehicle.gravity)
+    v_hi = vehicle.v_max if vehicle.v_max is not None else math.inf
+    air = min(max(air, vehicle.v_min), v_hi)
+    roll = min(max(roll, -vehicle.bank_max), vehicle.bank_max)
+    return air, roll, climb
+
+
+def _engage_or_wait(conn, ml, v: _Vehicle, o: FlyOptions, events) -> None:
+    if v.fenced or v.stale or v.waiting == "left":
+        return
+    if not v.armed:
+        why = "to be armed (fly never arms a vehicle)"
+    elif o.engage and not v.engaged_once:
+        now = time.monotonic()
+        if now - v.last_request >= 1.0:
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_SET_MODE, 0,
+                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODES["GUIDED"],
+                                       0, 0, 0, 0, 0)
+            v.last_request = now
+        why = "for GUIDED (requested)"
+    else:
+        why = f"for GUIDED (it is in {v.mode}; --engage requests it)"
+    if why != v.waiting:
+        v.waiting = why
+        _say(events, f"agent {v.agent}: waiting {why}")
+
+
+def _write(scenario, system, vehicles, mine, frame, control, rate, target, times, every_out,
+           events, latencies, status, wall, o: FlyOptions, comm, thetas) -> dict[str, Any]:
+    rows = sorted(set.intersection(*(set(v.rows) for v in vehicles.values())))
+    lat = np.asarray(latencies) * 1e3
+    summary: dict[str, Any] = {
+        "scenario": scenario.name, "url": o.url, "agents": list(mine), "status": status,
+        "wall_s": wall, "events": events,
+        "commands": {str(a): vehicles[a].commands for a in mine},
+        "ticks": {str(a): vehicles[a].tick for a in mine},
+        "tick_to_send_ms": ({"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)),
+                             "n": int(lat.size)} if lat.size else None),
+        "last_command_after_last_position_s": {
+            str(a): (vehicles[a].last_command_wall - vehicles[a].last_fresh_wall
+                     if vehicles[a].commands else None) for a in mine},
+        "theta_messages_received_from_link": thetas.received,
+    }
+    result = None
+    if len(mine) == system.n_agents and len(rows) >= 2:
+        result = _result_of(scenario, system, vehicles, mine, frame, control, rows, target,
+                            times, every_out, status, wall, comm)
+        if result.path is not None and result.path.period is not None:
+            from coopgvf.aircraft.measures import flight_metrics
+
+            window = min(60.0, float(result.t[-1]) / 2)
+            summary["metrics_last_s"] = window
+            summary["metrics"] = flight_metrics(result, window=window)
+    if o.out is not None:
+        from coopgvf.io import atomic_write, write_results
+
+        out = Path(o.out)
+        if result is not None:
+            from coopgvf.export.rosbag import write_mcap
+
+            write_results(result, out, scenario_text=scenario.source_text, figures=False)
+            write_mcap(result, out / "flight.mcap", force=True, source="coopgvf fly")
+            summary = {**result.summary(), "fly": summary}
+        else:
+            summary = {"fly": summary}
+        text = json.dumps(summary, indent=2, default=float) + "\n"
+        atomic_write(out / "summary.json", lambda p: p.write_text(text))
+    return summary
+
+
+def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, times,
+               every_out, status, wall, comm):
+    rec: dict[str, list] = {k: [] for k in ("t", "x", "theta", "zeta", "w", *SERIES)}
+    for k in rows:
+        per = [vehicles[a].rows[k] for a in mine]
+        t = per[0][0]
+        rec["t"].append(t)
+        rec["x"].append([p[1] for p in per])
+        rec["theta"].append(np.array([p[3] for p in per]))
+        rec["zeta"].append(target.zeta[k * every_out])
+        rec["w"].append(np.array([p[4] for p in per]))
+        rec["heading"].append([math.atan2(p[2][1], p[2][0]) for p in per])
+        rec["speed"].append([float(np.linalg.norm(p[2])) for p in per])
+        rec["airspeed"].append([p[5] for p in per])
+        rec["roll"].append([-p[6] for p in per])
+        rec["pitch"].append([p[7] for p in per])
+        rec["yaw"].append([p[8] for p in per])
+        for j, key in enumerate(("speed_command", "airspeed_command", "roll_command",
+                                 "turn_rate_command", "climb_rate_command")):
+            rec[key].append(np.array([p[9][j] for p in per]))
+    settings = FlightSettings(["mavlink"] * system.n_agents, [0.0] * system.n_agents, frame,
+                              rate=control.rate, physics_rate=control.physics_rate)
+    result = _result(system, settings, rec, status if status != "lost" else "failed",
+                     "", wall, scenario.name)
+    result.attrs.update({"method": f"coopgvf fly over MAVLink 2, guidance {control.rate:g} Hz",
+                         "vehicle_models": ",".join("mavlink" for _ in mine),
+                         "communication_estimator": comm.estimator})
+    return result
+
+
+def _agents(items) -> tuple[int, ...] | None:
+    return None if not items else tuple(sorted(set(int(a) for a in items)))
+
+
+def cli_main(args) -> int:
+    """``coopgvf fly``: guide the vehicles, write DIR/results.nc, summary.json, flight.mcap."""
+    from coopgvf.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    if len(args.mavlink) != 1:
+        raise CoopGVFError(f"--mavlink: one link per fly process, got {len(args.mavlink)} "
+                           "(run one fly per link with --agent)")
+    out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-fly"
+    summary = fly(scenario, FlyOptions(
+        args.mavlink[0], engage=args.engage, agents=_agents(args.agent),
+        duration=args.duration, telemetry_timeout=args.telemetry_timeout, wait=args.wait,
+        out=out, force=args.force))
+    f = summary["fly"]
+    m = summary.get("fly", {}).get("metrics")
+    line = f"fly: {f['status']}; commands {f['commands']}"
+    if m is not None:
+        line += (f"; last {f['metrics_last_s']:g} s: path error {m['path_error_max_pct']:.2f} % "
+                 f"of the path's size, coordination {m['coordination_max_pct_lap']:.2f} % of a "
+                 "lap")
+    print(line)
+    print(f"results written to {out}")
+    return 130 if f["status"] == "interrupted" else 0 if f["status"] == "success" else 1
