@@ -183,8 +183,10 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     comm = spec.build() if spec is not None else Communication()
     link_rate = comm.rate if comm.rate is not None else THETA_RATE
     theta_every = max(1, round(rate / link_rate))
-    safety = getattr(scenario, "safety", None)
+    safety = scenario.safety
     sysids = {a: _system_id(scenario, a) for a in mine}
+    if len(set(sysids.values())) != len(sysids):
+        raise CoopGVFError(f"agents.system_id: two agents share a MAVLink system id ({sysids})")
     vehicles = {a: _Vehicle(a, Controller.from_system(system, a, rate=rate),
                             WindEstimator(5.0), sysids[a]) for a in mine}
     by_sysid = {v.sysid: v for v in vehicles.values()}
@@ -241,8 +243,10 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                 if v.airspeed is not None and v.heartbeat is not None:
                     _ticks(conn, ml, v, vp[v.agent], times, target, thetas, vehicles,
                            theta_every, every_out, safety, o, events, latencies)
-            if all(v.tick >= len(times) for v in vehicles.values()):
-                break
+            done = [v.tick >= len(times) for v in vehicles.values()]
+            if all(done) or (any(done) and all(d or v.stale for d, v in
+                                               zip(done, vehicles.values(), strict=True))):
+                break  # every vehicle still heard has flown the duration
             if now - last_heard > o.wait:
                 _say(events, f"nothing heard for {o.wait:g} s: stopping")
                 status = "lost"
@@ -303,8 +307,7 @@ def _take(msg, by_sysid, vehicles, thetas: _Theta, events, ml) -> _Vehicle | Non
 
 
 def _system_id(scenario, agent: int) -> int:
-    spec = scenario.agents[agent - 1]
-    sid = getattr(spec, "system_id", None)
+    sid = scenario.agents[agent - 1].system_id
     return int(sid) if sid is not None else agent
 
 
@@ -451,6 +454,7 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
             str(a): (vehicles[a].last_command_wall - vehicles[a].last_fresh_wall
                      if vehicles[a].commands else None) for a in mine},
         "theta_messages_received_from_link": thetas.received,
+        "telemetry_lost": [a for a in mine if vehicles[a].stale],
     }
     result = None
     if len(mine) == system.n_agents and len(rows) >= 2:

@@ -76,6 +76,15 @@ udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial DEVICE,BAUD
 def open_link(url: str, *, source_system: int, source_component: int) -> Any:
     """A pymavlink connection on ``url`` in MAVLink 2; one line on failure (port in use, ...)."""
     check_url(url)
+    m = _URL.match(url)
+    if m is not None and m.group(1) in ("udpin", "udp", "tcpin"):
+        # bind once here: pymavlink leaks its socket when the bind fails
+        kind = socket.SOCK_STREAM if m.group(1) == "tcpin" else socket.SOCK_DGRAM
+        try:
+            with socket.socket(socket.AF_INET, kind) as probe:
+                probe.bind((m.group(2), int(m.group(3))))
+        except OSError as err:
+            raise LinkError(f"--mavlink {url!r}: cannot open it ({err.strerror or err})") from None
     mu = mavutil()
     try:
         conn = mu.mavlink_connection(url, source_system=int(source_system),

@@ -80,6 +80,9 @@ class AgentSpec(_Model):
     initial_speed: PositiveNumber | None = Field(
         None, description="m/s. Trimmed airspeed at the start (`jsbsim` agents; the middle of "
         "[v_min, v_max] when not given).")
+    system_id: Annotated[int, Field(strict=True, ge=1, le=255)] | None = Field(
+        None, description="MAVLink system id of the vehicle `coopgvf fly` guides as this agent "
+        "(the agent's number when not given).")
     grace: NonNegativeNumber | None = Field(
         None, description="s. How long a demand may stay beyond a limit before the run is "
         "reported infeasible (1 s when not given).")

@@ -16,6 +16,7 @@ from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import PathSpec
+from coopgvf.scenario.safety import SafetySpec
 from coopgvf.scenario.solver import MAX_OUTPUT_SAMPLES, SolverSpec
 from coopgvf.scenario.targets import TargetSpec
 from coopgvf.scenario.transforms import TransformSpec
@@ -68,6 +69,8 @@ class Scenario(_Model):
         None, description="JSBSim agents: steady wind and turbulence (calm air when absent).")
     origin: OriginSpec | None = Field(
         None, description="JSBSim agents: the WGS84 point where {I} (east, north, up) starts.")
+    safety: SafetySpec | None = Field(
+        None, description="`coopgvf fly`: the volume the vehicles must stay in.")
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
