@@ -24,6 +24,7 @@ nav:
   - Imperfect communication: communication.md
   - ROS 2 logs (MCAP): export.md
   - The theta exchange over MAVLink: mavlink-theta.md
+  - Flying vehicles over MAVLink (fly, sitl): mavlink.md
   - Swarms, batches and speed: performance.md
   - Studies:
       - The gain g: studies/gain-g.md
