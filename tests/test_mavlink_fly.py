@@ -44,7 +44,7 @@ def _pair(tmp_path: Path, duration: float, *, scenario: str = "escort-c172",
             [*PY, "sitl", scenario, "--mavlink", f"udpout:127.0.0.1:{port}", "--speedup",
              str(speedup), "--duration", str(duration + 2), *sitl_args],
             capture_output=True, text=True, timeout=duration / speedup * 4 + 60)
-        fly_out, fly_err = fly.communicate(timeout=120)
+        _fly_out, fly_err = fly.communicate(timeout=120)
     finally:
         if fly.poll() is None:
             fly.kill()
@@ -80,7 +80,7 @@ def test_test_vehicle_falls_back_to_cruise_without_targets():
 
 def test_fly_escort_end_to_end(tmp_path):
     """The issue's command pair, 200 s of vehicle time at 10x, and the MCAP read back."""
-    summary, err, sitl = _pair(tmp_path, 200.0, fly_args=["--engage"])
+    summary, _err, sitl = _pair(tmp_path, 200.0, fly_args=["--engage"])
     fly = summary["fly"]
     m = fly["metrics"]
     assert fly["metrics_last_s"] == 60.0
@@ -113,7 +113,7 @@ def test_fly_escort_end_to_end(tmp_path):
 
 
 def test_fly_converges_with_20_percent_loss_both_ways(tmp_path):
-    summary, err, sitl = _pair(tmp_path, 150.0, fly_args=["--engage"],
+    summary, _err, sitl = _pair(tmp_path, 150.0, fly_args=["--engage"],
                                sitl_args=["--loss", "0.2", "--seed", "7"])
     m = summary["fly"]["metrics"]
     assert m["path_error_max_pct"] <= 3.0, m
@@ -181,3 +181,73 @@ def test_no_vehicle_heard_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1
     assert f"no vehicle heard on udpin:127.0.0.1:{port} within 1 s" in err
+
+
+def test_sigterm_stops_commanding_and_writes_the_logs(tmp_path):
+    import signal
+
+    port = _free_port()
+    out = tmp_path / "fly"
+    fly = subprocess.Popen(
+        [*PY, "fly", "escort-c172", "--mavlink", f"udpin:127.0.0.1:{port}", "--engage",
+         "--duration", "100", "--out", str(out), "--wait", "10"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sitl = None
+    try:
+        time.sleep(3.0)
+        sitl = subprocess.Popen(
+            [*PY, "sitl", "escort-c172", "--mavlink", f"udpout:127.0.0.1:{port}", "--speedup",
+             "10", "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True)
+        time.sleep(5.0)  # about 40 s of flight, guidance on
+        assert fly.poll() is None
+        fly.send_signal(signal.SIGTERM)
+        _, err = fly.communicate(timeout=60)
+        _sitl_out, sitl_err = sitl.communicate(timeout=60)
+    finally:
+        for p in (fly, sitl):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    assert fly.returncode == 130, err
+    assert "fly: SIGTERM: stopped commanding" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["fly"]["status"] == "interrupted"
+    assert (out / "results.nc").is_file() and (out / "flight.mcap").is_file()
+    # the vehicles, no longer commanded, went back to CRUISE on their guided timeout
+    assert sitl_err.count("CRUISE (no attitude target for 3 s)") == 4
+
+
+def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_path):
+    """Two fly processes (agents 1-2 and 3-4), one sitl with a link to each; the edge 2-3
+    joins the two processes, so its coordination needs the CGVF_THETA messages that sitl
+    forwards from one link to the other."""
+    ports = [_free_port(), _free_port()]
+    flies = [subprocess.Popen(
+        [*PY, "fly", "escort-c172", "--mavlink", f"udpin:127.0.0.1:{port}", "--engage",
+         "--duration", "60", "--out", str(tmp_path / f"fly{k}"), "--wait", "10",
+         "--agent", str(2 * k + 1), "--agent", str(2 * k + 2)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for k, port in enumerate(ports)]
+    try:
+        time.sleep(4.0)
+        sitl = subprocess.run(
+            [*PY, "sitl", "escort-c172", "--speedup", "5", "--duration", "62",
+             *(a for p in ports for a in ("--mavlink", f"udpout:127.0.0.1:{p}"))],
+            capture_output=True, text=True, timeout=200)
+        errs = [f.communicate(timeout=120)[1] for f in flies]
+    finally:
+        for f in flies:
+            if f.poll() is None:
+                f.kill()
+                f.wait()
+    assert sitl.returncode == 0, sitl.stderr
+    assert [f.returncode for f in flies] == [0, 0], errs
+    a, b = (json.loads((tmp_path / f"fly{k}" / "summary.json").read_text())["fly"]
+            for k in range(2))
+    assert a["theta_messages_received_from_link"] > 500  # 2 agents at 10 Hz for 60 s
+    assert b["theta_messages_received_from_link"] > 500
+    assert a["vehicle_time_final_s"]["2"] == b["vehicle_time_final_s"]["3"] == 60.0
+    delta = 2 * np.pi / 0.06 / 4
+    # at the start theta_2 - theta_3 - delta = 19.18 - 26.18 = -7.0
+    assert abs(a["theta_final"]["2"] - b["theta_final"]["3"] - delta) < 0.5

@@ -121,7 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     si = sub.add_parser("sitl", help="serve a scenario's JSBSim agents as MAVLink test vehicles")
     si.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
-    si.add_argument("--mavlink", metavar="URL", required=True, help="pymavlink connection")
+    si.add_argument("--mavlink", metavar="URL", action="append", required=True,
+                    help="pymavlink connection (repeatable: every link hears every vehicle)")
     si.add_argument("--speedup", type=float, default=1.0, metavar="K",
                     help="vehicle time per wall second (0: as fast as possible)")
     si.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")

@@ -455,6 +455,8 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
                      if vehicles[a].commands else None) for a in mine},
         "theta_messages_received_from_link": thetas.received,
         "telemetry_lost": [a for a in mine if vehicles[a].stale],
+        "theta_final": {str(a): vehicles[a].ctrl.theta for a in mine},
+        "vehicle_time_final_s": {str(a): max(vehicles[a].tick - 1, 0) / rate for a in mine},
     }
     result = None
     if len(mine) == system.n_agents and len(rows) >= 2:

@@ -152,20 +152,23 @@ def _vehicles(scenario, guided_timeout: float, armed: bool) -> list[TestVehicle]
 
 
 class _Link:
-    """The connection with the test features: seeded loss both ways, muted vehicles.
+    """The connections with the test features: seeded loss both ways, muted vehicles.
 
     The packets of one JSBSim step are sent together, several MAVLink packets in one UDP
     datagram of at most :data:`_DATAGRAM` bytes, as autopilots do; ``--loss`` drops MAVLink
-    packets one by one, before they are grouped.
+    packets one by one, before they are grouped. With several links every packet goes to
+    each, and a ``DEBUG_FLOAT_ARRAY`` (the theta message) that arrives on one is forwarded to
+    the others, as an autopilot routes it.
     """
 
-    def __init__(self, conn, loss: float, seed: int, mute: dict[int, float]):
-        self.conn, self.loss, self.mute = conn, loss, mute
+    def __init__(self, conns, loss: float, seed: int, mute: dict[int, float]):
+        self.conns, self.loss, self.mute = list(conns), loss, mute
+        self.conn = self.conns[0]
         self.rng = np.random.default_rng(seed)
         self.sent = self.dropped = 0
         self.pending: list[bytes] = []
         self.received: dict[str, int] = {}
-        self.reader = Receiver(conn)
+        self.readers = [Receiver(c) for c in self.conns]
 
     def send(self, vehicle: TestVehicle, msg) -> None:
         if vehicle.plane.t >= self.mute.get(vehicle.sysid, math.inf):
@@ -179,24 +182,32 @@ class _Link:
         self.pending.append(bytes(msg.pack(mav)))
         mav.seq = (mav.seq + 1) % 256
 
+    def _write(self, data: bytes, skip=None) -> None:
+        for c in self.conns:
+            if c is not skip:
+                c.write(data)
+
     def flush(self) -> None:
         chunk = b""
         for packet in self.pending:
             if chunk and len(chunk) + len(packet) > _DATAGRAM:
-                self.conn.write(chunk)
+                self._write(chunk)
                 chunk = b""
             chunk += packet
         if chunk:
-            self.conn.write(chunk)
+            self._write(chunk)
         self.pending.clear()
 
     def receive(self):
-        for msg in self.reader.poll(0.0):
-            if self.loss and self.rng.random() < self.loss:
-                continue
-            kind = msg.get_type()
-            self.received[kind] = self.received.get(kind, 0) + 1
-            yield msg
+        for conn, reader in zip(self.conns, self.readers, strict=True):
+            for msg in reader.poll(0.0):
+                if self.loss and self.rng.random() < self.loss:
+                    continue
+                kind = msg.get_type()
+                self.received[kind] = self.received.get(kind, 0) + 1
+                if kind == "DEBUG_FLOAT_ARRAY" and len(self.conns) > 1:
+                    self._write(bytes(msg.get_msgbuf()), skip=conn)
+                yield msg
 
 
 _FT = 0.3048
@@ -272,11 +283,12 @@ def _handle(mu, link: _Link, by_id: dict[int, TestVehicle], msg) -> None:
     link.flush()
 
 
-def serve(scenario, url: str, *, speedup: float = 1.0, duration: float | None = None,
+def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: float | None = None,
           rate: float = 50.0, guided_timeout: float = 3.0, loss: float = 0.0, seed: int = 0,
           mute: dict[int, float] | None = None, armed: bool = True,
           log=None) -> dict[str, Any]:
-    """Serve the scenario's JSBSim agents on ``url`` for ``duration`` s of vehicle time.
+    """Serve the scenario's JSBSim agents on ``url`` (one or several links) for ``duration``
+    s of vehicle time.
 
     Returns a summary: vehicles, flown time, wall time, packets sent and dropped, events.
     """
@@ -295,13 +307,14 @@ def serve(scenario, url: str, *, speedup: float = 1.0, duration: float | None = 
     o = scenario.origin or OriginSpec()
     frame = LocalFrame(o.latitude, o.longitude, o.altitude)
     vehicles = _vehicles(scenario, guided_timeout, armed)
-    conn = None
+    conns = []
     try:
-        conn = open_link(url, source_system=vehicles[0].sysid, source_component=1)
+        for u in [url] if isinstance(url, str) else url:
+            conns.append(open_link(u, source_system=vehicles[0].sysid, source_component=1))
         from coopgvf.mavlink.link import mavutil
 
         mu = mavutil()
-        link = _Link(conn, loss, seed, mute or {})
+        link = _Link(conns, loss, seed, mute or {})
         by_id = {tv.sysid: tv for tv in vehicles}
         dt = vehicles[0].plane.dt
         n_steps = round(t_end / dt)
@@ -309,7 +322,7 @@ def serve(scenario, url: str, *, speedup: float = 1.0, duration: float | None = 
         every_hb = max(1, round(1.0 / dt))
         every_hud = max(every_tel, round(1.0 / HUD_RATE / dt / every_tel) * every_tel)
         wall0 = time.monotonic()
-        mav = conn.mav
+        mav = link.conn.mav
         held = [tv.inner_commands() for tv in vehicles]
         k = 0
         for k in range(n_steps + 1):
@@ -340,8 +353,8 @@ def serve(scenario, url: str, *, speedup: float = 1.0, duration: float | None = 
                 "packets_sent": link.sent, "packets_dropped": link.dropped, "events": events,
                 "received": link.received}
     finally:
-        if conn is not None:
-            conn.close()
+        for c in conns:
+            c.close()
         for tv in vehicles:
             tv.plane.close()
 
