@@ -245,9 +245,43 @@ def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_pat
     assert [f.returncode for f in flies] == [0, 0], errs
     a, b = (json.loads((tmp_path / f"fly{k}" / "summary.json").read_text())["fly"]
             for k in range(2))
-    assert a["theta_messages_received_from_link"] > 500  # 2 agents at 10 Hz for 60 s
-    assert b["theta_messages_received_from_link"] > 500
+    assert a["theta_messages_received_from_link"] > 500, a  # 2 agents at 10 Hz for 60 s
+    assert b["theta_messages_received_from_link"] > 500, b
     assert a["vehicle_time_final_s"]["2"] == b["vehicle_time_final_s"]["3"] == 60.0
     delta = 2 * np.pi / 0.06 / 4
     # at the start theta_2 - theta_3 - delta = 19.18 - 26.18 = -7.0
-    assert abs(a["theta_final"]["2"] - b["theta_final"]["3"] - delta) < 0.5
+    err = a["theta_final"]["2"] - b["theta_final"]["3"] - delta
+    assert abs(err) < 0.5, (err, a, b)
+
+
+def test_one_fly_on_two_links(tmp_path):
+    """A ground station with two radios, a sitl with two of the vehicles behind each: every
+    vehicle is commanded on the link it is heard on."""
+    ports = [_free_port(), _free_port()]
+    out = tmp_path / "fly"
+    fly = subprocess.Popen(
+        [*PY, "fly", "escort-c172", "--engage", "--duration", "30", "--out", str(out),
+         "--wait", "10", *(a for p in ports for a in ("--mavlink", f"udpin:127.0.0.1:{p}"))],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sitls = []
+    try:
+        time.sleep(3.0)
+        for k, p in enumerate(ports):
+            sitls.append(subprocess.Popen(
+                [*PY, "sitl", "escort-c172", "--speedup", "5", "--duration", "32",
+                 "--mavlink", f"udpout:127.0.0.1:{p}", "--agent", str(2 * k + 1),
+                 "--agent", str(2 * k + 2)],
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        outs = [p.communicate(timeout=120) for p in sitls]
+        _, err = fly.communicate(timeout=120)
+    finally:
+        for p in (fly, *sitls):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert [p.returncode for p in sitls] == [0, 0], outs
+    assert fly.returncode == 0, err
+    summary = json.loads(out.joinpath("summary.json").read_text())["fly"]
+    assert summary["urls"] == [f"udpin:127.0.0.1:{p}" for p in ports]
+    assert min(summary["commands"].values()) > 100
+    assert "sitl: 2 vehicles" in outs[0][0] and "sitl: 2 vehicles" in outs[1][0]

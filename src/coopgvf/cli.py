@@ -136,6 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--mute", action="append", metavar="AGENT:T",
                     help="test feature: vehicle AGENT stops sending at vehicle time T")
     si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
+    si.add_argument("--agent", type=int, action="append", metavar="N",
+                    help="serve only agent N (repeatable; default every jsbsim agent)")
     si.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value")
     return p

@@ -1,6 +1,9 @@
 """``coopgvf fly``: the cooperative guidance of a scenario sent to vehicles over MAVLink 2.
 
-Agent ``i`` of the scenario is the vehicle whose MAVLink system id is ``i`` (component 1). For
+Agent ``i`` of the scenario is the vehicle whose MAVLink system id is ``i`` (component 1;
+``[[agents]] system_id`` overrides it), heard on any of the links (each vehicle is commanded
+on the link it was last heard on; ``--agent`` guides only some agents, one ``fly`` per vehicle
+on board). For
 each vehicle ``fly`` reads ``HEARTBEAT`` (mode, armed), ``GLOBAL_POSITION_INT`` (position,
 ground velocity, ``time_boot_ms``), ``ATTITUDE`` (roll, pitch, yaw) and ``VFR_HUD``
 (airspeed); converts the position to ``{I}`` through ``[origin]``
@@ -74,7 +77,7 @@ THETA_RATE = 10.0
 class FlyOptions:
     """What ``coopgvf fly`` is asked to do (the command line's options)."""
 
-    url: str
+    urls: tuple[str, ...]
     engage: bool = False
     agents: tuple[int, ...] | None = None
     duration: float | None = None
@@ -113,6 +116,7 @@ class _Vehicle:
     last_command_wall: float = -math.inf
     last_fresh_wall: float = -math.inf
     rows: dict = field(default_factory=dict)
+    conn: Any = None  # the link the vehicle was last heard on
 
 
 class _Theta:
@@ -208,26 +212,36 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
         prepare_output(o.out, force=o.force)
     stop = _Stop()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    conn = open_link(o.url, source_system=o.source_system, source_component=o.source_component)
+    conns = []
+    try:
+        for url in o.urls:
+            conns.append(open_link(url, source_system=o.source_system,
+                                   source_component=o.source_component))
+    except BaseException:
+        for c in conns:
+            c.close()
+        raise
     from coopgvf.mavlink.link import mavutil
 
     ml = mavutil().mavlink
-    reader = Receiver(conn, limit=64)
+    readers = [Receiver(c, limit=64) for c in conns]
     status = "success"
     wall0 = time.monotonic()
     try:
-        _wait_heard(conn, o, by_sysid, events)
+        _wait_heard(conns, o, by_sysid)
         last_heard = time.monotonic()
         while not stop.flag:
             # read everything that has arrived, then tick on each vehicle's newest position:
             # a backlog never turns into late commands
             fresh: dict[int, _Vehicle] = {}
-            for msg in reader.poll(0.05):
-                v = _take(msg, by_sysid, vehicles, thetas, events, ml)
-                if v is not None:
-                    last_heard = time.monotonic()
-                    if v.raw is not None:
-                        fresh[v.agent] = v
+            for conn, reader in zip(conns, readers, strict=True):
+                for msg in reader.poll(0.05 / len(conns)):
+                    v = _take(msg, by_sysid, vehicles, thetas, events, ml)
+                    if v is not None:
+                        v.conn = conn
+                        last_heard = time.monotonic()
+                        if v.raw is not None:
+                            fresh[v.agent] = v
             now = time.monotonic()
             for v in fresh.values():
                 if v.raw is None:
@@ -241,7 +255,7 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                     v.stale = False
                     _say(events, f"agent {v.agent}: telemetry back at t = {t_v:.2f} s")
                 if v.airspeed is not None and v.heartbeat is not None:
-                    _ticks(conn, ml, v, vp[v.agent], times, target, thetas, vehicles,
+                    _ticks(conns, ml, v, vp[v.agent], times, target, thetas, vehicles,
                            theta_every, every_out, safety, o, events, latencies)
             done = [v.tick >= len(times) for v in vehicles.values()]
             if all(done) or (any(done) and all(d or v.stale for d, v in
@@ -255,7 +269,8 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-        conn.close()
+        for c in conns:
+            c.close()
     if stop.flag:
         status = "interrupted"
         _say(events, f"{stop.why}: stopped commanding")
@@ -318,15 +333,17 @@ def _vehicle_time(v: _Vehicle) -> float:
     return v.pos[0]
 
 
-def _wait_heard(conn, o: FlyOptions, by_sysid: dict[int, _Vehicle], events) -> None:
+def _wait_heard(conns, o: FlyOptions, by_sysid: dict[int, _Vehicle]) -> None:
     deadline = time.monotonic() + o.wait
     while time.monotonic() < deadline:
-        msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1)
-        if msg is not None and msg.get_srcSystem() in by_sysid and msg.get_srcComponent() == 1:
-            return
+        for conn in conns:
+            msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1 / len(conns))
+            if msg is not None and msg.get_srcSystem() in by_sysid and \
+                    msg.get_srcComponent() == 1:
+                return
     ids = ", ".join(str(s) for s in sorted(by_sysid))
-    raise LinkError(f"no vehicle heard on {o.url} within {o.wait:g} s (HEARTBEAT from system "
-                    f"id {ids}, component 1)")
+    raise LinkError(f"no vehicle heard on {', '.join(o.urls)} within {o.wait:g} s (HEARTBEAT "
+                    f"from system id {ids}, component 1)")
 
 
 def _check_fresh(vehicles, now: float, o: FlyOptions, events) -> None:
@@ -337,7 +354,7 @@ def _check_fresh(vehicles, now: float, o: FlyOptions, events) -> None:
                          "not commanded until it is heard again")
 
 
-def _ticks(conn, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehicles,
+def _ticks(conns, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehicles,
            theta_every, every_out, safety, o: FlyOptions, events, latencies) -> None:
     """Run the ticks of ``v`` that its newest position has reached; command after the last."""
     t_v, pos, vel, _ = v.pos
@@ -366,7 +383,9 @@ def _ticks(conn, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehicl
         m = ThetaMessage(v.agent, theta_before, sent, t)
         thetas.put(m, t)  # the agents of this process know each other at every tick
         if n % theta_every == 0:
-            conn.mav.send(encode(m))
+            packet = encode(m)
+            for c in conns:
+                c.mav.send(packet)
         v.tick += 1
         is_last = v.tick > last or times[v.tick] > t_v + 1e-6
         if n % every_out == 0 or is_last:
@@ -379,6 +398,7 @@ def _ticks(conn, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehicl
     if ran is None:
         return
     t, air, roll, climb = ran
+    conn = v.conn
     if safety is not None and not v.fenced:
         why = safety.breach(pos)
         if why:
@@ -444,7 +464,7 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
     rows = sorted(set.intersection(*(set(v.rows) for v in vehicles.values())))
     lat = np.asarray(latencies) * 1e3
     summary: dict[str, Any] = {
-        "scenario": scenario.name, "url": o.url, "agents": list(mine), "status": status,
+        "scenario": scenario.name, "urls": list(o.urls), "agents": list(mine), "status": status,
         "wall_s": wall, "events": events,
         "commands": {str(a): vehicles[a].commands for a in mine},
         "ticks": {str(a): vehicles[a].tick for a in mine},
@@ -524,12 +544,9 @@ def cli_main(args) -> int:
     from coopgvf.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
-    if len(args.mavlink) != 1:
-        raise CoopGVFError(f"--mavlink: one link per fly process, got {len(args.mavlink)} "
-                           "(run one fly per link with --agent)")
     out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-fly"
     summary = fly(scenario, FlyOptions(
-        args.mavlink[0], engage=args.engage, agents=_agents(args.agent),
+        tuple(args.mavlink), engage=args.engage, agents=_agents(args.agent),
         duration=args.duration, telemetry_timeout=args.telemetry_timeout, wait=args.wait,
         out=out, force=args.force))
     f = summary["fly"]

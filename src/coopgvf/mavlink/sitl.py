@@ -26,8 +26,11 @@ Modes (``custom_mode``):
 ``MAV_CMD_COMPONENT_ARM_DISARM`` sets the armed flag (the aircraft is trimmed in the air and
 armed at start; ``--disarmed`` starts it disarmed); guided is refused while disarmed.
 
-Test features: ``--loss P --seed S`` drops each packet, both ways, with probability ``P``
-(seeded); ``--mute AGENT:T`` stops that vehicle's messages at vehicle time ``T``.
+Several links: every packet goes to each, and a ``DEBUG_FLOAT_ARRAY`` (the theta message)
+arriving on one is forwarded to the others, as an autopilot routes it; ``--agent N`` serves
+only some agents. Test features: ``--loss P --seed S`` drops each packet, both ways, with
+probability ``P`` (seeded); ``--mute AGENT:T`` stops that vehicle's messages at vehicle time
+``T``.
 Time runs ``--speedup`` times faster than the wall clock (as fast as it can if 0).
 """
 
@@ -123,7 +126,8 @@ class TestVehicle:
         p.step()
 
 
-def _vehicles(scenario, guided_timeout: float, armed: bool) -> list[TestVehicle]:
+def _vehicles(scenario, guided_timeout: float, armed: bool,
+              agents=None) -> list[TestVehicle]:
     from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec
 
     system = scenario.build_system()
@@ -134,7 +138,7 @@ def _vehicles(scenario, guided_timeout: float, armed: bool) -> list[TestVehicle]
     out: list[TestVehicle] = []
     try:
         for i, (a, v) in enumerate(zip(scenario.agents, system.vehicles, strict=True)):
-            if a.model != "jsbsim":
+            if a.model != "jsbsim" or (agents is not None and i + 1 not in agents):
                 continue
             speed = a.initial_speed if a.initial_speed is not None else 0.5 * (v.v_min + v.v_max)
             plane = JSBSimAircraft(a.aircraft, frame, system.positions[i],
@@ -286,7 +290,7 @@ def _handle(mu, link: _Link, by_id: dict[int, TestVehicle], msg) -> None:
 def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: float | None = None,
           rate: float = 50.0, guided_timeout: float = 3.0, loss: float = 0.0, seed: int = 0,
           mute: dict[int, float] | None = None, armed: bool = True,
-          log=None) -> dict[str, Any]:
+          agents=None) -> dict[str, Any]:
     """Serve the scenario's JSBSim agents on ``url`` (one or several links) for ``duration``
     s of vehicle time.
 
@@ -306,7 +310,12 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
 
     o = scenario.origin or OriginSpec()
     frame = LocalFrame(o.latitude, o.longitude, o.altitude)
-    vehicles = _vehicles(scenario, guided_timeout, armed)
+    if agents is not None:
+        n = len(scenario.agents)
+        wrong = [a for a in agents if not 1 <= a <= n]
+        if wrong:
+            raise CoopGVFError(f"--agent must be 1..{n} (the scenario's agents), got {wrong[0]}")
+    vehicles = _vehicles(scenario, guided_timeout, armed, agents)
     conns = []
     try:
         for u in [url] if isinstance(url, str) else url:
@@ -377,7 +386,8 @@ def cli_main(args) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     summary = serve(scenario, args.mavlink, speedup=args.speedup, duration=args.duration,
                     rate=args.rate, guided_timeout=args.guided_timeout, loss=args.loss,
-                    seed=args.seed, mute=_parse_mute(args.mute), armed=not args.disarmed)
+                    seed=args.seed, mute=_parse_mute(args.mute), armed=not args.disarmed,
+                    agents=set(args.agent) if args.agent else None)
     print(f"sitl: received {summary['received']}", file=sys.stderr)
     for e in summary["events"]:
         print(e, file=sys.stderr)
