@@ -285,3 +285,13 @@ def test_one_fly_on_two_links(tmp_path):
     assert summary["urls"] == [f"udpin:127.0.0.1:{p}" for p in ports]
     assert min(summary["commands"].values()) > 100
     assert "sitl: 2 vehicles" in outs[0][0] and "sitl: 2 vehicles" in outs[1][0]
+
+
+@pytest.mark.parametrize("scenario, expected", [
+    ("paper-2d", "fly guides fixed-wing aircraft in 3-D; 'paper-2d' is 2-D"),
+    ("paper-3d", "agents.0.model: fly guides fixed-wing aircraft"),
+])
+def test_scenarios_fly_cannot_guide_are_one_line(scenario, expected, capsys):
+    assert main(["fly", scenario, "--mavlink", "udpin:127.0.0.1:1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err

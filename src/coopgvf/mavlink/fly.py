@@ -177,13 +177,19 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     for a in mine:
         if not 1 <= a <= n:
             raise CoopGVFError(f"--agent must be 1..{n} (the scenario's agents), got {a}")
+        model = scenario.agents[a - 1].model
+        if model not in ("jsbsim", "fixed-wing"):
+            raise CoopGVFError(
+                f"agents.{a - 1}.model: fly guides fixed-wing aircraft (model = \"jsbsim\" or "
+                f"\"fixed-wing\"), got {model!r}; velocity setpoints for rovers and "
+                "multirotors are not implemented")
     t_end = float(scenario.t_end if o.duration is None else o.duration)
     if not (math.isfinite(t_end) and t_end > 0):
         raise CoopGVFError(f"--duration must be > 0 s, got {o.duration!r}")
     if not o.telemetry_timeout > 0 or not o.wait > 0:
         raise CoopGVFError("--telemetry-timeout and --wait must be > 0 s, got "
                            f"{o.telemetry_timeout!r} and {o.wait!r}")
-    spec = getattr(scenario, "communication", None)
+    spec = scenario.communication
     comm = spec.build() if spec is not None else Communication()
     link_rate = comm.rate if comm.rate is not None else THETA_RATE
     theta_every = max(1, round(rate / link_rate))
@@ -210,8 +216,6 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
         from coopgvf.io import prepare_output
 
         prepare_output(o.out, force=o.force)
-    stop = _Stop()
-    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     conns = []
     try:
         for url in o.urls:
@@ -221,6 +225,8 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
         for c in conns:
             c.close()
         raise
+    stop = _Stop()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     from coopgvf.mavlink.link import mavutil
 
     ml = mavutil().mavlink
@@ -429,7 +435,8 @@ def _ticks(conns, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehic
 def _air(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float, float]:
     """``(airspeed, roll, climb rate)`` of a command through the wind triangle, clamped to the
     vehicle's limits (roll positive into a counter-clockwise turn)."""
-    climb = min(max(cmd.climb_rate, -vehicle.climb_rate_max), vehicle.climb_rate_max)
+    c_max = vehicle.climb_rate_max if vehicle.climb_rate_max is not None else math.inf
+    climb = min(max(cmd.climb_rate, -c_max), c_max)
     vg_h = math.sqrt(max(cmd.speed ** 2 - climb ** 2, 0.0))
     air, roll = air_commands(vg_h, climb, cmd.turn_rate, chi, heading,
                              math.hypot(vel[0], vel[1]), w, gravity=vehicle.gravity)
