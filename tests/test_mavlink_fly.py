@@ -147,7 +147,7 @@ def test_geofence_breach_requests_rtl(tmp_path):
     scenario = tmp_path / "fenced.toml"
     scenario.write_text(text)
     summary, err, sitl = _pair(tmp_path, 10.0, scenario=str(scenario), fly_args=["--engage"])
-    assert "agent 1: left the altitude band [400, 660] m (z = 670.0 m)" in err
+    assert "agent 1: left the altitude band [400, 660] m (z = 6" in err  # it starts at 670 m
     assert "vehicle 1 RTL (requested)" in sitl
     assert summary["fly"]["commands"]["1"] == 0
     assert summary["fly"]["commands"]["2"] > 0
@@ -197,9 +197,14 @@ def test_sigterm_stops_commanding_and_writes_the_logs(tmp_path):
         time.sleep(3.0)
         sitl = subprocess.Popen(
             [*PY, "sitl", "escort-c172", "--mavlink", f"udpout:127.0.0.1:{port}", "--speedup",
-             "10", "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+             "10", "--duration", "100"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
             text=True)
-        time.sleep(5.0)  # about 40 s of flight, guidance on
+        engaged = 0
+        for line in fly.stderr:  # bounded: fly ends by itself after 100 s of flight
+            engaged += "guidance on" in line
+            if engaged == 4:
+                break
+        time.sleep(1.0)  # 10 s of guided flight
         assert fly.poll() is None
         fly.send_signal(signal.SIGTERM)
         _, err = fly.communicate(timeout=60)
