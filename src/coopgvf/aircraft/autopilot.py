@@ -29,10 +29,6 @@ from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
 __all__ = ["Autopilot", "AutopilotGains"]
 
 
-def _sat(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
-
-
 @dataclass(frozen=True)
 class AutopilotGains:
     """Gains of the inner loops; commands are JSBSim's normalised ones (-1..1, throttle 0..1).
@@ -100,12 +96,15 @@ class Autopilot:
         self.i_roll, self.i_beta = aircraft.trim_aileron, -aircraft.trim_rudder
         self.i_climb = self.i_speed = 0.0
         self.climb_f = 0.0  # the climb-rate command through its first-order prefilter
+        self._climb_a = min(1.0, self.dt / self.gains.climb_tau)
 
     def update(self, state: tuple[float, ...], roll: float, climb_rate: float,
                airspeed: float) -> tuple[float, float, float, float]:
         """``(aileron, elevator, rudder, throttle)`` for the commanded roll (rad, JSBSim's
         sign: right wing down), climb rate (m/s) and true airspeed (m/s), from the aircraft's
         :meth:`~.jsbsim_model.JSBSimAircraft.attitude` ``state``."""
+        # the same loops as the docstring's, written for speed (it runs at every JSBSim step
+        # of every aircraft): locals, and the saturations inline
         g, dt = self.gains, self.dt
         phi, pitch, v_air, p, q, beta, hdot = state
         # roll by aileron, with rate damping
@@ -113,28 +112,43 @@ class Autopilot:
         aileron = g.roll_kp * e_roll + self.i_roll - g.roll_kd * p
         if -1.0 < aileron < 1.0:
             self.i_roll += g.roll_ki * e_roll * dt
-        aileron = _sat(aileron, -1.0, 1.0)
+        elif aileron <= -1.0:
+            aileron = -1.0
+        else:
+            aileron = 1.0
         # climb rate by pitch (flight-path feed-forward), pitch by elevator
-        v = max(v_air, 1.0)
-        self.climb_f += (climb_rate - self.climb_f) * min(1.0, dt / g.climb_tau)
-        climb_rate = self.climb_f
+        v = v_air if v_air > 1.0 else 1.0
+        climb_rate = self.climb_f = self.climb_f + (climb_rate - self.climb_f) * self._climb_a
         e_climb = climb_rate - hdot
-        theta_c = self.pitch_trim + math.asin(_sat(climb_rate / v, -0.9, 0.9)) \
-            + g.climb_kp * e_climb + self.i_climb + g.pitch_speed * (v_air - airspeed)
-        theta_sat = _sat(theta_c, self.pitch_trim - g.pitch_max, self.pitch_trim + g.pitch_max)
-        if theta_sat == theta_c:
+        sin_gamma = climb_rate / v
+        sin_gamma = -0.9 if sin_gamma < -0.9 else 0.9 if sin_gamma > 0.9 else sin_gamma
+        trim = self.pitch_trim
+        theta_c = trim + math.asin(sin_gamma) + g.climb_kp * e_climb + self.i_climb \
+            + g.pitch_speed * (v_air - airspeed)
+        if theta_c < trim - g.pitch_max:
+            theta_c = trim - g.pitch_max
+        elif theta_c > trim + g.pitch_max:
+            theta_c = trim + g.pitch_max
+        else:
             self.i_climb += g.climb_ki * e_climb * dt
-        elevator = _sat(-g.pitch_kp * (theta_sat - pitch) + g.pitch_kd * q, -1.0, 1.0)
+        elevator = -g.pitch_kp * (theta_c - pitch) + g.pitch_kd * q
+        elevator = -1.0 if elevator < -1.0 else 1.0 if elevator > 1.0 else elevator
         # airspeed by throttle
         e_v = airspeed - v_air
         throttle = self.throttle_trim + g.climb_throttle * climb_rate + g.speed_kp * e_v \
             + self.i_speed
         if 0.0 < throttle < 1.0:
             self.i_speed += g.speed_ki * e_v * dt
-        throttle = _sat(throttle, 0.0, 1.0)
+        elif throttle <= 0.0:
+            throttle = 0.0
+        else:
+            throttle = 1.0
         # turn coordination: rudder from sideslip
         rudder = -g.beta_kp * beta - self.i_beta
         if -1.0 < rudder < 1.0:
             self.i_beta += g.beta_ki * beta * dt
-        rudder = _sat(rudder, -1.0, 1.0)
+        elif rudder <= -1.0:
+            rudder = -1.0
+        else:
+            rudder = 1.0
         return aileron, elevator, rudder, throttle

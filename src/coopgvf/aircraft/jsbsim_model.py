@@ -46,6 +46,13 @@ FT = 0.3048
 TURBULENCE: dict[str, tuple[int, float]] = {"none": (0, 0.0), "light": (3, 15.0),
                                             "moderate": (4, 30.0), "severe": (6, 45.0)}
 _KT = 1852.0 / 3600.0
+#: The properties :meth:`JSBSimAircraft.measure` and :meth:`JSBSimAircraft.attitude` read.
+_READ = ("position/ecef-x-ft", "position/ecef-y-ft", "position/ecef-z-ft",
+         "velocities/ecef-x-fps", "velocities/ecef-y-fps", "velocities/ecef-z-fps",
+         "position/lat-geod-deg", "position/long-gc-deg", "attitude/phi-rad",
+         "attitude/theta-rad", "attitude/psi-rad", "velocities/vt-fps", "velocities/p-rad_sec",
+         "velocities/q-rad_sec", "velocities/r-rad_sec", "aero/beta-rad",
+         "velocities/v-down-fps")
 
 
 
@@ -228,6 +235,7 @@ class JSBSimAircraft:
             self.close()
             raise
         self._fdm = fdm
+        self._bind(fdm)
         self.dt = fdm.get_delta_t()
         #: The trim: throttle, pitch (rad), airspeed (m/s), aileron and rudder commands.
         self.trim_throttle = float(fdm["fcs/throttle-cmd-norm"])
@@ -264,6 +272,36 @@ class JSBSimAircraft:
         if not np.allclose(got, w[:2], atol=1e-6):  # pragma: no cover - a JSBSim change
             raise CoopGVFError(f"JSBSim took the wind {w[:2]} as {got}")
 
+    def _bind(self, fdm) -> None:
+        """Resolve, once, the property nodes read and written at every step: a node's
+        ``get_double_value`` costs about a tenth of ``fdm[name]``'s look-up by name (and its
+        ``set_double_value`` a fifteenth), and the loop reads or writes about 40 a step."""
+        node = fdm.get_property_manager().get_node
+        self._get = {name: node(name).get_double_value for name in _READ}
+        set_ail, set_ele, set_rud, set_thr = (node(f"fcs/{c}-cmd-norm").set_double_value
+                                              for c in ("aileron", "elevator", "rudder",
+                                                        "throttle"))
+
+        def controls(aileron: float, elevator: float, rudder: float, throttle: float) -> None:
+            set_ail(aileron)
+            set_ele(elevator)
+            set_rud(rudder)
+            set_thr(throttle)
+
+        self._controls = controls
+        self._run = fdm.run
+        g = self._get
+        att = tuple(g[k] for k in ("attitude/phi-rad", "attitude/theta-rad",
+                                   "velocities/vt-fps", "velocities/p-rad_sec",
+                                   "velocities/q-rad_sec", "aero/beta-rad",
+                                   "velocities/v-down-fps"))
+
+        def attitude() -> tuple[float, float, float, float, float, float, float]:
+            phi, theta, vt, p, q, beta, vd = att
+            return phi(), theta(), vt() * FT, p(), q(), beta(), -vd() * FT
+
+        self._attitude = attitude
+
     # -- the simulator ---------------------------------------------------------------------
     @property
     def t(self) -> float:
@@ -273,43 +311,36 @@ class JSBSimAircraft:
     def controls(self, aileron: float, elevator: float, rudder: float, throttle: float) -> None:
         """Set the normalised commands (aileron positive rolls right, elevator positive
         pitches nose down, rudder positive yaws nose left, throttle in [0, 1])."""
-        fdm = self._fdm
-        fdm["fcs/aileron-cmd-norm"] = aileron
-        fdm["fcs/elevator-cmd-norm"] = elevator
-        fdm["fcs/rudder-cmd-norm"] = rudder
-        fdm["fcs/throttle-cmd-norm"] = throttle
+        self._controls(aileron, elevator, rudder, throttle)
 
     def step(self) -> None:
         """Advance JSBSim by one of its steps (``dt``)."""
-        if not self._fdm.run():
+        if not self._run():
             raise CoopGVFError(f"{self.label}: JSBSim stopped at t = {self.t:.3f} s")
 
     def measure(self) -> Measurement:
         """What the sensors read now."""
-        fdm = self._fdm
-        ecef = (fdm["position/ecef-x-ft"] * FT, fdm["position/ecef-y-ft"] * FT,
-                fdm["position/ecef-z-ft"] * FT)
-        vel = (fdm["velocities/ecef-x-fps"] * FT, fdm["velocities/ecef-y-fps"] * FT,
-               fdm["velocities/ecef-z-fps"] * FT)
-        lat, lon = fdm["position/lat-geod-deg"], fdm["position/long-gc-deg"]
+        g = self._get
+        ecef = (g["position/ecef-x-ft"]() * FT, g["position/ecef-y-ft"]() * FT,
+                g["position/ecef-z-ft"]() * FT)
+        vel = (g["velocities/ecef-x-fps"]() * FT, g["velocities/ecef-y-fps"]() * FT,
+               g["velocities/ecef-z-fps"]() * FT)
         return Measurement(
-            t=self.t, position=self.frame.ecef_to_enu(ecef),
+            t=self._fdm.get_sim_time(), position=self.frame.ecef_to_enu(ecef),
             velocity=self.frame.ecef_vector_to_enu(vel),
-            roll=fdm["attitude/phi-rad"], pitch=fdm["attitude/theta-rad"],
-            heading=math.pi / 2 - fdm["attitude/psi-rad"],
-            airspeed=fdm["velocities/vt-fps"] * FT, p=fdm["velocities/p-rad_sec"],
-            q=fdm["velocities/q-rad_sec"], r=fdm["velocities/r-rad_sec"],
-            beta=fdm["aero/beta-rad"], latitude=lat, longitude=lon,
+            roll=g["attitude/phi-rad"](), pitch=g["attitude/theta-rad"](),
+            heading=math.pi / 2 - g["attitude/psi-rad"](),
+            airspeed=g["velocities/vt-fps"]() * FT, p=g["velocities/p-rad_sec"](),
+            q=g["velocities/q-rad_sec"](), r=g["velocities/r-rad_sec"](),
+            beta=g["aero/beta-rad"](), latitude=g["position/lat-geod-deg"](),
+            longitude=g["position/long-gc-deg"](),
         )
 
     def attitude(self) -> tuple[float, float, float, float, float, float, float]:
         """What the autopilot reads at every JSBSim step, cheaply: ``(roll, pitch,
         airspeed, p, q, beta, hdot)`` (rad, rad, m/s, rad/s, rad/s, rad, m/s; signs as in
         :class:`Measurement`; ``hdot`` the local vertical speed)."""
-        fdm = self._fdm
-        return (fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["velocities/vt-fps"] * FT,
-                fdm["velocities/p-rad_sec"], fdm["velocities/q-rad_sec"], fdm["aero/beta-rad"],
-                -fdm["velocities/v-down-fps"] * FT)
+        return self._attitude()
 
     def true_wind(self) -> NDArray[np.float64]:
         """JSBSim's total wind (steady and turbulence) in ``{I}``, m/s: for tests only; the
@@ -327,7 +358,8 @@ class JSBSimAircraft:
 
     def close(self) -> None:
         """Release JSBSim and remove its private output folder."""
-        self._fdm = None
+        # the bound nodes and methods hold JSBSim too
+        self._fdm = self._run = self._get = self._controls = self._attitude = None
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None

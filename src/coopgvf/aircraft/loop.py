@@ -201,6 +201,11 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
     bank = [v.bank_max for v in vehicles]
     v_lo = [v.v_min for v in vehicles]
     v_hi = [v.v_max if v.v_max is not None else math.inf for v in vehicles]
+    # bound once: the physics step below runs 120 times a second for every aircraft
+    controls = [p.controls for p in planes]
+    updates = [a.update for a in aps]
+    attitudes = [p.attitude for p in planes]
+    steps = [p.step for p in planes]
     k = 0
     try:
         for k in range(n_steps + 1):
@@ -240,9 +245,10 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
                     recorder(t, planes)
             if k == n_steps:
                 break
-            for i, p in enumerate(planes):
-                p.controls(*aps[i].update(p.attitude(), *held[i]))
-                p.step()
+            for control, update, attitude, step, (roll, climb, air) in zip(
+                    controls, updates, attitudes, steps, held, strict=True):
+                control(*update(attitude(), roll, climb, air))
+                step()
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {k * dt:.3f} s"
     wall = _time.perf_counter() - wall0
