@@ -41,8 +41,8 @@ FRAME = LocalFrame(43.2, 5.3, 0.0)
         ("roll", -0.4, 0.05, 0.08, 1.5),
         ("climb_rate", 2.0, 0.10, 0.12, 5.0),
         ("climb_rate", -2.0, 0.10, 0.12, 5.0),
-        ("airspeed", 5.0, 0.10, 0.10, 7.0),
-        ("airspeed", -5.0, 0.10, 0.10, 9.0),
+        ("airspeed", 5.0, 0.10, 0.10, 5.0),
+        ("airspeed", -5.0, 0.10, 0.10, 6.0),
     ],
 )
 def test_step_responses_on_jsbsim(loop, amplitude, band, max_overshoot, max_settling):

@@ -10,6 +10,12 @@ elevator pitches nose down, positive rudder yaws nose left)::
     throttle = sat( throttle_trim + K_ff hdot_c + K_v (V_c - V) + I_v, 0, 1 )  airspeed
     rudder   = sat( -K_beta beta - I_beta )                                   turn coordination
 
+Speed priority: while the throttle sits at a stop (full with the airspeed below ``V_c``, or
+idle above it) the engine cannot give the energy the climb and the airspeed ask for, and the
+climb-rate command gives way, ``hdot_c <- hdot_c - K_prio (V_c - V)``, before its prefilter:
+the aircraft keeps its airspeed (and its place along the path) and gives up height, as a
+total-energy controller does.
+
 ``I_*`` are integrals of the same errors times ``Ki_*``, frozen while their output saturates
 (anti-windup); the roll and sideslip integrals start at the trim's aileron and rudder.
 ``hdot_c`` goes through a first-order prefilter (``climb_tau``) first. ``phi`` here is
@@ -52,6 +58,9 @@ class AutopilotGains:
     ``climb_throttle``  ``K_ff``: throttle per m/s of climb    s/m
     ``beta_kp``         ``K_beta``: rudder per sideslip        1/rad
     ``beta_ki``         integral of the sideslip               1/(rad s)
+    ``speed_priority``  ``K_prio``: climb rate given up per    1
+                        m/s of airspeed error while the
+                        throttle is at a stop
     ==================  =====================================  ======================
 
     Examples
@@ -75,6 +84,7 @@ class AutopilotGains:
     climb_throttle: float = 0.1
     beta_kp: float = 5.0
     beta_ki: float = 0.5
+    speed_priority: float = 1.0
 
 
 class Autopilot:
@@ -96,6 +106,7 @@ class Autopilot:
         self.i_roll, self.i_beta = aircraft.trim_aileron, -aircraft.trim_rudder
         self.i_climb = self.i_speed = 0.0
         self.climb_f = 0.0  # the climb-rate command through its first-order prefilter
+        self.throttle_stop = 0  # +1: the last throttle was full, -1: idle, 0: neither
         self._climb_a = min(1.0, self.dt / self.gains.climb_tau)
 
     def update(self, state: tuple[float, ...], roll: float, climb_rate: float,
@@ -118,6 +129,9 @@ class Autopilot:
             aileron = 1.0
         # climb rate by pitch (flight-path feed-forward), pitch by elevator
         v = v_air if v_air > 1.0 else 1.0
+        stop = self.throttle_stop
+        if stop and (airspeed - v_air) * stop > 0.0:  # speed priority (see the module)
+            climb_rate -= g.speed_priority * (airspeed - v_air)
         climb_rate = self.climb_f = self.climb_f + (climb_rate - self.climb_f) * self._climb_a
         e_climb = climb_rate - hdot
         sin_gamma = climb_rate / v
@@ -139,10 +153,11 @@ class Autopilot:
             + self.i_speed
         if 0.0 < throttle < 1.0:
             self.i_speed += g.speed_ki * e_v * dt
+            self.throttle_stop = 0
         elif throttle <= 0.0:
-            throttle = 0.0
+            throttle, self.throttle_stop = 0.0, -1
         else:
-            throttle = 1.0
+            throttle, self.throttle_stop = 1.0, 1
         # turn coordination: rudder from sideslip
         rudder = -g.beta_kp * beta - self.i_beta
         if -1.0 < rudder < 1.0:
