@@ -290,23 +290,21 @@ def untyped(name: str):
 
 
 def frequency_groups(path) -> list[tuple[float, NDArray[np.float64]]]:
-    """A :class:`~coopgvf.paths.TrigPath`'s sinusoids gathered by frequency.
+    """A :class:`~coopgvf.paths.TrigPath`'s sinusoids by frequency, in the kernel's layout.
 
     Returns ``[(W, coef (dim, 4))]``: ``coef[a] = (C, S, W C, W S)`` with ``C = sum A cos(phi)``
     and ``S = sum A sin(phi)`` over the terms ``A cos(W theta + phi)`` of coordinate ``a``
-    with that frequency.
+    with that frequency: :meth:`~coopgvf.paths.TrigPath.frequency_groups` (``C = a``,
+    ``S = -b``) with the products by ``W`` the kernel reads.
     """
-    groups: dict[float, NDArray[np.float64]] = {}
-    for a in range(path.dim):
-        for amp, frq, pha in zip(path._amp[a], path._freq[a], path._phase[a], strict=True):
-            if amp == 0.0:
-                continue
-            coef = groups.setdefault(float(frq), np.zeros((path.dim, Coef.COUNT)))
-            coef[a, Coef.C] += amp * np.cos(pha)
-            coef[a, Coef.S] += amp * np.sin(pha)
-    for frq, coef in groups.items():
+    out = []
+    for frq, a, b in path.frequency_groups():
+        coef = np.empty((path.dim, Coef.COUNT))
+        coef[:, Coef.C] = a
+        coef[:, Coef.S] = 0.0 - b  # -b, and +0.0 (not -0.0) where b is 0, as the sum gave
         coef[:, Coef.WC:] = frq * coef[:, :Coef.WC]
-    return list(groups.items())
+        out.append((frq, coef))
+    return out
 
 
 def parameter_sets(sets, dim: int) -> NDArray[np.float64]:
