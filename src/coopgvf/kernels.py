@@ -323,8 +323,21 @@ class FastRK4:
         arrays = [a.ctypes.data for a in (self.tgt, self.pset, self.sets, self.ptr, self.nbr,
                                           self.dlt, self.wts, work)]
         step_bytes = tp_all[0].nbytes if n_run else 0
+        # each system's output rows ``[zeta, positions, thetas]``, allocated once (t = 0, every
+        # ``every``-th step, and t_end) and filled as the run samples
+        n_rows = 1 + n_run // every + int(n_run == n_steps and n_steps % every != 0)
+        bounds = list(zip(self.offsets_agents[:-1], self.offsets_agents[1:], strict=True))
+        zsize = [states[self.tgt[a]].shape[1] for a, _ in bounds]
+        outs = [np.empty((n_rows, z + (b - a) * (n + 1))) for z, (a, b) in zip(zsize, bounds,
+                                                                              strict=True)]
+
+        def record(row: int) -> None:
+            for yk, z, (a, b) in zip(outs, zsize, bounds, strict=True):
+                yk[row, z:z + (b - a) * n] = y[a:b, :n].reshape(-1)
+                yk[row, z + (b - a) * n:] = y[a:b, n]
+
         samples = [0]
-        ys = [y.copy()]
+        record(0)
         status, message = "success", "the run reached t_end"
         agents_failed = False  # the agents' state, not the target's, stopped the run
         h = step
@@ -348,8 +361,8 @@ class FastRK4:
                     message = f"the state became non-finite at t = {s_done * h:.6g} s"
                     break
                 if s_done % every == 0 or s_done == n_steps:
+                    record(len(samples))
                     samples.append(s_done)
-                    ys.append(y.copy())
                 if progress is not None:
                     progress(s_done * h)
         except KeyboardInterrupt:
@@ -365,14 +378,10 @@ class FastRK4:
             status, message = "failed", text
         out = []
         ts = np.array(samples, dtype=float) * h
-        stack = np.stack(ys)
-        for k in range(len(self.systems)):
-            a, b = self.offsets_agents[k], self.offsets_agents[k + 1]
-            zeta = states[self.tgt[a]][samples]
-            agents = stack[:, a:b, :]
-            yk = np.concatenate(
-                [zeta, agents[:, :, :n].reshape(len(samples), -1), agents[:, :, n]], axis=1
-            )
+        for yk, z, (a, b) in zip(outs, zsize, bounds, strict=True):
+            if len(samples) < n_rows:  # stopped early: keep only the rows it filled
+                yk = yk[:len(samples)].copy()
+            yk[:, :z] = states[self.tgt[a]][samples]
             msg = message
             if status == "failed" and agents_failed:
                 i = self._bad_agent
