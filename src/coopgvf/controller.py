@@ -351,15 +351,21 @@ class Controller:
                 if j in neighbour_thetas:
                     total -= w * (theta - float(neighbour_thetas[j]) - d)
         else:
-            values = list(neighbour_thetas)
-            if len(values) != len(self.neighbours):
-                raise CoopGVFError(
-                    f"agent {self.agent} has {len(self.neighbours)} neighbours "
-                    f"{list(self.neighbours)}; got {len(values)} thetas (or pass a mapping)"
-                )
+            values = self._listed(neighbour_thetas)
             for v, d, w in zip(values, self._delta, self._weight, strict=True):
                 total -= w * (theta - float(v) - d)
         return self.k_c * total
+
+    def _listed(self, neighbour_thetas) -> list:
+        """The neighbours' thetas given as a sequence, one per neighbour (in the order of
+        :attr:`neighbours`)."""
+        values = list(neighbour_thetas)
+        if len(values) != len(self.neighbours):
+            raise CoopGVFError(
+                f"agent {self.agent} has {len(self.neighbours)} neighbours "
+                f"{list(self.neighbours)}; got {len(values)} thetas (or pass a mapping)"
+            )
+        return values
 
     def _measured(self, target_state):
         """``(zeta, zetadot, zetaddot)`` as given (None for what is not), shapes checked."""
@@ -482,12 +488,7 @@ class Controller:
                 else:
                     c[heard] = 0.0
         else:
-            values = list(neighbour_thetas)
-            if len(values) != len(self.neighbours):
-                raise CoopGVFError(
-                    f"agent {self.agent} has {len(self.neighbours)} neighbours "
-                    f"{list(self.neighbours)}; got {len(values)} thetas (or pass a mapping)"
-                )
+            values = self._listed(neighbour_thetas)
             for (_, th, heard), v in zip(self._slots, values, strict=True):
                 c[th] = float(v)
                 c[heard] = 1.0
