@@ -359,9 +359,9 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_plot(args) -> int:
+    from coopgvf.animation import load_run
     from coopgvf.io import read_results
     from coopgvf.plots import save_figures
-    from coopgvf.result import SimulationResult
     from coopgvf.rundir import (
         Commit,
         FolderLock,
@@ -370,7 +370,6 @@ def _cmd_plot(args) -> int:
         read_manifest,
         recover,
     )
-    from coopgvf.scenario import load_text
 
     directory = Path(args.directory)
     if not (directory / "results.nc").is_file():
@@ -378,13 +377,7 @@ def _cmd_plot(args) -> int:
     check_output_path(directory / "figures", option="plot", kind="directory")
     with FolderLock(directory):
         recover(directory)
-        ds = read_results(directory)
-        text = str(ds.attrs.get("scenario", ""))
-        path = transform = None
-        if text:
-            system = load_text(text, source=f"{args.directory}/results.nc").build_system()
-            path, transform = system.field.path, system.transform
-        result = SimulationResult.from_xarray(ds, path=path, transform=transform)
+        result = load_run(directory)
         manifest = read_manifest(directory)
         old = [n for n in (manifest.files if manifest else ()) if n.startswith("figures/")]
         from coopgvf.io import _run_files
