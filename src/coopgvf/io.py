@@ -20,8 +20,8 @@ from coopgvf.rundir import (
     Commit,
     FolderLock,
     OutputError,
-    check_output_path,
     check_replaceable,
+    claim_folder,
     read_manifest,
     recover,
     release,
@@ -78,24 +78,9 @@ def prepare_output(directory: str | os.PathLike, *, force: bool = False,
         are not checked).
     """
     out = Path(directory)
-    try:  # probing can fail too, e.g. EACCES under /proc: refuse it as one clear error
-        if out.exists() and not out.is_dir():
-            raise OutputError(f"output path {str(out)!r} exists and is not a directory")
-        (out / "results.nc").exists()
-    except OSError as err:
-        raise OutputError(
-            f"output directory {str(out)!r} cannot be used: {err.strerror or err}"
-        ) from err
-    check_output_path(out, kind="directory")
-    lock = FolderLock(out)
-    lock.acquire()
+    lock, manifest = claim_folder(out, "run")
     try:
-        recover(out)
-        manifest = read_manifest(out)
         existing = [f for f in (*RESULT_FILES, "figures") if (out / f).exists()]
-        if manifest is not None and manifest.kind != "run":
-            raise OutputError(f"output directory {str(out)!r} holds a coopgvf {manifest.kind}, "
-                              "not a run; choose another --out")
         if manifest is not None and not existing and manifest.files:
             existing = sorted(manifest.files)[:3]
         if existing and not force:

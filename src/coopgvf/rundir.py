@@ -63,6 +63,7 @@ __all__ = [
     "check_name",
     "check_output_path",
     "check_replaceable",
+    "claim_folder",
     "default_output",
     "file_digest",
     "is_managed",
@@ -564,6 +565,41 @@ def recover(directory: str | os.PathLike) -> None:
             m = _PART.fullmatch(p.name)
             if m and _OWN_NAME.fullmatch(m.group("name")) and p.is_file() and not p.is_symlink():
                 p.unlink(missing_ok=True)
+
+
+def claim_folder(out: Path, kind: str) -> tuple[FolderLock, Manifest | None]:
+    """Check and lock the output folder ``out`` of a ``kind`` (``"run"``, ``"sweep"``),
+    finish what a killed command left there (:func:`recover`) and read its manifest.
+
+    The caller releases the returned lock (also when it refuses the folder afterwards).
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable (a file, not UTF-8, a dangling link, not writable, cannot be
+        probed), another command holds it, or its manifest is of another kind.
+    """
+    try:  # probing can fail too, e.g. EACCES under /proc: refuse it as one clear error
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"output path {str(out)!r} exists and is not a directory")
+        (out / MANIFEST_NAME).exists()
+    except OSError as err:
+        raise OutputError(
+            f"output directory {str(out)!r} cannot be used: {err.strerror or err}"
+        ) from err
+    check_output_path(out, kind="directory")
+    lock = FolderLock(out)
+    lock.acquire()
+    try:
+        recover(out)
+        manifest = read_manifest(out)
+        if manifest is not None and manifest.kind != kind:
+            raise OutputError(f"output directory {str(out)!r} holds a coopgvf {manifest.kind}, "
+                              f"not a {kind}; choose another --out")
+    except BaseException:
+        lock.release()
+        raise
+    return lock, manifest
 
 
 def _pending(directory: Path) -> bool:

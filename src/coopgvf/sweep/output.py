@@ -42,28 +42,14 @@ def _foreign_records(out: Path) -> list[str]:
 
 def _prepare_directory(sweep: Sweep, out: Path, force: bool) -> None:
     """Check, lock and prepare ``out`` (the lock is released by :func:`release_directory`)."""
-    from coopgvf.rundir import (
-        Commit,
-        FolderLock,
-        OutputError,
-        check_output_path,
-        check_replaceable,
-        read_manifest,
-        recover,
-    )
+    from coopgvf.rundir import Commit, OutputError, check_replaceable, claim_folder
 
     meta = out / "sweep.json"
-    if out.exists() and not out.is_dir():
-        raise SweepError(f"output path {str(out)!r} exists and is not a directory")
-    check_output_path(out, kind="directory")
-    lock = FolderLock(out)
-    lock.acquire()
     try:
-        recover(out)
-        manifest = read_manifest(out)
-        if manifest is not None and manifest.kind != "sweep":
-            raise SweepError(f"output directory {str(out)!r} holds a coopgvf {manifest.kind}, "
-                             "not a sweep; choose another --out")
+        lock, manifest = claim_folder(out, "sweep")
+    except OutputError as err:
+        raise SweepError(str(err)) from err
+    try:
         from coopgvf.io import RESULT_FILES
 
         runs = [f for f in RESULT_FILES if (out / f).exists()]
