@@ -328,13 +328,20 @@ class FastRK4:
         n_rows = 1 + n_run // every + int(n_run == n_steps and n_steps % every != 0)
         bounds = list(zip(self.offsets_agents[:-1], self.offsets_agents[1:], strict=True))
         zsize = [states[self.tgt[a]].shape[1] for a, _ in bounds]
-        outs = [np.empty((n_rows, z + (b - a) * (n + 1))) for z, (a, b) in zip(zsize, bounds,
-                                                                              strict=True)]
+        many = len(self.systems) > 1
+        if many:  # a batch: every agent's sample in one array, split into the runs at the end
+            pos, ths = np.empty((n_rows, n_total, n)), np.empty((n_rows, n_total))
 
-        def record(row: int) -> None:
-            for yk, z, (a, b) in zip(outs, zsize, bounds, strict=True):
-                yk[row, z:z + (b - a) * n] = y[a:b, :n].reshape(-1)
-                yk[row, z + (b - a) * n:] = y[a:b, n]
+            def record(row: int) -> None:
+                pos[row] = y[:, :n]
+                ths[row] = y[:, n]
+        else:  # one system: its output rows directly (no second copy of a large swarm)
+            z0 = zsize[0]
+            outs = [np.empty((n_rows, z0 + n_total * (n + 1)))]
+
+            def record(row: int) -> None:
+                outs[0][row, z0:z0 + n_total * n] = y[:, :n].reshape(-1)
+                outs[0][row, z0 + n_total * n:] = y[:, n]
 
         samples = [0]
         record(0)
@@ -378,9 +385,14 @@ class FastRK4:
             status, message = "failed", text
         out = []
         ts = np.array(samples, dtype=float) * h
-        for yk, z, (a, b) in zip(outs, zsize, bounds, strict=True):
-            if len(samples) < n_rows:  # stopped early: keep only the rows it filled
-                yk = yk[:len(samples)].copy()
+        r = len(samples)
+        for z, (a, b) in zip(zsize, bounds, strict=True):
+            if many:
+                yk = np.empty((r, z + (b - a) * (n + 1)))
+                yk[:, z:z + (b - a) * n] = pos[:r, a:b].reshape(r, -1)
+                yk[:, z + (b - a) * n:] = ths[:r, a:b]
+            else:
+                yk = outs[0] if r == n_rows else outs[0][:r].copy()  # stopped early: the rows
             yk[:, :z] = states[self.tgt[a]][samples]
             msg = message
             if status == "failed" and agents_failed:
