@@ -27,6 +27,9 @@ from coopgvf.aircraft.steps import step_response
 from coopgvf.errors import CoopGVFError, ScenarioError
 from coopgvf.scenario import load_scenario, load_text
 
+# JSBSim flights: trims, step responses, escorts
+pytestmark = pytest.mark.slow
+
 FRAME = LocalFrame(43.2, 5.3, 0.0)
 
 

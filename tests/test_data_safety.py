@@ -36,6 +36,9 @@ import xarray as xr
 from coopgvf.cli import main
 from coopgvf.rundir import MANIFEST_NAME, FolderLock, file_digest, read_manifest
 
+# subprocess runs of the command line, signals and the 20-kill test
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 90.0
 

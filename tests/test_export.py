@@ -25,6 +25,9 @@ from coopgvf.export import ExportError, export_run, parse_start, write_mcap, wri
 from coopgvf.export.rosbag import path_indices
 from coopgvf.scenario import load_text
 
+# runs and MCAP round trips of whole runs
+pytestmark = pytest.mark.slow
+
 
 def read_mcap(path: Path) -> dict:
     """Every message of ``path``: ``topic -> [(log_time, publish_time, message)]``, the schema

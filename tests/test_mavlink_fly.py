@@ -20,6 +20,9 @@ from coopgvf.cli import main
 from coopgvf.mavlink.link import check_url, quaternion, roll_pitch
 from coopgvf.scenario import builtin_text, load_scenario
 
+# every test here flies JSBSim aircraft over loopback UDP (seconds to minutes)
+pytestmark = pytest.mark.slow
+
 PY = [sys.executable, "-m", "coopgvf.cli"]
 
 

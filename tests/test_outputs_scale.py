@@ -15,6 +15,9 @@ from coopgvf.paths import TrigPath
 from coopgvf.rotations import body_to_inertial_zyx
 from coopgvf.transforms import CallableTransform, Rigid2D, Rigid3D
 
+# swarm runs through the command line and hypothesis over derived quantities
+pytestmark = pytest.mark.slow
+
 # -- derived quantities against a straightforward reference ---------------------------------
 
 
