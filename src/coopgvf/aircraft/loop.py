@@ -39,7 +39,7 @@ from coopgvf.vehicles import VehicleSystem
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.scenario import Scenario
 
-__all__ = ["FlightSettings", "fly", "fly_scenario"]
+__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly", "fly_scenario"]
 
 #: Series recorded per agent at every output sample: name -> (units, long name).
 SERIES: dict[str, tuple[str, str]] = {
@@ -104,7 +104,7 @@ def _tick_steps(t_end: float, dt: float, rate: float) -> np.ndarray:
     return np.unique(np.ceil(n / rate / dt - 1e-6).astype(np.int64))
 
 
-class _Target:
+class TargetTicks:
     """The target's motion integrated once (``solve_ivp``, DOP853, ``rtol = 1e-10``), and
     ``(zeta, zetadot, zetaddot)`` at the guidance ticks, computed once for all agents: the
     rate from the target's kinematics, the second derivative by second-order differences of
@@ -189,7 +189,7 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
     tick = 1.0 / s.rate
     ticks = _tick_steps(t_end, dt, s.rate)
     ticks = ticks[ticks <= n_steps]
-    target = _Target(system, ticks * dt)
+    target = TargetTicks(system, ticks * dt)
     n_tick = 0
     thetas = np.array([c.theta for c in ctrls])
     held = [(0.0, 0.0, p.trim_airspeed) for p in planes]  # (roll JSBSim sign, climb, airspeed)
@@ -252,7 +252,7 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {k * dt:.3f} s"
     wall = _time.perf_counter() - wall0
-    return _result(system, s, rec, status, message, wall, name)
+    return flight_result(system, s, rec, status, message, wall, name)
 
 
 def _record(rec, t, meas, zeta, thetas, cmd_rec, w_est) -> None:
@@ -272,7 +272,11 @@ def _record(rec, t, meas, zeta, thetas, cmd_rec, w_est) -> None:
         rec[key].append(cmd_rec[:, j].copy())
 
 
-def _result(system, s: FlightSettings, rec, status, message, wall, name) -> SimulationResult:
+def flight_result(system, s: FlightSettings, rec, status, message, wall,
+                  name) -> SimulationResult:
+    """The :class:`~coopgvf.result.SimulationResult` of a flight from its recorded samples
+    ``rec`` (time, positions, theta, the target's state and the :data:`SERIES`); shared by
+    the JSBSim loop and ``coopgvf fly``."""
     t = np.asarray(rec["t"], dtype=float)
     x = np.asarray(rec["x"], dtype=float).reshape(len(t), system.n_agents, 3)
     theta = np.asarray(rec["theta"], dtype=float).reshape(len(t), system.n_agents)

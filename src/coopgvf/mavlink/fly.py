@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from coopgvf.aircraft.geodesy import LocalFrame
-from coopgvf.aircraft.loop import SERIES, FlightSettings, _result, _Target
+from coopgvf.aircraft.loop import SERIES, FlightSettings, TargetTicks, flight_result
 from coopgvf.aircraft.wind import WindEstimator, air_commands
 from coopgvf.communication import Communication
 from coopgvf.controller import Controller
@@ -207,7 +207,7 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
         v.ctrl.reset()
     vp = {a: system.vehicles[a - 1] for a in mine}
     times = np.arange(math.floor(t_end * rate + 1e-9) + 1) / rate
-    target = _Target(system, times)
+    target = TargetTicks(system, times)
     every_out = max(1, round(scenario.output_interval() * rate))
     thetas = _Theta(comm)
     events: list[str] = []
@@ -534,7 +534,7 @@ def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, t
             rec[key].append(np.array([p[9][j] for p in per]))
     settings = FlightSettings(["mavlink"] * system.n_agents, [0.0] * system.n_agents, frame,
                               rate=control.rate, physics_rate=control.physics_rate)
-    result = _result(system, settings, rec, status if status != "lost" else "failed",
+    result = flight_result(system, settings, rec, status if status != "lost" else "failed",
                      "", wall, scenario.name)
     result.attrs.update({"method": f"coopgvf fly over MAVLink 2, guidance {control.rate:g} Hz",
                          "vehicle_models": ",".join("mavlink" for _ in mine),
