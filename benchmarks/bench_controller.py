@@ -37,14 +37,15 @@ STARTUP = """
 import time
 t0, c0 = time.perf_counter(), time.process_time()
 from coopgvf.controller import Controller
-ctrl = Controller.from_scenario("paper-2d-unicycle", 1)
+from coopgvf.scenario import load_scenario
+ctrl = load_scenario("paper-2d-unicycle").controller(1)
 print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
 COMMAND = """
 import json, time
 import numpy as np
-from coopgvf.controller import Controller
+from coopgvf.scenario import load_scenario
 
 def median_us(ctrl, own, zeta, nbr, n):
     for k in range(200):  # warm the caches (and compile, for a JIT)
@@ -58,9 +59,9 @@ def median_us(ctrl, own, zeta, nbr, n):
     return float(np.median(samples) * 1e6)
 
 N = {n}
-c2 = Controller.from_scenario("paper-2d-unicycle", 1)
+c2 = load_scenario("paper-2d-unicycle").controller(1)
 us2 = median_us(c2, [2.0, 1.0, 0.3], np.array([0.0, 0.0, 0.7]), {{2: 0.1}}, N)
-c3 = Controller.from_scenario("paper-3d-fixed-wing", 2)
+c3 = load_scenario("paper-3d-fixed-wing").controller(2)
 us3 = median_us(c3, [23.0, 23.0, 100.0, 0.8], np.array([0.0, 0.0, 123.0, 0.0, 0.0, 0.7]),
                 {{1: 0.0, 3: 0.0}}, N)
 print(json.dumps({{"unicycle_2d_us": us2, "fixed_wing_3d_us": us3,

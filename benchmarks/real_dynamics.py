@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coopgvf.aircraft import fly_scenario
 from coopgvf.aircraft.measures import flight_metrics
+from coopgvf.runner import fly_scenario, run
 from coopgvf.scenario import load_scenario
 from coopgvf.scenario.environment import kinematic_twin
 
@@ -56,7 +56,7 @@ def _kinematic(name, sets):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # an infeasibility is reported in the table
         start = time.perf_counter()
-        result = twin.run()
+        result = run(twin)
         wall = time.perf_counter() - start
     m = flight_metrics(result)
     m["feasible"] = bool(result.attrs.get("feasible"))

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from coopgvf.io import prepare_output, write_results
+from coopgvf.runner import run
 from coopgvf.scenario import load_scenario
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
@@ -32,7 +33,7 @@ scenario = load_scenario(
     "ring-2d",
     ["ring.agents=500", "solver.method=rk4", "solver.step=0.01", "solver.output_interval=0.1"],
 )
-result = scenario.run()
+result = run(scenario)
 write_results(result, prepare_output(out, force=True), scenario_text=scenario.source_text,
               figures=False)
 

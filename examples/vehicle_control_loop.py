@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coopgvf.controller import Controller, target_rate
+from coopgvf.controller import target_rate
 from coopgvf.scenario import load_scenario
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
@@ -41,7 +41,7 @@ def fly(name: str) -> None:
     system = scenario.build_system()  # only to read the start and the target's model
     n = system.dim
     # on board: one controller per vehicle, built from the scenario file
-    controllers = [Controller.from_scenario(scenario, i + 1, rate=RATE)
+    controllers = [scenario.controller(i + 1, rate=RATE)
                    for i in range(system.n_agents)]
     vehicles = [np.array([*system.positions[i], system.headings[i]])
                 for i in range(system.n_agents)]

@@ -19,12 +19,12 @@ from coopgvf.aircraft import (
     WindEstimator,
     air_commands,
     available_aircraft,
-    fly_scenario,
 )
 from coopgvf.aircraft.jsbsim_model import FT
 from coopgvf.aircraft.measures import flight_metrics
 from coopgvf.aircraft.steps import step_response
 from coopgvf.errors import CoopGVFError, ScenarioError
+from coopgvf.runner import fly_scenario
 from coopgvf.scenario import load_scenario, load_text
 
 # JSBSim flights: trims, step responses, escorts

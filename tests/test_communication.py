@@ -20,10 +20,10 @@ from coopgvf.communication import (
     Dropout,
     TopologySwitch,
     communication_log_to_xarray,
-    run_scenario,
     simulate_with_communication,
 )
 from coopgvf.errors import CoopGVFError, ScenarioError, SimulationError
+from coopgvf.runner import run, run_with_log
 from coopgvf.scenario import dump_scenario, load_scenario, load_text
 from coopgvf.simulation import simulate
 
@@ -370,8 +370,8 @@ def test_scenario_section_runs_through_the_communication_model():
                                     "communication.seed=4",
                                     "communication.dropouts=[{agent = 2, leave = 1, rejoin = 2}]"])
     assert sc.communication.estimator == "extrapolate" and sc.communication.timeout == 1.0
-    result = sc.run()
-    again, log = run_scenario(sc)
+    result = run(sc)
+    again, log = run_with_log(sc)
     direct, _ = simulate_with_communication(
         sc.build_system(),
         Communication(5.0, 0.1, loss=0.2, seed=4, dropouts=[Dropout(2, 1.0, 2.0)]),
@@ -383,8 +383,8 @@ def test_scenario_section_runs_through_the_communication_model():
 
 
 def test_continuous_scenario_equals_the_plain_rk4_scenario():
-    plain = load_scenario("paper-2d", [*RK4, "t_end=3"]).run()
-    comm = load_scenario("paper-2d", [*RK4, "t_end=3", "communication.rate=continuous"]).run()
+    plain = run(load_scenario("paper-2d", [*RK4, "t_end=3"]))
+    comm = run(load_scenario("paper-2d", [*RK4, "t_end=3", "communication.rate=continuous"]))
     np.testing.assert_allclose(comm.theta, plain.theta, rtol=0, atol=1e-12)
 
 

@@ -151,7 +151,7 @@ def test_target_rate_equals_the_kinematics():
 
 
 def test_theta_advances_by_one_fixed_step_and_resets():
-    ctrl = Controller.from_scenario("paper-2d-unicycle", 2, rate=50.0)
+    ctrl = load_scenario("paper-2d-unicycle").controller(2, rate=50.0)
     assert ctrl.neighbours == (1,) and ctrl.theta == 0.0
     zeta = np.array([0.0, 0.0, np.pi / 4])
     first = ctrl.command(0.0, [1.0, -2.0, 0.3], zeta, {1: 0.0})
@@ -169,7 +169,7 @@ def test_theta_advances_by_one_fixed_step_and_resets():
 
 
 def test_controller_refuses_bad_inputs():
-    ctrl = Controller.from_scenario("paper-2d-unicycle", 1)
+    ctrl = load_scenario("paper-2d-unicycle").controller(1)
     zeta = np.zeros(3)
     with pytest.raises(CoopGVFError, match="3 entries"):
         ctrl.command(0.0, [1.0, 2.0], zeta)
@@ -178,7 +178,7 @@ def test_controller_refuses_bad_inputs():
     with pytest.raises(CoopGVFError, match="1 neighbours"):
         ctrl.command(0.0, [1.0, 2.0, 0.0], zeta, [0.1, 0.2])
     with pytest.raises(CoopGVFError, match=r"agent must be 1\.\.2"):
-        Controller.from_scenario("paper-2d-unicycle", 3)
+        load_scenario("paper-2d-unicycle").controller(3)
     with pytest.raises(CoopGVFError, match="rate"):
         Controller(GuidingField(Circle(1.0)), Static([0, 0]), rate=0.0)
     with pytest.raises(CoopGVFError, match="3-D only"):

@@ -262,8 +262,8 @@ def test_numba_is_neither_a_dependency_nor_imported():
     from importlib.metadata import requires
 
     assert not [r for r in requires("coopgvf") if re.match(r"(numba|llvmlite)\b", r)]
-    code = ("import sys; from coopgvf.controller import Controller; "
-            "Controller.from_scenario('paper-2d-unicycle', 1); "
+    code = ("import sys; from coopgvf.scenario import load_scenario; "
+            "load_scenario('paper-2d-unicycle').controller(1); "
             "print(sorted(m for m in ('numba', 'llvmlite') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)

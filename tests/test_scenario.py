@@ -17,6 +17,7 @@ from coopgvf.coordination import Formation
 from coopgvf.errors import CoopGVFError, ScenarioError
 from coopgvf.kinematics import Aircraft, Prescribed, Static, Unicycle
 from coopgvf.paths import Ellipse, ExpressionPath, Helix, Line, Lissajous, SplinePath, Trefoil
+from coopgvf.runner import run
 from coopgvf.scenario import (
     Scenario,
     apply_overrides,
@@ -132,7 +133,7 @@ def test_paper_2d_builds_the_right_objects():
 
 
 def test_paper_2d_converges():
-    result = load_text(PAPER_2D).run()
+    result = run(load_text(PAPER_2D))
     assert result.success, result.message
     assert result.t[-1] == pytest.approx(15.0)
     assert np.max(result.path_error[-1]) < 1e-5
@@ -225,7 +226,7 @@ def test_builtin_round_trip(name):
 
 @pytest.mark.parametrize("name", ["paper-2d", "paper-3d", "ring-2d"])
 def test_builtin_runs_briefly(name):
-    result = load_scenario(name, ["t_end=0.5"]).run()
+    result = run(load_scenario(name, ["t_end=0.5"]))
     assert result.success, result.message
     assert result.t[-1] == pytest.approx(0.5)
     assert result.name == name
@@ -690,7 +691,7 @@ def test_every_kind_builds_runs_and_round_trips(dimension, path, target, path_ty
     assert system.field.path.dim == dimension
     assert isinstance(system.kinematics, target_type)
     assert load_text(dump_scenario(sc)) == sc
-    result = sc.run()
+    result = run(sc)
     assert result.success, result.message
 
 
@@ -707,12 +708,12 @@ def test_expression_transform():
     sc = load_scenario("paper-2d", ["t_end=0.5", "transform=" + _inline(transform)])
     assert sc.transform.kind == "expression"
     assert load_text(dump_scenario(sc)) == sc
-    result = sc.run()
+    result = run(sc)
     assert result.success, result.message
     assert isinstance(result.transform, ExpressionTransform)
     assert result.transform.zeta_names == ("x_d", "y_d", "psi")
     assert result.transform.max_condition == 1e6
-    rigid = load_scenario("paper-2d", ["t_end=0.5"]).run()
+    rigid = run(load_scenario("paper-2d", ["t_end=0.5"]))
     np.testing.assert_allclose(result.position, rigid.position, atol=1e-8)
     refused(
         PAPER_2D,

@@ -267,11 +267,12 @@ def test_local_cluster_and_scheduler_address_give_the_same_dataset(tmp_path, loo
     assert np.isnan(a["coordination_error"].sel(time=5)).all()  # after t_end = 3
     assert np.isfinite(a["coordination_error"].sel(time=3)).all()
     # the same numbers as a run of the scenario on its own
+    from coopgvf.runner import run
     from coopgvf.scenario import load_scenario
 
     with pytest.warns(UserWarning, match="above the paper's sufficient bound"):
         scenario = load_scenario("paper-2d", ["t_end=3", "field.g=2.0", "field.k_c=5.0"])
-    single = scenario.run()
+    single = run(scenario)
     assert a["coordination_error"].sel({"field.g": 2.0, "field.k_c": 5.0, "time": 3}) == (
         pytest.approx(abs(single.coordination_error[-1, 0]), rel=1e-12))
     assert a["max_final_path_error"].sel({"field.g": 2.0, "field.k_c": 5.0}) == (
@@ -361,7 +362,7 @@ def test_cli_refusals_are_one_line(tmp_path, capsys):
 
 
 def test_local_workers_share_the_cores_for_the_kernel(monkeypatch):
-    from coopgvf.sweep import _kernel_threads_per_worker
+    from coopgvf.sweep.cluster import _kernel_threads_per_worker
 
     monkeypatch.delenv("COOPGVF_THREADS", raising=False)
     cores = len(os.sched_getaffinity(0))

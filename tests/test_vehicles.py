@@ -28,6 +28,7 @@ from coopgvf import (
 from coopgvf.errors import CoopGVFError, ScenarioError
 from coopgvf.field import inertial_command
 from coopgvf.result import SimulationResult
+from coopgvf.runner import run
 from coopgvf.scenario import dump_scenario, load_scenario, load_text
 from coopgvf.vehicles import (
     FixedWingModel,
@@ -305,12 +306,12 @@ def test_fixed_wing_laws_at_one_state():
 
 @pytest.fixture(scope="module")
 def unicycle_run():
-    return load_scenario("paper-2d-unicycle").run()
+    return run(load_scenario("paper-2d-unicycle"))
 
 
 @pytest.fixture(scope="module")
 def fixed_wing_run():
-    return load_scenario("paper-3d-fixed-wing").run()
+    return run(load_scenario("paper-3d-fixed-wing"))
 
 
 @pytest.mark.parametrize("which", ["unicycle_run", "fixed_wing_run"])
@@ -349,7 +350,7 @@ def test_saturated_runs_stay_within_their_limits():
     sc = load_scenario("paper-2d-unicycle", ["t_end=6", "agents.0.turn_rate_max=1.5",
                                              "agents.1.v_max=1.2"])
     with pytest.warns(UserWarning, match="infeasible"):
-        res = sc.run()
+        res = run(sc)
     ex = {k: v[1] for k, v in res.extra.items()}
     assert np.max(np.abs(ex["turn_rate_command"][:, 0])) == pytest.approx(1.5)
     assert np.max(ex["speed_command"][:, 1]) == pytest.approx(1.2)
@@ -377,7 +378,7 @@ def test_builtin_demand_matches_the_ideal_trajectories(unicycle_run):
 def test_a_vehicle_too_slow_for_the_target_is_flagged(tmp_path):
     sc = load_scenario("paper-2d-unicycle", UNICYCLE_1MS)
     with pytest.warns(UserWarning, match=r"infeasible: agent 1 from t = 0 s: speed above v_max"):
-        res = sc.run()
+        res = run(sc)
     assert res.attrs["feasible"] is False
     first = res.attrs["infeasible_first"]
     assert first["agent"] == 1 and first["t"] == 0.0 and first["reason"] == "speed above v_max"
@@ -396,7 +397,7 @@ def test_a_vehicle_too_slow_for_the_target_is_flagged(tmp_path):
 def test_a_path_tighter_than_the_turn_limit_is_flagged():
     sc = load_scenario("paper-2d-unicycle", ["t_end=8", "agents.1.turn_rate_max=1"])
     with pytest.warns(UserWarning, match="agent 2 .*turn rate above turn_rate_max"):
-        res = sc.run()
+        res = run(sc)
     first = res.attrs["infeasible_first"]
     assert first["agent"] == 2 and first["limit"] == 1.0 and first["value"] > 1.0
     # a boat at a constant 2 m/s on a circle of radius 0.5 m needs 4 rad/s
@@ -413,7 +414,7 @@ def test_grace_period_and_short_excursions():
     # the same demand with a grace longer than the run is not flagged
     sc = load_scenario("paper-2d-unicycle",
                        [*UNICYCLE_1MS, "t_end=3", "agents.0.grace=5", "agents.1.grace=5"])
-    res = sc.run()
+    res = run(sc)
     assert res.attrs["feasible"] is True
 
 
@@ -422,7 +423,7 @@ def test_fixed_wing_too_slow_a_path_is_flagged():
     # the path needs airspeeds from 13.5 to 23.4 m/s: a minimum of 20 m/s cannot follow it
     over = [f"agents.{k}.v_min=20" for k in range(4)] + ["t_end=40"]
     with pytest.warns(UserWarning, match="speed below v_min"):
-        res = load_scenario("paper-3d-fixed-wing", over).run()
+        res = run(load_scenario("paper-3d-fixed-wing", over))
     assert res.attrs["infeasible_first"]["limit"] == 20.0
 
 

@@ -341,32 +341,21 @@ def _cmd_run(args) -> int:
     kwargs = sc.simulate_kwargs()
     directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
     out = prepare_output(directory, force=args.force, figures=not args.no_figures)
-    from coopgvf.simulation import simulate
+    from coopgvf.runner import run_with_log
 
     show = not args.quiet and sys.stderr.isatty()
     bar, update = _progress(kwargs["t_end"], show)
     update = _interruptible(update)
     # numpy's floating-point warnings would add lines to the one-line answer: a run whose
     # state stops being finite is detected and reported as failed instead
-    def integrate(progress):
-        if any(a.model == "jsbsim" for a in sc.agents):  # JSBSim aircraft, coopgvf.aircraft
-            from coopgvf.aircraft import fly_scenario
-
-            return fly_scenario(sc, progress=progress), None
-        if sc.communication is not None:  # messages, delays and losses between agents
-            from coopgvf.communication import run_scenario
-
-            return run_scenario(sc, progress=progress)
-        return simulate(system, progress=progress, **kwargs), None
-
     log = None
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if bar is not None:
                 with bar:
-                    result, log = integrate(update)
+                    result, log = run_with_log(sc, update)
             else:
-                result, log = integrate(update)
+                result, log = run_with_log(sc, update)
     except KeyboardInterrupt:  # Ctrl-C before the integration loop caught it (set-up)
         result = _not_started(system, kwargs)
     finally:

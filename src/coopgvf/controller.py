@@ -5,7 +5,7 @@ agent's links; :meth:`Controller.command` turns what the agent knows at a contro
 time, its own state, the target's state and its neighbours' ``theta`` — into the command of
 its vehicle, and advances its own ``theta`` by one fixed step::
 
-    ctrl = Controller.from_scenario("paper-2d-unicycle", agent=1, rate=50.0)
+    ctrl = load_scenario("paper-2d-unicycle").controller(1, rate=50.0)  # or Controller.from_system
     cmd = ctrl.command(t, [x, y, psi], zeta, {2: theta_2})
     cmd.speed, cmd.turn_rate      # unicycle: speed and heading rate
     cmd.roll, cmd.climb_rate      # fixed-wing: bank and climb rate (and cmd.speed: airspeed)
@@ -207,7 +207,8 @@ class Controller:
 
     Examples
     --------
-    >>> ctrl = Controller.from_scenario("paper-2d-unicycle", agent=1, rate=50.0)
+    >>> from coopgvf.scenario import load_scenario
+    >>> ctrl = load_scenario("paper-2d-unicycle").controller(1, rate=50.0)
     >>> cmd = ctrl.command(0.0, [2.0, 1.0, 1.88], [0.0, 0.0, np.pi / 4], {2: 0.0})
     >>> round(cmd.speed, 3), round(cmd.turn_rate, 3), round(cmd.theta, 4)
     (1.92, 0.887, 0.0216)
@@ -324,16 +325,6 @@ class Controller:
         return cls(system.field, system.kinematics, vehicle, transform=system.transform,
                    neighbours=neighbours, k_c=system.k_c, rate=rate,
                    theta=float(system.thetas[i - 1]), agent=i)
-
-    @classmethod
-    def from_scenario(cls, scenario, agent: int, *, rate: float = 50.0,
-                      overrides: Sequence[str] = ()):
-        """The controller of agent ``agent`` of a scenario (a Scenario, file or built-in)."""
-        from coopgvf.scenario import Scenario, load_scenario
-
-        if not isinstance(scenario, Scenario):
-            scenario = load_scenario(scenario, overrides)
-        return cls.from_system(scenario.build_system(), agent, rate=rate)
 
     def reset(self, theta: float | None = None) -> None:
         """Set ``theta`` back to its initial value (or to ``theta``)."""

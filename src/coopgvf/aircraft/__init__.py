@@ -12,7 +12,7 @@ See docs/real-dynamics.md.
 from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft, Measurement, available_aircraft
-from coopgvf.aircraft.loop import FlightSettings, fly, fly_scenario
+from coopgvf.aircraft.loop import FlightSettings, fly
 from coopgvf.aircraft.wind import WindEstimator, air_commands
 
 __all__ = [
@@ -26,5 +26,4 @@ __all__ = [
     "air_commands",
     "available_aircraft",
     "fly",
-    "fly_scenario",
 ]

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 import time as _time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -36,10 +35,7 @@ from coopgvf.result import SimulationResult, build_result
 from coopgvf.simulation import CooperativeSystem
 from coopgvf.vehicles import VehicleSystem
 
-if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.scenario import Scenario
-
-__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly", "fly_scenario"]
+__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly"]
 
 #: Series recorded per agent at every output sample: name -> (units, long name).
 SERIES: dict[str, tuple[str, str]] = {
@@ -316,23 +312,3 @@ def flight_result(system, s: FlightSettings, rec, status, message, wall,
     })
     return result
 
-
-def fly_scenario(scenario: Scenario, *, progress=None, **kwargs) -> SimulationResult:
-    """Fly a scenario whose agents have ``model = "jsbsim"`` (see :func:`fly`)."""
-    from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec
-
-    system = scenario.build_system()
-    control = scenario.control or ControlSpec()
-    env = scenario.environment or EnvironmentSpec()
-    origin = scenario.origin or OriginSpec()
-    speeds = []
-    for a, v in zip(scenario.agents, system.vehicles, strict=True):
-        speeds.append(a.initial_speed if a.initial_speed is not None
-                      else 0.5 * (v.v_min + v.v_max))
-    settings = FlightSettings(
-        [a.aircraft for a in scenario.agents], speeds,
-        LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
-        physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
-        seed=env.seed)
-    return fly(system, settings, scenario.t_end, output_interval=scenario.output_interval(),
-               name=scenario.name, progress=progress, **kwargs)

@@ -48,15 +48,16 @@ The sub-package holds one concept per module:
 - :mod:`coopgvf.communication.log`: :class:`CommunicationLog` and its xarray conversion;
 - :mod:`coopgvf.communication.network`: the links, the receivers' messages, the queue;
 - :mod:`coopgvf.communication.rhs`: the right-hand side fed by the receivers' estimates;
-- :mod:`coopgvf.communication.run`: the integration loop :func:`simulate_with_communication`;
-- :mod:`coopgvf.communication.scenarios`: :func:`run_scenario`, for scenario files.
+- :mod:`coopgvf.communication.run`: the integration loop :func:`simulate_with_communication`.
+
+A scenario file with a ``[communication]`` section runs here through :mod:`coopgvf.runner`
+(:func:`coopgvf.runner.run_with_log` also returns the message log).
 """
 
 from coopgvf.communication.config import ESTIMATORS, THETADOTS, Communication
 from coopgvf.communication.events import Dropout, TopologySwitch
 from coopgvf.communication.log import STATUS_NAMES, CommunicationLog, communication_log_to_xarray
 from coopgvf.communication.run import simulate_with_communication
-from coopgvf.communication.scenarios import run_scenario
 
 __all__ = [
     "ESTIMATORS",
@@ -67,6 +68,5 @@ __all__ = [
     "Dropout",
     "TopologySwitch",
     "communication_log_to_xarray",
-    "run_scenario",
     "simulate_with_communication",
 ]

@@ -139,8 +139,6 @@ def kinematic_twin(scenario: Scenario) -> Scenario:
     >>> {a.model for a in twin.agents}, twin.control is None
     ({'fixed-wing'}, True)
     """
-    from coopgvf.scenario.scenario import Scenario as _Scenario
-
     data = scenario.model_dump(exclude_none=True)
     for key in ("control", "origin"):
         data.pop(key, None)
@@ -152,4 +150,4 @@ def kinematic_twin(scenario: Scenario) -> Scenario:
             agent.pop("aircraft", None)
             agent.pop("initial_speed", None)
     data["name"] = f"{scenario.name}-kinematic"
-    return _Scenario.model_validate(data)
+    return type(scenario).model_validate(data)

@@ -1,5 +1,5 @@
 """The whole scenario: the :class:`Scenario` model, its checks across sections, and the
-library objects it builds and runs."""
+library objects it builds (it runs nothing: :mod:`coopgvf.runner` runs a scenario)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,8 @@ from coopgvf.scenario.transforms import TransformSpec
 from coopgvf.scenario.values import PositiveNumber
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.result import SimulationResult
+    from coopgvf.aircraft.loop import FlightSettings
+    from coopgvf.controller import Controller
     from coopgvf.simulation import CooperativeSystem
 
 
@@ -289,24 +290,50 @@ class Scenario(_Model):
             "time_limit": s.time_limit,
         }
 
-    def run(self, progress=None) -> SimulationResult:
-        """Build the system and simulate it (``progress`` as in ``simulate``).
+    def flight_settings(self) -> FlightSettings:
+        """What a JSBSim flight needs besides the system (:class:`coopgvf.aircraft.FlightSettings`):
+        each agent's aircraft and initial airspeed (``initial_speed``, else the middle of
+        ``[v_min, v_max]``), the ``[origin]``, the ``[control]`` rates and the
+        ``[environment]`` (their defaults when a section is absent).
 
-        With a ``[communication]`` section the run goes through
-        :func:`coopgvf.communication.run_scenario` (which also returns the message log);
-        ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly_scenario`).
+        Examples
+        --------
+        >>> from coopgvf.scenario import load_scenario
+        >>> s = load_scenario("escort-c172").flight_settings()
+        >>> s.rate, s.physics_rate, s.aircraft[0]
+        (50.0, 120.0, 'c172x')
         """
-        if any(a.model == "jsbsim" for a in self.agents):
-            from coopgvf.aircraft import fly_scenario
+        from coopgvf.aircraft.geodesy import LocalFrame
+        from coopgvf.aircraft.loop import FlightSettings
 
-            return fly_scenario(self, progress=progress)
-        if self.communication is not None:
-            from coopgvf.communication import run_scenario
+        system = self.build_system()
+        control = self.control or ControlSpec()
+        env = self.environment or EnvironmentSpec()
+        origin = self.origin or OriginSpec()
+        speeds = []
+        for a, v in zip(self.agents, system.vehicles, strict=True):  # type: ignore[attr-defined]
+            speeds.append(a.initial_speed if a.initial_speed is not None
+                          else 0.5 * (v.v_min + v.v_max))
+        return FlightSettings(
+            [a.aircraft for a in self.agents], speeds,
+            LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
+            physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
+            seed=env.seed)
 
-            return run_scenario(self, progress=progress)[0]
-        from coopgvf.simulation import simulate
+    def controller(self, agent: int, *, rate: float = 50.0) -> Controller:
+        """The on-board :class:`~coopgvf.controller.Controller` of agent ``agent`` (numbered
+        from 1) at ``rate`` Hz (:meth:`Controller.from_system` of :meth:`build_system`).
 
-        return simulate(self.build_system(), **self.simulate_kwargs(), progress=progress)
+        Examples
+        --------
+        >>> from coopgvf.scenario import load_scenario
+        >>> ctrl = load_scenario("paper-2d-unicycle").controller(1, rate=50.0)
+        >>> ctrl.agent, ctrl.rate
+        (1, 50.0)
+        """
+        from coopgvf.controller import Controller
+
+        return Controller.from_system(self.build_system(), agent, rate=rate)
 
     @property
     def source_text(self) -> str:

@@ -49,6 +49,7 @@ def run_point(
     import warnings
 
     from coopgvf.errors import CoopGVFError
+    from coopgvf.runner import run
     from coopgvf.scenario import load_scenario, load_text
 
     start = time.perf_counter()
@@ -86,7 +87,7 @@ def run_point(
             from coopgvf.simulation import with_time_limit
 
             try:  # a run over the time limit ends failed, with its samples so far
-                result = scenario.run(progress=with_time_limit(None, time_limit, start))
+                result = run(scenario, progress=with_time_limit(None, time_limit, start))
             except CoopGVFError as err:
                 record["message"] = f"run failed: {err}"
             except Exception as err:

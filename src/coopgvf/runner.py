@@ -1,0 +1,118 @@
+"""Running a scenario: the one place that picks the engine a :class:`~coopgvf.scenario.Scenario`
+runs on.
+
+The scenario only describes a run (it builds the system, the communication model, the flight
+settings and the solver's options); this module runs it, on exactly one engine:
+
+1. ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly`, the fixed-rate
+   loop of on-board controllers);
+2. a ``[communication]`` section runs the sampled, delayed, lossy exchange of ``theta``
+   (:func:`coopgvf.communication.simulate_with_communication`), which also returns the
+   message log;
+3. anything else is integrated by :func:`coopgvf.simulation.simulate` (numpy or compiled
+   RK4, or an adaptive solver, as ``[solver]`` says).
+
+Examples
+--------
+>>> from coopgvf.scenario import load_scenario
+>>> result = run(load_scenario("paper-2d", ["t_end=1"]))
+>>> result.success, result.n_agents
+(True, 2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.communication import CommunicationLog
+    from coopgvf.result import SimulationResult
+    from coopgvf.scenario import Scenario
+
+__all__ = ["engine", "fly_scenario", "run", "run_with_log"]
+
+Progress = Callable[[float], None]
+
+
+def engine(scenario: Scenario) -> str:
+    """The engine :func:`run` picks for ``scenario``: ``"jsbsim"``, ``"communication"`` or
+    ``"simulate"``.
+
+    Examples
+    --------
+    >>> from coopgvf.scenario import load_scenario
+    >>> engine(load_scenario("escort-c172")), engine(load_scenario("paper-2d"))
+    ('jsbsim', 'simulate')
+    """
+    if any(a.model == "jsbsim" for a in scenario.agents):
+        return "jsbsim"
+    if scenario.communication is not None:
+        return "communication"
+    return "simulate"
+
+
+def run_with_log(
+    scenario: Scenario, progress: Progress | None = None
+) -> tuple[SimulationResult, CommunicationLog | None]:
+    """Run ``scenario`` on its engine (see the module's notes); return the result and the
+    communication's message log (``None`` without a ``[communication]`` section).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A validated scenario (:func:`coopgvf.scenario.load_scenario`).
+    progress : callable, optional
+        Called with the simulated time as the run advances (as in
+        :func:`coopgvf.simulation.simulate`); ``solver.time_limit`` is applied on top of it.
+
+    Examples
+    --------
+    >>> from coopgvf.scenario import load_scenario
+    >>> sc = load_scenario("paper-2d", ["t_end=1", "solver.method=rk4", "solver.step=0.01",
+    ...                                 "communication.rate=5", "communication.loss=0.2"])
+    >>> res, log = run_with_log(sc)
+    >>> res.success, log.n_messages
+    (True, 10)
+    """
+    kind = engine(scenario)
+    if kind == "jsbsim":
+        return fly_scenario(scenario, progress=progress), None
+    if kind == "communication":
+        from coopgvf.communication.run import simulate_with_communication
+        from coopgvf.simulation import with_time_limit
+
+        s = scenario.solver
+        return simulate_with_communication(
+            scenario.build_system(),
+            scenario.communication.build(),  # type: ignore[union-attr]
+            scenario.t_end,
+            step=s.step,  # type: ignore[arg-type]
+            output_interval=s.output_interval,
+            progress=with_time_limit(progress, s.time_limit),
+            name=scenario.name,
+        )
+    from coopgvf.simulation import simulate
+
+    return simulate(scenario.build_system(), **scenario.simulate_kwargs(), progress=progress), None
+
+
+def fly_scenario(scenario: Scenario, *, progress: Progress | None = None,
+                 **kwargs: Any) -> SimulationResult:
+    """Fly a scenario whose agents have ``model = "jsbsim"`` on JSBSim.
+
+    ``kwargs`` go to :func:`coopgvf.aircraft.fly` (e.g. ``recorder``); the system, the
+    flight settings, ``t_end``, the output interval and the name come from the scenario
+    (:meth:`~coopgvf.scenario.Scenario.flight_settings`).
+    """
+    from coopgvf.aircraft.loop import fly
+
+    return fly(scenario.build_system(), scenario.flight_settings(), scenario.t_end,
+               output_interval=scenario.output_interval(), name=scenario.name,
+               progress=progress, **kwargs)
+
+
+def run(scenario: Scenario, progress: Progress | None = None) -> SimulationResult:
+    """Run ``scenario`` on its engine and return the result (:func:`run_with_log` without
+    the message log)."""
+    return run_with_log(scenario, progress)[0]
