@@ -22,26 +22,14 @@ Examples
 (30.0, [2.0, 2.0])
 """
 
-from coopgvf.scenario.loader import (
-    apply_overrides,
-    builtin_description,
-    builtin_names,
-    builtin_text,
-    dump_scenario,
-    load_scenario,
-    load_text,
-    parse_override,
-)
-from coopgvf.scenario.models import (
-    MAX_AGENTS,
-    MAX_OUTPUT_SAMPLES,
-    AgentSpec,
-    EdgeSpec,
-    FieldSpec,
-    RingSpec,
-    Scenario,
-    SolverSpec,
-)
+from coopgvf.scenario.agents import MAX_AGENTS, AgentSpec, EdgeSpec, RingSpec
+from coopgvf.scenario.builtins import builtin_description, builtin_names, builtin_text
+from coopgvf.scenario.dump import dump_scenario
+from coopgvf.scenario.field import FieldSpec
+from coopgvf.scenario.loader import load_scenario, load_text
+from coopgvf.scenario.overrides import apply_overrides, parse_override
+from coopgvf.scenario.scenario import Scenario
+from coopgvf.scenario.solver import MAX_OUTPUT_SAMPLES, SolverSpec
 
 __all__ = [
     "MAX_AGENTS",

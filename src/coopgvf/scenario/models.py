@@ -18,10 +18,10 @@ Key paths in messages use the dotted syntax of overrides, with 0-based list indi
 ``(agent 2)`` to say so; likewise ``edges.0.delta (edge 1)``.
 """
 
-# The models live in sub-modules, one section each; every name this module defined before
-# the split is re-exported here, so ``coopgvf.scenario.models`` stays an import path (the
-# loader, docs/gen_pages.py and the tests use it):
-#   base           key_path and _show (messages), _section, _check_length, _Model, _Variant
+# The models live in sub-modules, one section each; their public names are gathered here,
+# so ``coopgvf.scenario.models`` is the one namespace of the models and of their annotated
+# value types (docs/gen_pages.py walks it for the scenario reference):
+#   base           key_path (messages) and the base classes of the models
 #   values         the annotated number and formula types (Number, TimeValue, ...), validators
 #   paths          [path]: LinePath, CirclePath, ..., SplinePathSpec and PathSpec
 #   targets        [target]: StaticTarget, UnicycleTarget, AircraftTarget, PrescribedTarget
@@ -30,25 +30,16 @@ Key paths in messages use the dotted syntax of overrides, with 0-based list indi
 #   agents         [[agents]], [[edges]], [ring]: AgentSpec, EdgeSpec, RingSpec, MAX_AGENTS
 #   solver         [solver]: SolverSpec, METHODS, MAX_OUTPUT_SAMPLES
 #   communication  [communication]: CommunicationSpec, DropoutSpec, TopologySpec
-#   scenario       the Scenario model: checks across sections, build_system, run
+#   scenario       the Scenario model: checks across sections, the objects it builds
 
 from __future__ import annotations
 
-from coopgvf.scenario.agents import _VEHICLE_KEYS as _VEHICLE_KEYS
 from coopgvf.scenario.agents import AGENT_MODEL_KEYS as AGENT_MODEL_KEYS
 from coopgvf.scenario.agents import MAX_AGENTS, AgentSpec, EdgeSpec, RingSpec
-from coopgvf.scenario.agents import _ring_positions as _ring_positions
-from coopgvf.scenario.base import _check_length as _check_length
-from coopgvf.scenario.base import _Model as _Model
-from coopgvf.scenario.base import _section as _section
-from coopgvf.scenario.base import _show as _show
-from coopgvf.scenario.base import _Variant as _Variant
 from coopgvf.scenario.base import key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.communication import DropoutSpec as DropoutSpec
 from coopgvf.scenario.communication import TopologySpec as TopologySpec
-from coopgvf.scenario.communication import _probability as _probability
-from coopgvf.scenario.communication import _rate as _rate
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import CirclePath as CirclePath
 from coopgvf.scenario.paths import EllipsePath as EllipsePath
@@ -62,7 +53,6 @@ from coopgvf.scenario.paths import SplinePathSpec as SplinePathSpec
 from coopgvf.scenario.paths import TrefoilPath as TrefoilPath
 from coopgvf.scenario.scenario import Scenario
 from coopgvf.scenario.solver import MAX_OUTPUT_SAMPLES, METHODS, SolverSpec
-from coopgvf.scenario.solver import _method as _method
 from coopgvf.scenario.targets import AircraftTarget as AircraftTarget
 from coopgvf.scenario.targets import PrescribedTarget as PrescribedTarget
 from coopgvf.scenario.targets import StaticTarget as StaticTarget
@@ -71,7 +61,6 @@ from coopgvf.scenario.targets import UnicycleTarget as UnicycleTarget
 from coopgvf.scenario.transforms import ExpressionTransformSpec as ExpressionTransformSpec
 from coopgvf.scenario.transforms import RigidTransform as RigidTransform
 from coopgvf.scenario.transforms import TransformSpec
-from coopgvf.scenario.transforms import _transform_kind as _transform_kind
 from coopgvf.scenario.values import FormulaText as FormulaText
 from coopgvf.scenario.values import NonNegativeNumber as NonNegativeNumber
 from coopgvf.scenario.values import Number as Number
@@ -82,16 +71,6 @@ from coopgvf.scenario.values import StrictInt as StrictInt
 from coopgvf.scenario.values import ThetaFormula as ThetaFormula
 from coopgvf.scenario.values import TimeValue as TimeValue
 from coopgvf.scenario.values import Vector as Vector
-from coopgvf.scenario.values import _formula_in as _formula_in
-from coopgvf.scenario.values import _formula_text as _formula_text
-from coopgvf.scenario.values import _is_number as _is_number
-from coopgvf.scenario.values import _non_negative as _non_negative
-from coopgvf.scenario.values import _not_bool as _not_bool
-from coopgvf.scenario.values import _number as _number
-from coopgvf.scenario.values import _number_or_list as _number_or_list
-from coopgvf.scenario.values import _pair as _pair
-from coopgvf.scenario.values import _positive as _positive
-from coopgvf.scenario.values import _type_name as _type_name
 
 __all__ = [
     "MAX_AGENTS",

@@ -338,6 +338,6 @@ class Scenario(_Model):
     @property
     def source_text(self) -> str:
         """This scenario as TOML (:func:`coopgvf.scenario.dump_scenario`), to store with results."""
-        from coopgvf.scenario.loader import dump_scenario
+        from coopgvf.scenario.dump import dump_scenario
 
         return dump_scenario(self)
