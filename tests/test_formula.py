@@ -24,6 +24,7 @@ from coopgvf.formula import (
     constant,
     parse,
 )
+from coopgvf.formula.syntax import _bracket_depth
 
 RNG = np.random.default_rng(20240611)
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -745,7 +746,7 @@ def _expressions():
 @given(_expressions())
 def test_fuzz_valid_formulas_match_numpy(pair):
     text, reference = pair
-    assume(formula_module._bracket_depth(text) <= 40)
+    assume(_bracket_depth(text) <= 40)
     f = Formula(text, ["x", "y"])
     x = np.linspace(-2.0, 2.0, 7)
     y = 0.7
@@ -766,7 +767,7 @@ def _sympy_only(text: str, names) -> Formula:
 def test_fuzz_numeric_form_agrees_with_sympy(text):
     """Where the numeric form is taken, sympy accepts the formula too, agrees on whether it is
     constant, and gives the same values (to rounding)."""
-    from coopgvf.formula import _numeric
+    from coopgvf.formula.evaluation import _numeric
 
     try:
         numeric = _numeric(text, VARIABLES)
@@ -807,7 +808,7 @@ def test_simple_formulas_take_the_numeric_form(text):
 @pytest.mark.parametrize("text", ["1/(t - t)", "log(t - t)", "floor(t)", "t**t", "min(t, 1)",
                                   "sqrt(-1)", "10**400", "0*t + 1", "(-2)**0.5*t"])
 def test_formulas_needing_sympy_keep_the_sympy_form(text):
-    from coopgvf.formula import _numeric
+    from coopgvf.formula.evaluation import _numeric
 
     assert _numeric(text, ("t",)) is None
 

@@ -15,7 +15,8 @@ The numeric evaluator of a :class:`Formula` is produced by :func:`sympy.lambdify
 expression built here (not from the text), so it is as safe as the whitelist.
 """
 
-# The sub-modules, one concept each; everything public is re-exported here, and
+# The sub-modules, one concept each; everything public is re-exported here (private names
+# stay in their modules), and
 # ``coopgvf.formula`` stays the one import path (docs/api.md documents this package):
 #   _lazy       the lazy proxies of sympy and mpmath (imported on first use)
 #   limits      MAX_LENGTH, MAX_DEPTH and the other size limits
@@ -32,10 +33,8 @@ from __future__ import annotations
 
 from coopgvf.formula.build import parse
 from coopgvf.formula.core import Formula, constant
-from coopgvf.formula.evaluation import _numeric as _numeric
 from coopgvf.formula.limits import MAX_DEPTH, MAX_EXPONENT, MAX_INT_DIGITS, MAX_LENGTH, MAX_LOG10
 from coopgvf.formula.names import ALLOWED_CONSTANTS, ALLOWED_FUNCTIONS
-from coopgvf.formula.syntax import _bracket_depth as _bracket_depth
 
 __all__ = [
     "ALLOWED_CONSTANTS",

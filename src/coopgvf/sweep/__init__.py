@@ -63,7 +63,8 @@ Examples
 ('t_end=3', 'field.g=1.0', 'field.k_c=10.0')
 """
 
-# The sub-modules, one concept each; everything public is re-exported here, and
+# The sub-modules, one concept each; everything public is re-exported here (private names
+# stay in their modules), and
 # ``coopgvf.sweep`` stays the one import path (docs/api.md documents this package):
 #   errors    SweepError
 #   spec      the pydantic models of the sweep file and their error messages
@@ -82,12 +83,9 @@ Examples
 from __future__ import annotations
 
 from coopgvf.sweep.cli import cli_main
-from coopgvf.sweep.cluster import _dask_client as _dask_client
-from coopgvf.sweep.cluster import _kernel_threads_per_worker as _kernel_threads_per_worker
 from coopgvf.sweep.errors import SweepError
 from coopgvf.sweep.load import builtin_sweep_names, builtin_sweep_text, load_sweep, load_sweep_text
 from coopgvf.sweep.plan import Point, Sweep
-from coopgvf.sweep.plan import _toml_value as _toml_value
 from coopgvf.sweep.plot import plot_sweep
 from coopgvf.sweep.results import assemble, read_records
 from coopgvf.sweep.run import SweepOutcome, run_sweep
@@ -103,7 +101,6 @@ from coopgvf.sweep.spec import RandomSpec as RandomSpec
 from coopgvf.sweep.spec import RangeSpec as RangeSpec
 from coopgvf.sweep.spec import Real as Real
 from coopgvf.sweep.spec import Scalar as Scalar
-from coopgvf.sweep.spec import _validation_message as _validation_message
 from coopgvf.sweep.worker import run_point
 
 __all__ = [
