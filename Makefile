@@ -1,7 +1,8 @@
 # Two commands on a fresh machine with only Python:
 #   make run    set up .venv and run the paper's 2-D simulation (results and figures in out/paper-2d)
-#   make test   set up .venv (with the test tools) and run the linter and the whole test suite
-#   make test-fast  the linter and the tests outside the slow tiers (the inner loop)
+#   make test   set up .venv (with the test tools) and run the linters (ruff, the import-linter
+#               contract of the layers) and the whole test suite
+#   make test-fast  the linters and the tests outside the slow tiers (the inner loop)
 #   make figures  regenerate the paper's figures and animations under docs/figures
 PYTHON ?= python3
 VENV   := .venv
@@ -33,6 +34,7 @@ run: $(STAMP)
 
 lint: $(TSTAMP)
 	$(BIN)/ruff check src tests
+	$(BIN)/lint-imports --no-cache
 
 # The test tiers are the markers registered in pyproject.toml: `make test` runs every test (it is
 # CI's command) and lists the slowest; `make test-fast` leaves the tiers out (tests/test_markers.py
@@ -41,10 +43,12 @@ FAST := not slow and not docs and not browser and not dask and not video
 
 test: $(TSTAMP)
 	$(BIN)/ruff check src tests
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/python -m pytest --durations=15
 
 test-fast: $(TSTAMP)
 	$(BIN)/ruff check src tests
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/python -m pytest -m "$(FAST)" --durations=5
 
 # Regenerate the figures and animations of the paper's two cases committed under docs/figures

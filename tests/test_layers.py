@@ -1,0 +1,88 @@
+"""The import-linter contracts of pyproject.toml (the package's layers, and no import cycles)
+hold, and they refuse an import against them (so the check can fail)."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+grimp = pytest.importorskip("grimp")
+layers_module = pytest.importorskip("importlinter.contracts.layers")
+acyclic_module = pytest.importorskip("importlinter.contracts.acyclic_siblings")
+pytest.importorskip("importlinter.configuration").configure()  # as lint-imports does
+
+ROOT = Path(__file__).resolve().parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+CONFIG = PYPROJECT["tool"]["importlinter"]
+
+
+def _contract(contract_id: str):
+    (options,) = [c for c in CONFIG["contracts"] if c["id"] == contract_id]
+    cls = {"layers": layers_module.LayersContract,
+           "acyclic_siblings": acyclic_module.AcyclicSiblingsContract}[options["type"]]
+    # as import-linter's TOML reader gives them: booleans as text
+    raw = {k: str(v) if isinstance(v, bool) else v
+           for k, v in options.items() if k not in ("id", "name", "type")}
+    return cls(name=options["name"], session_options={"root_packages": ["coopgvf"]},
+               contract_options=raw)
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return grimp.build_graph("coopgvf", exclude_type_checking_imports=True, cache_dir=None)
+
+
+def test_lint_imports_passes():
+    """``lint-imports`` (what ``make test`` runs) keeps every contract."""
+    out = subprocess.run([str(Path(sys.executable).with_name("lint-imports")), "--no-cache"],
+                         cwd=ROOT, capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "Contracts: 2 kept, 0 broken." in out.stdout
+
+
+@pytest.mark.parametrize(("importer", "imported"), [
+    ("coopgvf.errors", "coopgvf.cli"),  # the base imports the CLI
+    ("coopgvf.field", "coopgvf.simulation"),  # the model imports the engine
+    ("coopgvf.simulation", "coopgvf.io"),  # the engine imports the outputs
+    ("coopgvf.communication.run", "coopgvf.scenario.scenario"),  # engine -> configuration
+    ("coopgvf.aircraft.loop", "coopgvf.scenario"),  # the flight loop takes a Scenario
+    ("coopgvf.scenario.scenario", "coopgvf.runner"),  # the configuration runs
+    ("coopgvf.sweep.run", "coopgvf.mavlink.fly"),  # independent commands
+])
+def test_an_upward_import_breaks_the_layers(graph, importer, imported):
+    contract = _contract("layers")
+    assert contract.check(copy.deepcopy(graph), verbose=False).kept
+    bad = copy.deepcopy(graph)
+    bad.add_import(importer=importer, imported=imported, line_number=1, line_contents="import")
+    assert not contract.check(bad, verbose=False).kept
+
+
+@pytest.mark.parametrize(("importer", "imported"), [
+    ("coopgvf.simulation", "coopgvf.runner"),  # up the layers, hence a cycle
+    ("coopgvf.scenario.base", "coopgvf.scenario.loader"),  # inside a package
+    ("coopgvf.paths", "coopgvf.field"),  # two modules of one layer
+])
+def test_an_import_cycle_breaks_the_acyclic_contract(graph, importer, imported):
+    contract = _contract("acyclic")
+    assert contract.check(copy.deepcopy(graph), verbose=False).kept
+    bad = copy.deepcopy(graph)
+    bad.add_import(importer=importer, imported=imported, line_number=1, line_contents="import")
+    assert not contract.check(bad, verbose=False).kept
+
+
+def test_every_module_of_the_package_has_a_layer(graph):
+    """``exhaustive``: a new top-level module must be given a layer (aircraft's modules are
+    placed one by one)."""
+    contract = _contract("layers")
+    bad = copy.deepcopy(graph)
+    bad.add_module("coopgvf.newcomer")
+    assert not contract.check(bad, verbose=False).kept
+    placed = {m.strip() for layer in _contract("layers").contract_options["layers"]
+              for m in layer.replace("|", ":").split(":")}
+    aircraft = {m.removeprefix("coopgvf.") for m in graph.find_children("coopgvf.aircraft")}
+    assert aircraft <= placed
