@@ -86,3 +86,64 @@ def test_every_module_of_the_package_has_a_layer(graph):
               for m in layer.replace("|", ":").split(":")}
     aircraft = {m.removeprefix("coopgvf.") for m in graph.find_children("coopgvf.aircraft")}
     assert aircraft <= placed
+
+
+def _cycles(adjacency: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan, iteratively)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found = []
+    for root in sorted(adjacency):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(adjacency[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            v, children = work[-1]
+            for w in children:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(sorted(adjacency[w]))))
+                    break
+                if w in on_stack:
+                    low[v] = min(low[v], index[w])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
+                if low[v] == index[v]:
+                    component = []
+                    while True:
+                        w = stack.pop()
+                        on_stack.discard(w)
+                        component.append(w)
+                        if w == v:
+                            break
+                    if len(component) > 1:
+                        found.append(sorted(component))
+    return found
+
+
+def _adjacency(graph) -> dict[str, set[str]]:
+    ignored = {tuple(part.strip() for part in line.split("->"))
+               for line in _contract("acyclic").contract_options.get("ignore_imports", [])}
+    return {m: {i for i in graph.find_modules_directly_imported_by(m) if (m, i) not in ignored}
+            for m in graph.modules}
+
+
+def test_no_module_imports_itself_through_others(graph):
+    """No cycle between any modules, a package and its own modules included (which
+    ``acyclic_siblings`` does not look at: ``coopgvf.portraits`` <-> ``portraits.cli`` was
+    one)."""
+    assert _cycles(_adjacency(graph)) == []
+    bad = copy.deepcopy(graph)
+    bad.add_import(importer="coopgvf.scenario.base", imported="coopgvf.scenario",
+                   line_number=1, line_contents="import")
+    (cycle,) = _cycles(_adjacency(bad))
+    assert {"coopgvf.scenario", "coopgvf.scenario.base"} <= set(cycle)

@@ -13,6 +13,7 @@ from mpl_toolkits.mplot3d import Axes3D
 from scipy.optimize import minimize
 
 import coopgvf.portraits as portraits
+import coopgvf.portraits.cli as portraits_cli
 from coopgvf import Circle, Ellipse, GuidingField, Lemniscate, Lissajous, Trefoil
 from coopgvf.cli import main
 from coopgvf.errors import CoopGVFError
@@ -254,7 +255,7 @@ def _capture(monkeypatch):
         made.append(out[0])
         return out
 
-    monkeypatch.setattr(portraits, "field_portrait", spy)
+    monkeypatch.setattr(portraits_cli, "field_portrait", spy)  # the name the command calls
     return made
 
 

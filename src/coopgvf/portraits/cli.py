@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from coopgvf.portraits.output import _output_format
+from coopgvf.portraits.output import _output_format, save_portrait
+from coopgvf.portraits.portrait import field_portrait
 
 __all__ = ["cli_main"]
 
@@ -16,22 +17,18 @@ def cli_main(args) -> int:
     ``out/field-<name>.png``) and returns 0; errors are raised as
     :class:`~coopgvf.errors.CoopGVFError` for the command line to print as one line.
     """
-    # field_portrait and save_portrait are looked up on the package at each call, as they were
-    # when coopgvf.portraits was one module: replacing coopgvf.portraits.field_portrait (a test
-    # spy, say) still changes what the command draws.
-    from coopgvf import portraits
     from coopgvf.rundir import check_name, check_output_path, write_managed
 
     out = getattr(args, "out", None)
     if out:
         _output_format(Path(out))  # refuse a bad file name before drawing
         check_output_path(out, kind="file")
-    fig, name = portraits.field_portrait(
+    fig, name = field_portrait(
         args.source, getattr(args, "theta", None), getattr(args, "overrides", None) or ()
     )
     target = Path(out) if out else Path("out") / f"field-{check_name(name)}.png"
     if not out:
         check_output_path(target, kind="file")
-    written = write_managed(target, lambda p: portraits.save_portrait(fig, p))
+    written = write_managed(target, lambda p: save_portrait(fig, p))
     print(f"field portrait written to {written}")
     return 0
