@@ -7,7 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.field import GuidingField
 from coopgvf.paths import Circle  # noqa: F401  (the doctests use it)
-from coopgvf.portraits.checks import _finite
+from coopgvf.portraits.checks import check_finite
 
 __all__ = ["min_norm_bound", "min_norm_point"]
 
@@ -66,7 +66,7 @@ def min_norm_point(field: GuidingField, theta: float) -> NDArray[np.float64]:
     >>> np.round(min_norm_point(fld, 0.0), 12) + 0.0
     array([1., 0.])
     """
-    theta = _finite(theta, "theta")
+    theta = check_finite(theta, "theta")
     f, d = field.path.evaluate_with_derivatives(theta, 1)
     s, g, gx = field.sign, field.g, field.g_x
     c = s * (1.0 + g * np.sum(d**2 / gx)) / (1.0 + g**2 * np.sum(d**2 / gx**2))

@@ -8,14 +8,22 @@ from coopgvf.errors import CoopGVFError
 from coopgvf.field import GuidingField
 from coopgvf.paths import AbstractPath
 
-__all__ = ["PortraitError"]
+__all__ = [
+    "PortraitError",
+    "check_extent",
+    "check_field",
+    "check_finite",
+    "check_point",
+    "check_positive",
+]
 
 
 class PortraitError(CoopGVFError):
     """A field portrait was asked for with an unknown source, a bad value or a bad file name."""
 
 
-def _finite(value, name: str) -> float:
+def check_finite(value, name: str) -> float:
+    """``value`` as a finite float, or a :class:`PortraitError` naming ``name``."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -25,21 +33,24 @@ def _finite(value, name: str) -> float:
     return v
 
 
-def _positive(value, name: str) -> float:
-    v = _finite(value, name)
+def check_positive(value, name: str) -> float:
+    """``value`` as a finite float > 0, or a :class:`PortraitError` naming ``name``."""
+    v = check_finite(value, name)
     if v <= 0:
         raise PortraitError(f"{name} must be > 0, got {value!r}")
     return v
 
 
-def _point(value, name: str) -> tuple[float, float]:
+def check_point(value, name: str) -> tuple[float, float]:
+    """``value`` as two finite floats ``(x, y)``, or a :class:`PortraitError`."""
     arr = np.asarray(value, dtype=float).ravel()
     if arr.shape != (2,) or not np.all(np.isfinite(arr)):
         raise PortraitError(f"{name} must be two finite numbers, got {value!r}")
     return float(arr[0]), float(arr[1])
 
 
-def _extent(value) -> tuple[float, float, float, float]:
+def check_extent(value) -> tuple[float, float, float, float]:
+    """``value`` as ``(xmin, xmax, ymin, ymax)`` with ``xmin < xmax``, ``ymin < ymax``."""
     try:
         arr = np.asarray(value, dtype=float).ravel()
     except (TypeError, ValueError):
@@ -52,7 +63,8 @@ def _extent(value) -> tuple[float, float, float, float]:
     return float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3])
 
 
-def _check_field(path: AbstractPath, field: GuidingField) -> None:
+def check_field(path: AbstractPath, field: GuidingField) -> None:
+    """Refuse a ``path`` and ``field`` that are not both 2-D or both 3-D library objects."""
     if not isinstance(field, GuidingField):
         raise PortraitError(f"field must be a GuidingField, got {type(field).__name__}")
     if not isinstance(path, AbstractPath):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from coopgvf.portraits.output import _output_format, save_portrait
+from coopgvf.portraits.output import output_format, save_portrait
 from coopgvf.portraits.portrait import field_portrait
 
 __all__ = ["cli_main"]
@@ -21,7 +21,7 @@ def cli_main(args) -> int:
 
     out = getattr(args, "out", None)
     if out:
-        _output_format(Path(out))  # refuse a bad file name before drawing
+        output_format(Path(out))  # refuse a bad file name before drawing
         check_output_path(out, kind="file")
     fig, name = field_portrait(
         args.source, getattr(args, "theta", None), getattr(args, "overrides", None) or ()

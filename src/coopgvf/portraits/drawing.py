@@ -12,8 +12,8 @@ from matplotlib.figure import Figure
 from coopgvf.field import GuidingField
 from coopgvf.paths import AbstractPath, Circle  # noqa: F401  (Circle: the doctests use it)
 from coopgvf.portraits.bound import min_norm_bound
-from coopgvf.portraits.checks import _check_field, _extent, _finite
-from coopgvf.portraits.slices import _default_extent, _slice_points, path_samples
+from coopgvf.portraits.checks import check_extent, check_field, check_finite
+from coopgvf.portraits.slices import default_extent, path_samples, slice_points
 from coopgvf.portraits.style import _NORM_CMAP, DPI, PATH_COLOR
 
 __all__ = ["plot_field_slice", "plot_norm_along_theta"]
@@ -65,15 +65,15 @@ def plot_field_slice(
     >>> [line.get_label() for line in ax.get_lines()][:2]
     ['path', '$f(\\\\theta)$']
     """
-    _check_field(path, field)
-    theta = _finite(theta, "theta")
+    check_field(path, field)
+    theta = check_finite(theta, "theta")
     _, points = path_samples(path, theta)
-    x0, x1, y0, y1 = _default_extent(points) if extent is None else _extent(extent)
+    x0, x1, y0, y1 = default_extent(points) if extent is None else check_extent(extent)
     if ax is None:
         fig = Figure(figsize=(7.0, 6.0), dpi=DPI, layout="constrained")
         ax = fig.add_subplot()
     xs, ys = np.linspace(x0, x1, _SLICE_GRID), np.linspace(y0, y1, _SLICE_GRID)
-    chi = field.extended(_slice_points(path, theta, xs, ys), theta)
+    chi = field.extended(slice_points(path, theta, xs, ys), theta)
     norm = np.linalg.norm(chi, axis=-1)
     mesh = ax.pcolormesh(xs, ys, norm, shading="gouraud", cmap=_NORM_CMAP,
                          norm=mcolors.PowerNorm(0.5, vmin=0.0, vmax=float(norm.max())))
@@ -139,16 +139,16 @@ def plot_norm_along_theta(
     ['on the path', 'minimum over the slice grid', 'infimum over all positions (analytic)']
     """
     path = field.path
-    _check_field(path, field)
-    theta = _finite(theta, "theta")
+    check_field(path, field)
+    theta = check_finite(theta, "theta")
     thetas, points = path_samples(path, theta, 241)
-    x0, x1, y0, y1 = _default_extent(points) if extent is None else _extent(extent)
+    x0, x1, y0, y1 = default_extent(points) if extent is None else check_extent(extent)
     if ax is None:
         fig = Figure(figsize=(7.0, 5.0), dpi=DPI, layout="constrained")
         ax = fig.add_subplot()
     xs, ys = np.linspace(x0, x1, _BOUND_GRID), np.linspace(y0, y1, _BOUND_GRID)
     grid_min = np.linalg.norm(
-        field.extended(_slice_points(path, thetas, xs, ys), thetas[:, None, None]), axis=-1
+        field.extended(slice_points(path, thetas, xs, ys), thetas[:, None, None]), axis=-1
     ).min(axis=(1, 2))
     on_path = field.norm(points, thetas)
     bound = min_norm_bound(field, thetas)

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from coopgvf.field import GuidingField
 from coopgvf.paths import Circle
 from coopgvf.portraits.bound import min_norm_bound
-from coopgvf.portraits.checks import _positive
+from coopgvf.portraits.checks import check_positive
 from coopgvf.portraits.ordinary import ordinary_field_circle, singular_points_circle
 from coopgvf.portraits.style import _NORM_CMAP, DPI, PATH_COLOR
 
@@ -48,7 +48,7 @@ def plot_figure1(radius: float = 1.0, k: float = 1.0, *, fig: Figure | None = No
     """
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3-D projection)
 
-    radius, k = _positive(radius, "radius"), _positive(k, "k")
+    radius, k = check_positive(radius, "radius"), check_positive(k, "k")
     if fig is None:
         fig = Figure(figsize=(13.0, 11.0), dpi=DPI, layout="constrained")
     path = Circle(radius)

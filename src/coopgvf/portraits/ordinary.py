@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from coopgvf.portraits.checks import PortraitError, _extent, _point, _positive
+from coopgvf.portraits.checks import PortraitError, check_extent, check_point, check_positive
 
 __all__ = [
     "find_singular_points",
@@ -62,7 +62,7 @@ def ordinary_field(
     >>> ordinary_field(phi, grad, 0.0, 2.0, k=1.0)   # on the circle: the tangent E grad(phi)
     array([-4.,  0.])
     """
-    k = _positive(k, "k")
+    k = check_positive(k, "k")
     x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
     p = np.asarray(phi(x, y), dtype=float)
     gx, gy = (np.asarray(g, dtype=float) for g in grad_phi(x, y))
@@ -81,8 +81,8 @@ def implicit_circle(
     >>> float(phi(1.0, 0.0)), [float(v) for v in grad(1.0, 0.0)]
     (0.0, [2.0, 0.0])
     """
-    r = _positive(radius, "radius")
-    cx, cy = _point(center, "center")
+    r = check_positive(radius, "radius")
+    cx, cy = check_point(center, "center")
 
     def phi(x, y):
         return (np.asarray(x) - cx) ** 2 + (np.asarray(y) - cy) ** 2 - r**2
@@ -109,7 +109,7 @@ def implicit_lemniscate(
     >>> bool(np.allclose(phi(x, y), 0.0))
     True
     """
-    a, b = _positive(a, "a"), _positive(b, "b")
+    a, b = check_positive(a, "a"), check_positive(b, "b")
 
     def phi(x, y):
         u, v = np.asarray(x) / a, np.asarray(y) / b
@@ -167,9 +167,9 @@ def singular_points_circle(
     >>> singular_points_circle(2.0, center=(1.0, -1.0))
     array([[ 1., -1.]])
     """
-    _positive(radius, "radius")
-    _positive(k, "k")
-    return np.array([_point(center, "center")])
+    check_positive(radius, "radius")
+    check_positive(k, "k")
+    return np.array([check_point(center, "center")])
 
 
 def find_singular_points(
@@ -215,7 +215,7 @@ def find_singular_points(
     from scipy.ndimage import minimum_filter
     from scipy.optimize import root
 
-    x0, x1, y0, y1 = _extent(extent)
+    x0, x1, y0, y1 = check_extent(extent)
     resolution = int(resolution)
     if resolution < 5:
         raise PortraitError(f"resolution must be an integer >= 5, got {resolution!r}")

@@ -12,7 +12,7 @@ from coopgvf.io import atomic_write
 from coopgvf.portraits.checks import PortraitError
 from coopgvf.portraits.style import DPI
 
-__all__ = ["save_portrait"]
+__all__ = ["output_format", "save_portrait"]
 
 
 def save_portrait(fig: Figure, target: str | os.PathLike, *, dpi: float = DPI) -> Path:
@@ -24,12 +24,13 @@ def save_portrait(fig: Figure, target: str | os.PathLike, *, dpi: float = DPI) -
         If the suffix is not a format matplotlib writes.
     """
     target = Path(target)
-    fmt = _output_format(target)
+    fmt = output_format(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     return atomic_write(target, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi))
 
 
-def _output_format(target: Path) -> str:
+def output_format(target: Path) -> str:
+    """The matplotlib format of ``target``'s suffix, or a :class:`PortraitError` listing them."""
     fmt = target.suffix.lower().lstrip(".")
     supported = FigureCanvasBase.get_supported_filetypes()
     if fmt not in supported:

@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from coopgvf.field import GuidingField
 from coopgvf.paths import AbstractPath, Circle, Ellipse, Lemniscate, Trefoil
-from coopgvf.portraits.checks import PortraitError, _finite
+from coopgvf.portraits.checks import PortraitError, check_finite
 from coopgvf.portraits.drawing import plot_field_slice, plot_norm_along_theta
 from coopgvf.portraits.figure1 import plot_figure1
 from coopgvf.portraits.style import DPI
@@ -116,7 +116,7 @@ def field_portrait(
     if not isinstance(source, str | os.PathLike):
         raise PortraitError(f"source must be a file name or a name, got {source!r}")
     source = os.fspath(source)
-    theta = 0.0 if theta is None else _finite(theta, "theta")
+    theta = 0.0 if theta is None else check_finite(theta, "theta")
     overrides = list(overrides or ())
     if source in _FIGURE1_SOURCES:
         path, field = _build_kind("circle", overrides)

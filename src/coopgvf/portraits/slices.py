@@ -7,7 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.paths import AbstractPath, Circle  # noqa: F401  (Circle: the doctests use it)
 
-__all__ = ["path_samples"]
+__all__ = ["default_extent", "path_samples", "slice_points"]
 
 _SAMPLES = 600
 
@@ -37,7 +37,7 @@ def path_samples(
     return thetas, points
 
 
-def _slice_points(
+def slice_points(
     path: AbstractPath, theta: ArrayLike, xs: NDArray[np.float64], ys: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Grid points ``(x, y[, f_z(theta)])``, shape ``np.shape(theta) + (ny, nx, dim)``."""
@@ -51,7 +51,8 @@ def _slice_points(
     return np.stack(cols, axis=-1)
 
 
-def _default_extent(points: NDArray[np.float64]) -> tuple[float, float, float, float]:
+def default_extent(points: NDArray[np.float64]) -> tuple[float, float, float, float]:
+    """The ``(xmin, xmax, ymin, ymax)`` around ``points`` (N, 2+), padded by 30 %."""
     lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
     pad = 0.3 * max(float(np.max(hi - lo)), 1.0)
     return (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad)

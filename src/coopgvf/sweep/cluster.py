@@ -68,7 +68,7 @@ in 1..65535
 
 
 @contextmanager
-def _dask_client(workers: int | None, scheduler: str | None):
+def dask_client(workers: int | None, scheduler: str | None):
     """A connected :class:`distributed.Client`, closed (with its local cluster) on exit."""
     import logging
 

@@ -13,7 +13,7 @@ from pydantic import ValidationError
 from coopgvf.errors import CoopGVFError
 from coopgvf.sweep.errors import SweepError
 from coopgvf.sweep.plan import Sweep
-from coopgvf.sweep.spec import SweepSpec, _validation_message
+from coopgvf.sweep.spec import SweepSpec, validation_message
 
 
 def _builtin_files() -> dict[str, Any]:
@@ -83,7 +83,7 @@ def load_sweep_text(
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as err:
-        raise SweepError(f"{source}: {_validation_message(err)}") from err
+        raise SweepError(f"{source}: {validation_message(err)}") from err
     base_path = Path(base_dir or ".") / spec.base
     if base_dir is not None and base_path.is_file():
         try:

@@ -42,7 +42,9 @@ def _number_or_none(value: Any) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _fill(record, result, times, thresholds, fields) -> None:
+def fill_record(record, result, times, thresholds, fields) -> None:
+    """Write into ``record`` what a sweep keeps of ``result`` (errors at ``times``, settle
+    times below ``thresholds``, the summary ``fields``)."""
     t = np.asarray(result.t, dtype=float)
     coord = np.asarray(result.coordination_error, dtype=float).reshape(len(t), -1)
     path = np.asarray(result.path_error, dtype=float).reshape(len(t), -1)

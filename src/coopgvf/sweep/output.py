@@ -40,7 +40,7 @@ def _foreign_records(out: Path) -> list[str]:
     return found
 
 
-def _prepare_directory(sweep: Sweep, out: Path, force: bool) -> None:
+def prepare_directory(sweep: Sweep, out: Path, force: bool) -> None:
     """Check, lock and prepare ``out`` (the lock is released by :func:`release_directory`)."""
     from coopgvf.rundir import Commit, OutputError, check_replaceable, claim_folder
 
@@ -135,7 +135,7 @@ def write_record(out: Path, index: int, text: str) -> None:
 
 
 def release_directory(out: Path) -> None:
-    """Release the lock :func:`_prepare_directory` took."""
+    """Release the lock :func:`prepare_directory` took."""
     from coopgvf.rundir import release
 
     release(out)

@@ -22,12 +22,12 @@ class Point(NamedTuple):
     overrides: tuple[str, ...]
 
 
-def _toml_value(value: Any) -> str:
+def toml_value(value: Any) -> str:
     """``value`` as TOML text, so that ``KEY=<text>`` reads it back exactly.
 
     Examples
     --------
-    >>> _toml_value(0.1), _toml_value(3), _toml_value("0.2*sin(t)"), _toml_value(True)
+    >>> toml_value(0.1), toml_value(3), toml_value("0.2*sin(t)"), toml_value(True)
     ('0.1', '3', '"0.2*sin(t)"', 'true')
     """
     import tomli_w
@@ -83,7 +83,7 @@ class Sweep:
         fixed, dims = tuple(self.spec.overrides), self.dims
         return [
             Point(i, tuple(combo),
-                  fixed + tuple(f"{k}={_toml_value(v)}" for k, v in zip(dims, combo, strict=True)))
+                  fixed + tuple(f"{k}={toml_value(v)}" for k, v in zip(dims, combo, strict=True)))
             for i, combo in enumerate(combos)
         ]
 

@@ -9,7 +9,9 @@ from collections.abc import Sequence
 import numpy as np
 
 
-def _plottable(ds) -> bool:
+def plottable(ds) -> bool:
+    """Whether :func:`plot_sweep` can draw the sweep dataset ``ds`` (a grid of 1 or 2
+    numeric parameters, with errors over time or settle times)."""
     params = json.loads(ds.attrs.get("parameters", "[]"))
     return (
         ds.attrs.get("mode") == "grid"

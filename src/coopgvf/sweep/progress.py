@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 
-def _progress_bar(total: int, done: int, enabled: bool):
+def progress_bar(total: int, done: int, enabled: bool):
+    """A rich progress bar over ``total`` runs (``done`` already) and its task, or
+    ``(None, None)`` when not ``enabled``."""
     if not enabled:
         return None, None
     from rich.console import Console

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from coopgvf.sweep.plan import Sweep, _toml_value
+from coopgvf.sweep.plan import Sweep, toml_value
 
 
 def _coordinate(values: list[Any]) -> np.ndarray:
@@ -23,7 +23,7 @@ def _coordinate(values: list[Any]) -> np.ndarray:
         return np.array(values, dtype=np.int64)
     if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
         return np.array(values, dtype=float)
-    return np.array([v if isinstance(v, str) else _toml_value(v) for v in values], dtype=str)
+    return np.array([v if isinstance(v, str) else toml_value(v) for v in values], dtype=str)
 
 
 def _nan(value: Any) -> float:
@@ -120,7 +120,8 @@ def assemble(sweep: Sweep, records: Mapping[int, Mapping[str, Any]]):
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _csv_text(sweep: Sweep, records: Mapping[int, Mapping[str, Any]]) -> str:
+def csv_text(sweep: Sweep, records: Mapping[int, Mapping[str, Any]]) -> str:
+    """``sweep.csv``: one row per run, the swept values and the recorded scalars."""
     c = sweep.spec.collect
     header = ["index", *sweep.dims, "status", "message", "wall_time"]
     header += [f"coordination_error@t={t:g}" for t in c.times]

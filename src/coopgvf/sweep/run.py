@@ -10,14 +10,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from coopgvf.sweep.cluster import _dask_client, check_scheduler_address
+from coopgvf.sweep.cluster import check_scheduler_address, dask_client
 from coopgvf.sweep.errors import SweepError
 from coopgvf.sweep.load import load_sweep
-from coopgvf.sweep.output import _prepare_directory, release_directory, write_record
+from coopgvf.sweep.output import prepare_directory, release_directory, write_record
 from coopgvf.sweep.plan import Sweep
-from coopgvf.sweep.plot import _plottable, plot_sweep
-from coopgvf.sweep.progress import _progress_bar
-from coopgvf.sweep.results import _csv_text, assemble, read_records
+from coopgvf.sweep.plot import plot_sweep, plottable
+from coopgvf.sweep.progress import progress_bar
+from coopgvf.sweep.results import assemble, csv_text, read_records
 from coopgvf.sweep.worker import run_point
 
 
@@ -100,7 +100,7 @@ def run_sweep(
             directory = default_output(sweep.name, "sweep name")
         except OutputError as err:
             raise SweepError(str(err)) from err
-    _prepare_directory(sweep, directory, force)
+    prepare_directory(sweep, directory, force)
     try:
         return _run_prepared(sweep, directory, workers, scheduler, progress, figures,
                              on_record, start)
@@ -124,12 +124,12 @@ def _run_prepared(sweep: Sweep, directory: Path, workers, scheduler, progress, f
         import distributed
         import xarray  # noqa: F401
 
-        bar, task = _progress_bar(len(points), n_skipped, progress)
+        bar, task = progress_bar(len(points), n_skipped, progress)
         failed_count = sum(r.get("status") != "success" for r in records.values())
         try:
             if bar is not None:
                 bar.start()
-            with _dask_client(workers, scheduler) as client:
+            with dask_client(workers, scheduler) as client:
                 import uuid
 
                 tag = uuid.uuid4().hex[:8]
@@ -208,13 +208,13 @@ def _write_outputs(sweep: Sweep, directory: Path, records, *, figures: bool) -> 
     from coopgvf.rundir import Commit, read_manifest
 
     ds = assemble(sweep, records)
-    text = _csv_text(sweep, records)
+    text = csv_text(sweep, records)
     manifest = read_manifest(directory)
     with Commit(directory, kind="sweep", run_id=manifest.run_id if manifest else None,
                 keep=lambda name: name in ("sweep.json", "sweep.toml")) as commit:
         commit.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
         commit.write("sweep.csv", lambda p: p.write_text(text, encoding="utf-8"))
-        if figures and _plottable(ds):
+        if figures and plottable(ds):
             fig = plot_sweep(ds)
             commit.write("sweep.png", lambda p: fig.savefig(p, format="png", dpi=120))
         commit.commit()

@@ -1,6 +1,6 @@
 """The sweep file: its pydantic models, strictly validated, and their error messages.
 
-The format is documented in the docstring of :mod:`coopgvf.sweep`; :func:`_validation_message`
+The format is documented in the docstring of :mod:`coopgvf.sweep`; :func:`validation_message`
 turns a :class:`pydantic.ValidationError` into the one-line message a :class:`SweepError` shows.
 """
 
@@ -274,7 +274,8 @@ def _describe(error: Mapping[str, Any]) -> str:
 _MEMBERS = {"bool", "int", "float", "str"}
 
 
-def _validation_message(err: ValidationError) -> str:
+def validation_message(err: ValidationError) -> str:
+    """Pydantic's errors of a sweep file as one line, with the key of each."""
     # a union of scalar types reports one error per member type: report it once, by kind
     grouped: dict[tuple, list[dict[str, Any]]] = {}
     for e in err.errors(include_url=False):

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from coopgvf.sweep.measures import _fill
+from coopgvf.sweep.measures import fill_record
 
 
 def run_point(
@@ -94,7 +94,7 @@ def run_point(
                 record["message"] = f"run failed: {type(err).__name__}: {err}"
                 record["traceback"] = traceback.format_exc()
             else:
-                _fill(record, result, times, thresholds, fields)
+                fill_record(record, result, times, thresholds, fields)
     record["warnings"] = sorted({str(w.message) for w in caught})
     record["wall_time"] = time.perf_counter() - start
     return record
