@@ -280,13 +280,13 @@ class _interruptible:
     def __init__(self, update):
         import signal
 
-        from coopgvf.signals import _raise
+        from coopgvf.signals import raise_terminated
 
         self._update = update
         self._hit = False
         self._previous = {}
         for signum, default in ((signal.SIGINT, signal.default_int_handler),
-                                (signal.SIGTERM, _raise)):
+                                (signal.SIGTERM, raise_terminated)):
             if signal.getsignal(signum) is default:
                 try:
                     self._previous[signum] = signal.signal(signum, self._on_signal)

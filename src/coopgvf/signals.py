@@ -23,7 +23,14 @@ import contextlib
 import signal
 from collections.abc import Iterator
 
-__all__ = ["EXIT_TERMINATED", "Terminated", "deferred", "received", "terminate_as_interrupt"]
+__all__ = [
+    "EXIT_TERMINATED",
+    "Terminated",
+    "deferred",
+    "raise_terminated",
+    "received",
+    "terminate_as_interrupt",
+]
 
 #: The exit code of a command stopped by SIGTERM.
 EXIT_TERMINATED = 128 + signal.SIGTERM
@@ -50,7 +57,9 @@ def note(signum: int) -> None:
     _received.append(int(signum))
 
 
-def _raise(signum, frame):
+def raise_terminated(signum, frame):
+    """The SIGTERM handler of :func:`terminate_as_interrupt`: note the signal, raise
+    :class:`Terminated` (a handler that replaces it for a while restores it by this name)."""
     note(signum)
     raise Terminated
 
@@ -65,7 +74,7 @@ def terminate_as_interrupt() -> Iterator[None]:
     previous = None
     with contextlib.suppress(ValueError):  # not the main thread
         if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-            previous = signal.signal(signal.SIGTERM, _raise)
+            previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         yield
     finally:
@@ -92,7 +101,7 @@ def deferred() -> Iterator[None]:
 
     previous = {}
     for signum, usual in ((signal.SIGINT, signal.default_int_handler),
-                          (signal.SIGTERM, _raise)):
+                          (signal.SIGTERM, raise_terminated)):
         with contextlib.suppress(ValueError):  # not the main thread
             if signal.getsignal(signum) is usual:
                 previous[signum] = signal.signal(signum, hold)
