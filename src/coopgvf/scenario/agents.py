@@ -16,7 +16,7 @@ from coopgvf.scenario.values import (
     PositiveNumber,
     StrictInt,
     Vector,
-    _pair,
+    as_pair,
 )
 
 #: The vehicle keys of ``[[agents]]`` each ``model`` accepts (:mod:`coopgvf.vehicles`).
@@ -117,7 +117,7 @@ class AgentSpec(_Model):
 class EdgeSpec(_Model):
     """A link between agents ``between = [i, j]`` (numbered from 1) with offset ``delta``."""
 
-    between: Annotated[list[StrictInt], AfterValidator(_pair)]
+    between: Annotated[list[StrictInt], AfterValidator(as_pair)]
     delta: Number = 0.0
     weight: PositiveNumber = 1.0
 
@@ -131,7 +131,7 @@ class RingSpec(_Model):
     theta: Number = 0.0
 
 
-def _ring_positions(ring: RingSpec, center: np.ndarray) -> np.ndarray:
+def ring_positions(ring: RingSpec, center: np.ndarray) -> np.ndarray:
     """Seeded positions uniform in the disk (2-D) or ball (3-D) of ``ring.radius``."""
     rng = np.random.default_rng(ring.seed)
     dim = len(center)

@@ -1,6 +1,6 @@
 """What every section of a scenario shares: key paths in messages and the model bases.
 
-:func:`key_path` and :func:`_show` write key paths and values in messages; :func:`_section`
+:func:`key_path` and :func:`show_value` write key paths and values in messages; :func:`in_section`
 re-raises the library's errors as :class:`~coopgvf.errors.ScenarioError` naming a section;
 :class:`_Model` forbids unknown keys and :class:`_Variant` is the base of the variants of a
 section told apart by ``kind`` (``[path]``, ``[target]``), checked against ``dimension``.
@@ -33,14 +33,14 @@ def key_path(*parts: str | int) -> str:
     return text
 
 
-def _show(value: Any) -> str:
+def show_value(value: Any) -> str:
     """A value for a message: numbers compactly, other values by repr, shortened."""
     text = repr(value)
     return text if len(text) <= 80 else text[:60] + "..." + text[-10:]
 
 
 @contextlib.contextmanager
-def _section(key: str) -> Iterator[None]:
+def in_section(key: str) -> Iterator[None]:
     """Re-raise the library's errors while building ``key`` as ScenarioError naming it."""
     try:
         yield

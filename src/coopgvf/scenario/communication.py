@@ -8,13 +8,13 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 from pydantic import AfterValidator, BeforeValidator, Field, model_validator
 
 from coopgvf.errors import ScenarioError
-from coopgvf.scenario.base import _Model, _section, _show
+from coopgvf.scenario.base import _Model, in_section, show_value
 from coopgvf.scenario.values import (
     NonNegativeNumber,
     PositiveNumber,
     StrictInt,
-    _number,
-    _pair,
+    as_number,
+    as_pair,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -25,17 +25,19 @@ def _rate(value: Any) -> float | str:
     if isinstance(value, str) and value.strip().lower() == "continuous":
         return "continuous"
     try:
-        rate = _number(value)
+        rate = as_number(value)
     except ValueError:
-        raise ValueError(f"must be a number of Hz or \"continuous\", got {_show(value)}") from None
+        raise ValueError(
+            f"must be a number of Hz or \"continuous\", got {show_value(value)}"
+        ) from None
     if not rate > 0:
-        raise ValueError(f"must be > 0 Hz, or \"continuous\", got {_show(value)}")
+        raise ValueError(f"must be > 0 Hz, or \"continuous\", got {show_value(value)}")
     return rate
 
 
 def _probability(value: float) -> float:
     if not 0 <= value <= 1:
-        raise ValueError(f"must be a probability between 0 and 1, got {_show(value)}")
+        raise ValueError(f"must be a probability between 0 and 1, got {show_value(value)}")
     return value
 
 
@@ -60,7 +62,7 @@ class TopologySpec(_Model):
     """From ``time`` (s) on, only ``edges`` (``[[i, j], ...]``, edges of ``[[edges]]``) are on."""
 
     time: NonNegativeNumber
-    edges: list[Annotated[list[StrictInt], AfterValidator(_pair)]]
+    edges: list[Annotated[list[StrictInt], AfterValidator(as_pair)]]
 
 
 class CommunicationSpec(_Model):
@@ -69,7 +71,7 @@ class CommunicationSpec(_Model):
     rate: Annotated[float | Literal["continuous"], BeforeValidator(_rate)]
     delay: NonNegativeNumber = 0.0
     jitter: NonNegativeNumber = 0.0
-    loss: Annotated[float, BeforeValidator(_number), AfterValidator(_probability)] = 0.0
+    loss: Annotated[float, BeforeValidator(as_number), AfterValidator(_probability)] = 0.0
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
     estimator: Literal["extrapolate", "hold"] = "extrapolate"
     thetadot: Literal["guidance", "total"] = "guidance"
@@ -121,7 +123,7 @@ class CommunicationSpec(_Model):
                         "list it in [[edges]] (with its delta) and leave it out of the first "
                         "topology entry"
                     )
-        with _section("communication"):
+        with in_section("communication"):
             self.build().check(system, s.step)  # type: ignore[arg-type]
 
     def build(self):

@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 from pydantic import BeforeValidator, field_validator
 
 from coopgvf.scenario.base import _Model
-from coopgvf.scenario.values import NonNegativeNumber, PositiveNumber, PositiveScalars, _not_bool
+from coopgvf.scenario.values import NonNegativeNumber, PositiveNumber, PositiveScalars, not_bool
 
 
 class FieldSpec(_Model):
@@ -18,7 +18,7 @@ class FieldSpec(_Model):
     g: PositiveNumber = 1.0
     g_x: PositiveScalars = 1.0
     k_c: NonNegativeNumber = 0.0
-    direction: Annotated[Literal[1, -1], BeforeValidator(_not_bool)] = 1
+    direction: Annotated[Literal[1, -1], BeforeValidator(not_bool)] = 1
 
     @field_validator("g")
     @classmethod

@@ -23,7 +23,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from coopgvf.errors import CoopGVFError, ScenarioError
-from coopgvf.scenario.base import _show
+from coopgvf.scenario.base import show_value
 from coopgvf.scenario.builtins import builtin_files, builtin_names, builtin_text
 from coopgvf.scenario.messages import describe_errors, integer_too_long, suggest
 from coopgvf.scenario.overrides import apply_overrides
@@ -56,7 +56,7 @@ def load_scenario(source: str | os.PathLike, overrides: Sequence[str] = ()) -> S
     (5, 2.0)
     """
     if not isinstance(source, str | os.PathLike):
-        raise ScenarioError(f"a scenario source must be a path or a name, got {_show(source)}")
+        raise ScenarioError(f"a scenario source must be a path or a name, got {show_value(source)}")
     path = Path(source)
     if path.is_file():
         try:
@@ -87,7 +87,7 @@ def load_text(text: str, overrides: Sequence[str] = (), source: str = "<text>") 
     (3, 5.0, 4)
     """
     if not isinstance(text, str):
-        raise ScenarioError(f"{source}: scenario text must be a string, got {_show(text)}")
+        raise ScenarioError(f"{source}: scenario text must be a string, got {show_value(text)}")
     data = read_toml(text, source)
     data = apply_overrides(data, overrides)
     return _validate(data, source)

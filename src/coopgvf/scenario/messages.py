@@ -15,7 +15,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from coopgvf.scenario.base import _show, key_path
+from coopgvf.scenario.base import key_path, show_value
 from coopgvf.scenario.scenario import Scenario
 
 __all__ = ["describe_errors", "integer_too_long", "suggest"]
@@ -125,16 +125,16 @@ def _describe(error: dict[str, Any]) -> str:
         )
     if kind_of == "union_tag_not_found":
         if not isinstance(error.get("input"), dict):
-            return f"{prefix}must be a table, got {_show(error.get('input'))}"
+            return f"{prefix}must be a table, got {show_value(error.get('input'))}"
         return f"missing required key 'kind' in {key}"
     if kind_of == "value_error" and "error" in ctx:
         return f"{prefix}{ctx['error']}"
     if kind_of in ("model_type", "model_attributes_type", "dict_type"):
-        return f"{prefix}must be a table, got {_show(error.get('input'))}"
+        return f"{prefix}must be a table, got {show_value(error.get('input'))}"
     if kind_of == "list_type":
-        return f"{prefix}must be a list [...], got {_show(error.get('input'))}"
+        return f"{prefix}must be a list [...], got {show_value(error.get('input'))}"
     text = re.sub(r"^(Input|String|List|Value|Dictionary) should( be)?", r"must\2", msg)
-    return f"{prefix}{text}, got {_show(error.get('input'))}"
+    return f"{prefix}{text}, got {show_value(error.get('input'))}"
 
 
 def describe_errors(err: ValidationError) -> str:

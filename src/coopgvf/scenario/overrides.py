@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from coopgvf.errors import ScenarioError
-from coopgvf.scenario.base import _show
+from coopgvf.scenario.base import show_value
 from coopgvf.scenario.messages import integer_too_long
 
 __all__ = ["apply_overrides", "parse_override"]
@@ -34,7 +34,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     (['solver', 'method'], 'rk4')
     """
     if not isinstance(text, str):
-        raise ScenarioError(f"an override must be a string KEY=VALUE, got {_show(text)}")
+        raise ScenarioError(f"an override must be a string KEY=VALUE, got {show_value(text)}")
     key, eq, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
     if not eq:
@@ -53,7 +53,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     except (tomllib.TOMLDecodeError, RecursionError):
         return parts, raw
     except ValueError as err:  # an integer of more digits than Python converts
-        raise ScenarioError(f"bad override {_show(text)}: {integer_too_long(err)}") from None
+        raise ScenarioError(f"bad override {show_value(text)}: {integer_too_long(err)}") from None
     if set(parsed) != {"v"}:  # e.g. a value containing a newline and another key
         raise ScenarioError(f"bad override {text!r}: the value must be a single TOML value")
     return parts, parsed["v"]

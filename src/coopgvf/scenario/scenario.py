@@ -11,8 +11,8 @@ from pydantic import Field, PrivateAttr, model_validator
 
 from coopgvf.errors import ScenarioError
 from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
-from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, _ring_positions
-from coopgvf.scenario.base import _check_length, _Model, _section, key_path
+from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, ring_positions
+from coopgvf.scenario.base import _check_length, _Model, in_section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
@@ -213,15 +213,15 @@ class Scenario(_Model):
         from coopgvf.simulation import CooperativeSystem
 
         dim = self.dimension
-        with _section("path"):
+        with in_section("path"):
             path = self.path.build(dim)
-        with _section("target"):
+        with in_section("target"):
             kinematics = self.target.build()
         transform = None
         if self.transform is not None:
-            with _section("transform"):
+            with in_section("transform"):
                 transform = self.transform.build(kinematics)
-        with _section("field"):
+        with in_section("field"):
             f = self.field
             field = GuidingField(path, k=f.k, g=f.g, g_x=f.g_x, direction=f.direction)
         if self.ring is not None:
@@ -232,16 +232,16 @@ class Scenario(_Model):
                     f"the path (kind {self.path.kind!r}) is open or has no known period; use a "
                     "closed path (or give path.period), or list [[agents]] and [[edges]]"
                 )
-            positions = _ring_positions(ring, kinematics.initial_state()[:dim])
+            positions = ring_positions(ring, kinematics.initial_state()[:dim])
             thetas = np.full(ring.agents, ring.theta)
-            with _section("ring"):
+            with in_section("ring"):
                 formation = Formation.ring(ring.agents, path.period)
         else:
             positions = np.array([a.position for a in self.agents], dtype=float)
             thetas = np.array([a.theta for a in self.agents], dtype=float)
             formation = None
             if self.edges:
-                with _section("edges"):
+                with in_section("edges"):
                     formation = Formation(
                         len(self.agents),
                         [tuple(e.between) for e in self.edges],
@@ -253,10 +253,10 @@ class Scenario(_Model):
 
             vehicles = []
             for k, agent in enumerate(self.agents):
-                with _section(key_path("agents", k)):
+                with in_section(key_path("agents", k)):
                     vehicles.append(agent.vehicle())
             headings = [math.nan if a.heading is None else a.heading for a in self.agents]
-            with _section("agents"):
+            with in_section("agents"):
                 return VehicleSystem(
                     field, kinematics, positions=positions, thetas=thetas,
                     formation=formation, k_c=f.k_c, transform=transform, vehicles=vehicles,
@@ -265,7 +265,7 @@ class Scenario(_Model):
                     wind=(self.environment.wind if self.environment is not None and all(
                         a.model == "fixed-wing" for a in self.agents) else None),
                 )
-        with _section("scenario"):
+        with in_section("scenario"):
             return CooperativeSystem(
                 field,
                 kinematics,

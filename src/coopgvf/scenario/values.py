@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import AfterValidator, BeforeValidator, Field
 
 from coopgvf.formula import Formula, constant
-from coopgvf.scenario.base import _show
+from coopgvf.scenario.base import show_value
 
 
 def _is_number(value: Any) -> bool:
@@ -36,7 +36,7 @@ def _show_number(value: Any) -> str:
         digits = len(str(abs(value))) if abs(value).bit_length() < 14_000 else None
         size = f"{digits} digits" if digits is not None else f"{abs(value).bit_length()} bits"
         return f"an integer of {size} (about {'-' if value < 0 else ''}10**{_log10(value)})"
-    return _show(value)
+    return show_value(value)
 
 
 def _log10(value: int) -> int:
@@ -68,12 +68,12 @@ integer of 401 digits (about 10**400)
             f"must be a finite number within the float range (up to 1.8e+308), got "
             f"{_show_number(value)}"
             if isinstance(value, int)
-            else f"must be a finite number, got {_show(value)}"
+            else f"must be a finite number, got {show_value(value)}"
         )
     return result
 
 
-def _number(value: Any) -> float:
+def as_number(value: Any) -> float:
     """A finite number from a number or a constant formula string."""
     if isinstance(value, str):
         return constant(value)
@@ -87,11 +87,11 @@ def _number_or_list(value: Any) -> float | list[float]:
         out = []
         for k, item in enumerate(value):
             try:
-                out.append(_number(item))
+                out.append(as_number(item))
             except ValueError as err:
                 raise ValueError(f"entry {k}: {err}") from None
         return out
-    return _number(value)
+    return as_number(value)
 
 
 def _formula_in(variables: tuple[str, ...]):
@@ -99,7 +99,7 @@ def _formula_in(variables: tuple[str, ...]):
         if isinstance(value, str):
             Formula(value, variables)  # refuses bad or unsafe text; the text is kept as given
             return value
-        return _number(value)
+        return as_number(value)
 
     return check
 
@@ -107,31 +107,33 @@ def _formula_in(variables: tuple[str, ...]):
 def _positive(value: float | list[float]) -> float | list[float]:
     values = value if isinstance(value, list) else [value]
     if not all(v > 0 for v in values):
-        raise ValueError(f"must be positive (> 0), got {_show(value)}")
+        raise ValueError(f"must be positive (> 0), got {show_value(value)}")
     return value
 
 
 def _non_negative(value: float) -> float:
     if not value >= 0:
-        raise ValueError(f"must be >= 0, got {_show(value)}")
+        raise ValueError(f"must be >= 0, got {show_value(value)}")
     return value
 
 
-def _pair(value: list[int]) -> list[int]:
+def as_pair(value: list[int]) -> list[int]:
+    """``value`` if it is two agent numbers ``[i, j]`` (an edge), else a ValueError."""
     if len(value) != 2:
-        raise ValueError(f"must be two agent numbers [i, j], got {_show(value)}")
+        raise ValueError(f"must be two agent numbers [i, j], got {show_value(value)}")
     return value
 
 
-def _not_bool(value: Any) -> Any:
+def not_bool(value: Any) -> Any:
+    """``value`` unless it is a boolean (TOML's ``true`` is not the number 1 here)."""
     if isinstance(value, bool):
         raise ValueError(f"expected a number, got a boolean ({str(value).lower()})")
     return value
 
 
-Number = Annotated[float, BeforeValidator(_number)]
-PositiveNumber = Annotated[float, BeforeValidator(_number), AfterValidator(_positive)]
-NonNegativeNumber = Annotated[float, BeforeValidator(_number), AfterValidator(_non_negative)]
+Number = Annotated[float, BeforeValidator(as_number)]
+PositiveNumber = Annotated[float, BeforeValidator(as_number), AfterValidator(_positive)]
+NonNegativeNumber = Annotated[float, BeforeValidator(as_number), AfterValidator(_non_negative)]
 Vector = list[Number]
 Scalars = Annotated[float | list[float], BeforeValidator(_number_or_list)]
 PositiveScalars = Annotated[
@@ -146,7 +148,7 @@ def _formula_text(value: Any) -> float | str:
     """Formula text whose variables are only known at build time (checked then)."""
     if isinstance(value, str):
         return value
-    return _number(value)
+    return as_number(value)
 
 
 FormulaText = Annotated[float | str, BeforeValidator(_formula_text)]
