@@ -37,6 +37,7 @@ def graph():
     return grimp.build_graph("coopgvf", exclude_type_checking_imports=True, cache_dir=None)
 
 
+@pytest.mark.slow  # a subprocess (make test-fast runs lint-imports itself)
 def test_lint_imports_passes():
     """``lint-imports`` (what ``make test`` runs) keeps every contract."""
     out = subprocess.run([str(Path(sys.executable).with_name("lint-imports")), "--no-cache"],
