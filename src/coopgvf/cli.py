@@ -330,7 +330,7 @@ def _by_signal(result) -> None:
 def _cmd_run(args) -> int:
     import numpy as np
 
-    from coopgvf.io import prepare_output, write_results
+    from coopgvf.io import prepare_output
     from coopgvf.rundir import check_output_path, default_output
     from coopgvf.scenario import load_scenario
 
@@ -341,7 +341,7 @@ def _cmd_run(args) -> int:
     kwargs = sc.simulate_kwargs()
     directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
     out = prepare_output(directory, force=args.force, figures=not args.no_figures)
-    from coopgvf.runner import run_with_log
+    from coopgvf.runner import run_with_log, write_run
 
     show = not args.quiet and sys.stderr.isatty()
     bar, update = _progress(kwargs["t_end"], show)
@@ -362,14 +362,7 @@ def _cmd_run(args) -> int:
         update.restore()
     _by_signal(result)
     result.attrs["scenario_source"] = str(args.scenario)
-    extra = {}
-    if log is not None:
-        from coopgvf.communication import communication_log_to_xarray
-
-        ds = communication_log_to_xarray(log)
-        extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
-    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
-                  extra=extra, precision=sc.solver.output_precision)
+    write_run(sc, result, out, log=log, figures=not args.no_figures)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")

@@ -12,6 +12,9 @@ settings and the solver's options); this module runs it, on exactly one engine:
 3. anything else is integrated by :func:`coopgvf.simulation.simulate` (numpy or compiled
    RK4, or an adaptive solver, as ``[solver]`` says).
 
+:func:`write_run` writes a run's folder: the results with the scenario's text and output
+precision, and the message log of a run with communication.
+
 Examples
 --------
 >>> from coopgvf.scenario import load_scenario
@@ -22,7 +25,9 @@ Examples
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -30,7 +35,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.result import SimulationResult
     from coopgvf.scenario import Scenario
 
-__all__ = ["engine", "fly_scenario", "run", "run_with_log"]
+__all__ = ["engine", "fly_scenario", "run", "run_with_log", "write_run"]
 
 Progress = Callable[[float], None]
 
@@ -116,3 +121,35 @@ def run(scenario: Scenario, progress: Progress | None = None) -> SimulationResul
     """Run ``scenario`` on its engine and return the result (:func:`run_with_log` without
     the message log)."""
     return run_with_log(scenario, progress)[0]
+
+
+def write_run(scenario: Scenario, result: SimulationResult, directory: str | os.PathLike, *,
+              log: CommunicationLog | None = None, figures: bool = True) -> list[Path]:
+    """Write the run folder of ``scenario``'s ``result`` (:func:`coopgvf.io.write_results`):
+    ``results.nc`` at ``solver.output_precision``, ``summary.json``, the scenario as TOML,
+    the figures unless ``figures`` is False, and ``communication.nc`` when a message ``log``
+    is given. ``directory`` should have been prepared by :func:`coopgvf.io.prepare_output`.
+    Returns the paths written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from coopgvf.io import prepare_output
+    >>> from coopgvf.scenario import load_scenario
+    >>> sc = load_scenario("paper-2d", ["t_end=1"])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = prepare_output(Path(tmp) / "run", figures=False)
+    ...     names = sorted(p.name for p in write_run(sc, run(sc), out, figures=False))
+    >>> "results.nc" in names and "scenario.toml" in names
+    True
+    """
+    from coopgvf.io import write_results
+
+    extra = {}
+    if log is not None:
+        from coopgvf.communication import communication_log_to_xarray
+
+        ds = communication_log_to_xarray(log)
+        extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
+    return write_results(result, directory, scenario_text=scenario.source_text, figures=figures,
+                         extra=extra, precision=scenario.solver.output_precision)
