@@ -280,13 +280,13 @@ class _interruptible:
     def __init__(self, update):
         import signal
 
-        from coopgvf.signals import _raise
+        from coopgvf.signals import raise_terminated
 
         self._update = update
         self._hit = False
         self._previous = {}
         for signum, default in ((signal.SIGINT, signal.default_int_handler),
-                                (signal.SIGTERM, _raise)):
+                                (signal.SIGTERM, raise_terminated)):
             if signal.getsignal(signum) is default:
                 try:
                     self._previous[signum] = signal.signal(signum, self._on_signal)
@@ -330,7 +330,7 @@ def _by_signal(result) -> None:
 def _cmd_run(args) -> int:
     import numpy as np
 
-    from coopgvf.io import prepare_output, write_results
+    from coopgvf.io import prepare_output
     from coopgvf.rundir import check_output_path, default_output
     from coopgvf.scenario import load_scenario
 
@@ -341,46 +341,28 @@ def _cmd_run(args) -> int:
     kwargs = sc.simulate_kwargs()
     directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
     out = prepare_output(directory, force=args.force, figures=not args.no_figures)
-    from coopgvf.simulation import simulate
+    from coopgvf.runner import run_with_log, write_run
 
     show = not args.quiet and sys.stderr.isatty()
     bar, update = _progress(kwargs["t_end"], show)
     update = _interruptible(update)
     # numpy's floating-point warnings would add lines to the one-line answer: a run whose
     # state stops being finite is detected and reported as failed instead
-    def integrate(progress):
-        if any(a.model == "jsbsim" for a in sc.agents):  # JSBSim aircraft, coopgvf.aircraft
-            from coopgvf.aircraft import fly_scenario
-
-            return fly_scenario(sc, progress=progress), None
-        if sc.communication is not None:  # messages, delays and losses between agents
-            from coopgvf.communication import run_scenario
-
-            return run_scenario(sc, progress=progress)
-        return simulate(system, progress=progress, **kwargs), None
-
     log = None
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if bar is not None:
                 with bar:
-                    result, log = integrate(update)
+                    result, log = run_with_log(sc, update)
             else:
-                result, log = integrate(update)
+                result, log = run_with_log(sc, update)
     except KeyboardInterrupt:  # Ctrl-C before the integration loop caught it (set-up)
         result = _not_started(system, kwargs)
     finally:
         update.restore()
     _by_signal(result)
     result.attrs["scenario_source"] = str(args.scenario)
-    extra = {}
-    if log is not None:
-        from coopgvf.communication import communication_log_to_xarray
-
-        ds = communication_log_to_xarray(log)
-        extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
-    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
-                  extra=extra, precision=sc.solver.output_precision)
+    write_run(sc, result, out, log=log, figures=not args.no_figures)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")

@@ -1,5 +1,5 @@
 """The whole scenario: the :class:`Scenario` model, its checks across sections, and the
-library objects it builds and runs."""
+library objects it builds (it runs nothing: :mod:`coopgvf.runner` runs a scenario)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from pydantic import Field, PrivateAttr, model_validator
 
 from coopgvf.errors import ScenarioError
 from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
-from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, _ring_positions
-from coopgvf.scenario.base import _check_length, _Model, _section, key_path
+from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, ring_positions
+from coopgvf.scenario.base import _check_length, _Model, in_section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
@@ -24,7 +24,8 @@ from coopgvf.scenario.transforms import TransformSpec
 from coopgvf.scenario.values import PositiveNumber
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.result import SimulationResult
+    from coopgvf.aircraft.loop import FlightSettings
+    from coopgvf.controller import Controller
     from coopgvf.simulation import CooperativeSystem
 
 
@@ -212,15 +213,15 @@ class Scenario(_Model):
         from coopgvf.simulation import CooperativeSystem
 
         dim = self.dimension
-        with _section("path"):
+        with in_section("path"):
             path = self.path.build(dim)
-        with _section("target"):
+        with in_section("target"):
             kinematics = self.target.build()
         transform = None
         if self.transform is not None:
-            with _section("transform"):
+            with in_section("transform"):
                 transform = self.transform.build(kinematics)
-        with _section("field"):
+        with in_section("field"):
             f = self.field
             field = GuidingField(path, k=f.k, g=f.g, g_x=f.g_x, direction=f.direction)
         if self.ring is not None:
@@ -231,16 +232,16 @@ class Scenario(_Model):
                     f"the path (kind {self.path.kind!r}) is open or has no known period; use a "
                     "closed path (or give path.period), or list [[agents]] and [[edges]]"
                 )
-            positions = _ring_positions(ring, kinematics.initial_state()[:dim])
+            positions = ring_positions(ring, kinematics.initial_state()[:dim])
             thetas = np.full(ring.agents, ring.theta)
-            with _section("ring"):
+            with in_section("ring"):
                 formation = Formation.ring(ring.agents, path.period)
         else:
             positions = np.array([a.position for a in self.agents], dtype=float)
             thetas = np.array([a.theta for a in self.agents], dtype=float)
             formation = None
             if self.edges:
-                with _section("edges"):
+                with in_section("edges"):
                     formation = Formation(
                         len(self.agents),
                         [tuple(e.between) for e in self.edges],
@@ -252,10 +253,10 @@ class Scenario(_Model):
 
             vehicles = []
             for k, agent in enumerate(self.agents):
-                with _section(key_path("agents", k)):
+                with in_section(key_path("agents", k)):
                     vehicles.append(agent.vehicle())
             headings = [math.nan if a.heading is None else a.heading for a in self.agents]
-            with _section("agents"):
+            with in_section("agents"):
                 return VehicleSystem(
                     field, kinematics, positions=positions, thetas=thetas,
                     formation=formation, k_c=f.k_c, transform=transform, vehicles=vehicles,
@@ -264,7 +265,7 @@ class Scenario(_Model):
                     wind=(self.environment.wind if self.environment is not None and all(
                         a.model == "fixed-wing" for a in self.agents) else None),
                 )
-        with _section("scenario"):
+        with in_section("scenario"):
             return CooperativeSystem(
                 field,
                 kinematics,
@@ -289,28 +290,54 @@ class Scenario(_Model):
             "time_limit": s.time_limit,
         }
 
-    def run(self, progress=None) -> SimulationResult:
-        """Build the system and simulate it (``progress`` as in ``simulate``).
+    def flight_settings(self) -> FlightSettings:
+        """What a JSBSim flight needs besides the system (:class:`coopgvf.aircraft.FlightSettings`):
+        each agent's aircraft and initial airspeed (``initial_speed``, else the middle of
+        ``[v_min, v_max]``), the ``[origin]``, the ``[control]`` rates and the
+        ``[environment]`` (their defaults when a section is absent).
 
-        With a ``[communication]`` section the run goes through
-        :func:`coopgvf.communication.run_scenario` (which also returns the message log);
-        ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly_scenario`).
+        Examples
+        --------
+        >>> from coopgvf.scenario import load_scenario
+        >>> s = load_scenario("escort-c172").flight_settings()
+        >>> s.rate, s.physics_rate, s.aircraft[0]
+        (50.0, 120.0, 'c172x')
         """
-        if any(a.model == "jsbsim" for a in self.agents):
-            from coopgvf.aircraft import fly_scenario
+        from coopgvf.aircraft.geodesy import LocalFrame
+        from coopgvf.aircraft.loop import FlightSettings
 
-            return fly_scenario(self, progress=progress)
-        if self.communication is not None:
-            from coopgvf.communication import run_scenario
+        system = self.build_system()
+        control = self.control or ControlSpec()
+        env = self.environment or EnvironmentSpec()
+        origin = self.origin or OriginSpec()
+        speeds = []
+        for a, v in zip(self.agents, system.vehicles, strict=True):  # type: ignore[attr-defined]
+            speeds.append(a.initial_speed if a.initial_speed is not None
+                          else 0.5 * (v.v_min + v.v_max))
+        return FlightSettings(
+            [a.aircraft for a in self.agents], speeds,
+            LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
+            physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
+            seed=env.seed)
 
-            return run_scenario(self, progress=progress)[0]
-        from coopgvf.simulation import simulate
+    def controller(self, agent: int, *, rate: float = 50.0) -> Controller:
+        """The on-board :class:`~coopgvf.controller.Controller` of agent ``agent`` (numbered
+        from 1) at ``rate`` Hz (:meth:`Controller.from_system` of :meth:`build_system`).
 
-        return simulate(self.build_system(), **self.simulate_kwargs(), progress=progress)
+        Examples
+        --------
+        >>> from coopgvf.scenario import load_scenario
+        >>> ctrl = load_scenario("paper-2d-unicycle").controller(1, rate=50.0)
+        >>> ctrl.agent, ctrl.rate
+        (1, 50.0)
+        """
+        from coopgvf.controller import Controller
+
+        return Controller.from_system(self.build_system(), agent, rate=rate)
 
     @property
     def source_text(self) -> str:
         """This scenario as TOML (:func:`coopgvf.scenario.dump_scenario`), to store with results."""
-        from coopgvf.scenario.loader import dump_scenario
+        from coopgvf.scenario.dump import dump_scenario
 
         return dump_scenario(self)

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from coopgvf.sweep.measures import _fill
+from coopgvf.sweep.measures import fill_record
 
 
 def run_point(
@@ -49,6 +49,7 @@ def run_point(
     import warnings
 
     from coopgvf.errors import CoopGVFError
+    from coopgvf.runner import run
     from coopgvf.scenario import load_scenario, load_text
 
     start = time.perf_counter()
@@ -86,14 +87,14 @@ def run_point(
             from coopgvf.simulation import with_time_limit
 
             try:  # a run over the time limit ends failed, with its samples so far
-                result = scenario.run(progress=with_time_limit(None, time_limit, start))
+                result = run(scenario, progress=with_time_limit(None, time_limit, start))
             except CoopGVFError as err:
                 record["message"] = f"run failed: {err}"
             except Exception as err:
                 record["message"] = f"run failed: {type(err).__name__}: {err}"
                 record["traceback"] = traceback.format_exc()
             else:
-                _fill(record, result, times, thresholds, fields)
+                fill_record(record, result, times, thresholds, fields)
     record["warnings"] = sorted({str(w.message) for w in caught})
     record["wall_time"] = time.perf_counter() - start
     return record
