@@ -20,6 +20,7 @@ from coopgvf.aircraft import (
     air_commands,
     available_aircraft,
     fly_scenario,
+    fly_scenario_with_log,
 )
 from coopgvf.aircraft.jsbsim_model import FT
 from coopgvf.aircraft.measures import flight_metrics
@@ -350,3 +351,72 @@ def test_environment_needs_aircraft():
     """A wind would be ignored by integrators (here a [ring]): refused."""
     with pytest.raises(ScenarioError, match=r"environment: \[environment\] applies"):
         load_scenario("ring-2d", ["environment.wind=[1.0, 0.0, 0.0]"])
+
+
+# ----------------------------------------------------------------------------- communication
+
+
+def test_ideal_communication_is_the_loop_without_it():
+    """A broadcast at every guidance tick with no delay or loss, or continuous communication:
+    every controller uses its neighbours' theta of the same tick, as without [communication]
+    (bit for bit)."""
+    plain = fly_scenario(_escort("t_end=6"))
+    for rate in ("50.0", "continuous"):
+        r, log = fly_scenario_with_log(_escort("t_end=6", f"communication.rate={rate}"))
+        np.testing.assert_array_equal(r.position, plain.position)
+        np.testing.assert_array_equal(r.theta, plain.theta)
+        assert r.attrs["communication_rate_hz"] == (50.0 if rate == "50.0" else "continuous")
+    summary = log.summary()
+    assert summary["sent"] == summary["delivered"] == 0  # continuous: no messages
+    r, log = fly_scenario_with_log(_escort("t_end=6", "communication.rate=50.0"))
+    # 301 ticks (0 .. 6 s), 3 edges, both directions
+    assert log.summary()["sent"] == log.summary()["delivered"] == 301 * 6
+    assert r.attrs["messages_sent"] == 301 * 6
+
+
+def test_lossy_delayed_link_keeps_the_formation():
+    """5 Hz, 200 ms and 30 % loss on every link: the four aircraft still close on their
+    slots (as test_short_calm_escort_converges asks), extrapolating what they hear."""
+    r, log = fly_scenario_with_log(_escort(
+        "t_end=40", "communication.rate=5.0", "communication.delay=0.2",
+        "communication.jitter=0.05", "communication.loss=0.3", "communication.seed=3"))
+    assert r.success
+    s = log.summary()
+    assert 0.2 < s["lost"] / s["sent"] < 0.4 and s["delivered"] > 0
+    heard = log.status == 0  # delivered
+    assert np.all(log.t_received[heard] - log.t_sent[heard] >= 0.2 - 1e-9)
+    pe, ce = r.path_error, np.abs(r.coordination_error)
+    assert np.all(pe[-1] < 0.25 * pe[0])
+    assert np.max(ce[-1]) < 0.2 * np.max(ce[0])
+    plain = fly_scenario(_escort("t_end=40"))
+    # the link costs little coordination against the ideal run
+    assert np.max(ce[-1]) < np.max(np.abs(plain.coordination_error[-1])) + 0.5
+
+
+def test_communication_with_jsbsim_writes_the_message_log(tmp_path):
+    import xarray as xr
+
+    from coopgvf.cli import main
+
+    out = tmp_path / "out"
+    assert main(["run", "escort-c172", "--out", str(out), "--quiet", "--no-figures",
+                 "--set", "t_end=2", "--set", "communication.rate=10.0",
+                 "--set", "communication.loss=0.5"]) == 0
+    with xr.open_dataset(out / "communication.nc") as ds:
+        assert ds.sizes["message"] == 21 * 6
+    with xr.open_dataset(out / "results.nc") as ds:
+        assert ds.attrs["communication_loss"] == 0.5
+
+
+@pytest.mark.parametrize(
+    ("sets", "match"),
+    [
+        (["communication.rate=7.0"], r"communication\.rate: JSBSim aircraft broadcast at "
+                                     r"guidance ticks.*1/control\.rate = 0\.02 s"),
+        (["communication.rate=5.0", "communication.dropouts=[{agent = 2, leave = 1.0}]"],
+         r"communication\.dropouts: a dropout freezes an agent in place"),
+    ],
+)
+def test_communication_with_jsbsim_refusals(sets, match):
+    with pytest.raises(ScenarioError, match=match):
+        _escort(*sets)

@@ -350,9 +350,9 @@ def _cmd_run(args) -> int:
     # state stops being finite is detected and reported as failed instead
     def integrate(progress):
         if any(a.model == "jsbsim" for a in sc.agents):  # JSBSim aircraft, coopgvf.aircraft
-            from coopgvf.aircraft import fly_scenario
+            from coopgvf.aircraft import fly_scenario_with_log
 
-            return fly_scenario(sc, progress=progress), None
+            return fly_scenario_with_log(sc, progress=progress)
         if sc.communication is not None:  # messages, delays and losses between agents
             from coopgvf.communication import run_scenario
 

@@ -12,7 +12,13 @@ See docs/real-dynamics.md.
 from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft, Measurement, available_aircraft
-from coopgvf.aircraft.loop import FlightSettings, fly, fly_scenario
+from coopgvf.aircraft.loop import (
+    FlightSettings,
+    fly,
+    fly_scenario,
+    fly_scenario_with_log,
+    fly_with_log,
+)
 from coopgvf.aircraft.wind import WindEstimator, air_commands
 
 __all__ = [
@@ -27,4 +33,6 @@ __all__ = [
     "available_aircraft",
     "fly",
     "fly_scenario",
+    "fly_scenario_with_log",
+    "fly_with_log",
 ]

@@ -4,8 +4,11 @@ At each guidance tick (``[control] rate``, 50 Hz by default) every aircraft's
 :class:`~coopgvf.controller.Controller` — the same code that would run on board — reads what
 the aircraft measures (:class:`~.jsbsim_model.Measurement`: GNSS position and ground
 velocity, attitude, airspeed), takes its course from the ground velocity, and computes its
-command from the target's state and the ``theta`` its neighbours broadcast at the previous
-tick (ideal communication: every message arrives, one tick late). The wind triangle
+command from the target's state and its neighbours' ``theta``: without ``[communication]``
+their values at the same tick (each computed at the previous tick: every message arrives,
+at once); with it, what the communication model delivers at the ticks
+(:class:`~coopgvf.communication.onboard.TickExchange`: rate, delay, loss, estimator,
+timeout, topology). The wind triangle
 (:mod:`.wind`) turns the command into an airspeed and a roll with the aircraft's own wind
 estimate, and the command is held until the next tick; JSBSim and the autopilot
 (:mod:`.autopilot`) run at ``[control] physics_rate`` (120 Hz). A tick falls on the first
@@ -30,6 +33,9 @@ from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
 from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.communication.config import Communication
+from coopgvf.communication.log import CommunicationLog
+from coopgvf.communication.onboard import TickExchange
 from coopgvf.controller import Controller, target_rate
 from coopgvf.errors import CoopGVFError
 from coopgvf.result import SimulationResult, build_result
@@ -39,7 +45,8 @@ from coopgvf.vehicles import VehicleSystem
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.scenario import Scenario
 
-__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly", "fly_scenario"]
+__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly", "fly_scenario",
+           "fly_scenario_with_log", "fly_with_log"]
 
 #: Series recorded per agent at every output sample: name -> (units, long name).
 SERIES: dict[str, tuple[str, str]] = {
@@ -82,11 +89,15 @@ class FlightSettings:
     gains : AutopilotGains, optional
     wind_tau : float
         Time constant of the wind estimate's filter, s.
+    communication : Communication, optional
+        How the neighbours' ``theta`` reach each controller (at the guidance ticks; its
+        broadcast period a whole number of ticks); None: at once, at every tick.
     """
 
     def __init__(self, aircraft, initial_speeds, origin: LocalFrame, *, rate: float = 50.0,
                  physics_rate: float = 120.0, wind=(0.0, 0.0, 0.0), turbulence: str = "none",
-                 seed: int = 0, gains: AutopilotGains | None = None, wind_tau: float = 5.0):
+                 seed: int = 0, gains: AutopilotGains | None = None, wind_tau: float = 5.0,
+                 communication: Communication | None = None):
         self.aircraft = tuple(aircraft)
         self.initial_speeds = tuple(float(v) for v in initial_speeds)
         self.origin = origin
@@ -95,6 +106,7 @@ class FlightSettings:
         self.turbulence, self.seed = turbulence, int(seed)
         self.gains = gains if gains is not None else AutopilotGains()
         self.wind_tau = float(wind_tau)
+        self.communication = communication
 
 
 def _tick_steps(t_end: float, dt: float, rate: float) -> np.ndarray:
@@ -133,6 +145,17 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
         progress: Callable[[float], None] | None = None,
         recorder: Callable[[float, list[JSBSimAircraft]], None] | None = None
         ) -> SimulationResult:
+    """Fly ``system``'s agents on JSBSim for ``t_end`` seconds (see :func:`fly_with_log`,
+    which also returns the message log of ``settings.communication``)."""
+    return fly_with_log(system, settings, t_end, output_interval=output_interval, name=name,
+                        progress=progress, recorder=recorder)[0]
+
+
+def fly_with_log(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
+                 output_interval: float = 0.1, name: str = "",
+                 progress: Callable[[float], None] | None = None,
+                 recorder: Callable[[float, list[JSBSimAircraft]], None] | None = None
+                 ) -> tuple[SimulationResult, CommunicationLog | None]:
     """Fly ``system``'s agents on JSBSim for ``t_end`` seconds.
 
     Parameters
@@ -152,10 +175,14 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
 
     Returns
     -------
-    SimulationResult
+    result : SimulationResult
         The usual arrays, and in ``extra`` the series of :data:`SERIES` plus
         ``wind_estimate (time, agent, axis)``; ``attrs`` holds the settings, the real-time
-        factor and, for a closed path, ``theta_period`` (as every run).
+        factor and, for a closed path, ``theta_period`` (as every run); with
+        ``settings.communication``, its settings (``communication_*``) and message counts
+        (``messages_*``), as a run of :mod:`coopgvf.communication`.
+    log : CommunicationLog or None
+        Every message (None without ``settings.communication``).
     """
     n_agents = system.n_agents
     if system.dim != 3:
@@ -163,6 +190,8 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
     s = settings
     wall0 = _time.perf_counter()
     ctrls = [Controller.from_system(system, i + 1, rate=s.rate) for i in range(n_agents)]
+    exchange = (TickExchange(system, s.communication, 1.0 / s.rate)
+                if s.communication is not None else None)
     planes: list[JSBSimAircraft] = []
     try:
         for i in range(n_agents):
@@ -170,15 +199,21 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
                 s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
                 s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
                 turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}"))
-        return _loop(system, s, ctrls, planes, t_end, output_interval, name,
-                     progress, recorder, wall0)
+        result = _loop(system, s, ctrls, planes, t_end, output_interval, name,
+                       progress, recorder, wall0, exchange)
     finally:
         for p in planes:
             p.close()
+    if exchange is None:
+        return result, None
+    log = exchange.log()
+    result.attrs.update({f"communication_{k}": v for k, v in log.settings.items()})
+    result.attrs.update({f"messages_{k}": v for k, v in log.summary().items()})
+    return result, log
 
 
 def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
-          recorder, wall0) -> SimulationResult:
+          recorder, wall0, exchange) -> SimulationResult:
     n_agents = system.n_agents
     aps = [Autopilot(p, s.gains) for p in planes]
     winds = [WindEstimator(s.wind_tau) for _ in planes]
@@ -199,6 +234,9 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
     status, message = "success", ""
     gravity = [v.gravity for v in vehicles]
     bank = [v.bank_max for v in vehicles]
+    # with [communication]: the rate each agent's next message carries (None: not yet known)
+    rates = None
+    total_rate = exchange is not None and exchange.comm.thetadot == "total"
     v_lo = [v.v_min for v in vehicles]
     v_hi = [v.v_max if v.v_max is not None else math.inf for v in vehicles]
     # bound once: the physics step below runs 120 times a second for every aircraft
@@ -217,13 +255,27 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
             if is_tick:
                 zeta = target.zeta[n_tick]
                 state = (zeta, target.zetadot[n_tick], target.zetaddot[n_tick])
-                known = {i + 1: float(thetas[i]) for i in range(n_agents)}
+                if exchange is None:  # every neighbour's theta of this tick
+                    known = {i + 1: float(thetas[i]) for i in range(n_agents)}
+                    heard = [known] * n_agents
+                else:
+                    if rates is None:  # the first message: the path-following rate
+                        rates = np.array([
+                            c.evaluate(t, [*m.position, math.atan2(m.velocity[1],
+                                                                    m.velocity[0])],
+                                       c.theta, state).thetadot
+                            for c, m in zip(ctrls, meas, strict=True)])
+                    heard = exchange.exchange(t, thetas, rates)
                 new = np.empty(n_agents)
                 for i, (c, m) in enumerate(zip(ctrls, meas, strict=True)):
                     v = m.velocity
                     chi = math.atan2(v[1], v[0])
-                    cmd = c.command(t, [*m.position, chi], state, known)
+                    theta_i = c.theta
+                    cmd = c.command(t, [*m.position, chi], state, heard[i])
                     new[i] = cmd.theta
+                    if rates is not None:  # what the next message carries
+                        rates[i] = cmd.thetadot if total_rate else \
+                            cmd.thetadot - c.coupling(theta_i, heard[i])
                     w = winds[i].update(v, m.airspeed, m.heading, tick)
                     w_est[i] = w
                     climb = cmd.climb_rate
@@ -319,6 +371,13 @@ def flight_result(system, s: FlightSettings, rec, status, message, wall,
 
 def fly_scenario(scenario: Scenario, *, progress=None, **kwargs) -> SimulationResult:
     """Fly a scenario whose agents have ``model = "jsbsim"`` (see :func:`fly`)."""
+    return fly_scenario_with_log(scenario, progress=progress, **kwargs)[0]
+
+
+def fly_scenario_with_log(scenario: Scenario, *, progress=None, **kwargs
+                          ) -> tuple[SimulationResult, CommunicationLog | None]:
+    """Fly a scenario whose agents have ``model = "jsbsim"``, and return the message log of
+    its ``[communication]`` section too (None without it; see :func:`fly_with_log`)."""
     from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec
 
     system = scenario.build_system()
@@ -333,6 +392,9 @@ def fly_scenario(scenario: Scenario, *, progress=None, **kwargs) -> SimulationRe
         [a.aircraft for a in scenario.agents], speeds,
         LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
         physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
-        seed=env.seed)
-    return fly(system, settings, scenario.t_end, output_interval=scenario.output_interval(),
-               name=scenario.name, progress=progress, **kwargs)
+        seed=env.seed,
+        communication=(scenario.communication.build() if scenario.communication is not None
+                       else None))
+    return fly_with_log(system, settings, scenario.t_end,
+                        output_interval=scenario.output_interval(), name=scenario.name,
+                        progress=progress, **kwargs)

@@ -9,6 +9,7 @@ from pydantic import AfterValidator, BeforeValidator, Field, model_validator
 
 from coopgvf.errors import ScenarioError
 from coopgvf.scenario.base import _Model, _section, _show
+from coopgvf.scenario.environment import guidance_tick
 from coopgvf.scenario.values import (
     NonNegativeNumber,
     PositiveNumber,
@@ -81,7 +82,8 @@ class CommunicationSpec(_Model):
     def check(self, scenario: Scenario) -> None:
         """Checks against the rest of the scenario (solver, agents, edges)."""
         s = scenario.solver
-        if s.method != "rk4":
+        step = guidance_tick(scenario)  # JSBSim aircraft: the guidance ticks are the steps
+        if step is None and s.method != "rk4":
             raise ScenarioError(
                 f"solver.method: [communication] is a sampled process simulated with fixed "
                 f"steps; set solver.method = \"rk4\" and solver.step (got {s.method!r})"
@@ -122,7 +124,7 @@ class CommunicationSpec(_Model):
                         "topology entry"
                     )
         with _section("communication"):
-            self.build().check(system, s.step)  # type: ignore[arg-type]
+            self.build().check(system, step or s.step)  # type: ignore[arg-type]
 
     def build(self):
         """The :class:`coopgvf.communication.Communication` this section describes."""

@@ -55,6 +55,15 @@ def uses_jsbsim(scenario: Scenario) -> bool:
     return any(a.model == "jsbsim" for a in scenario.agents)
 
 
+def guidance_tick(scenario: Scenario) -> float | None:
+    """The period of the guidance loop (``1 / control.rate``, s) of a scenario flown on
+    JSBSim, whose ``[communication]`` runs at those ticks; None for the other scenarios."""
+    if not uses_jsbsim(scenario):
+        return None
+    control = scenario.control if scenario.control is not None else ControlSpec()
+    return 1.0 / control.rate
+
+
 def check_jsbsim(scenario: Scenario) -> None:
     """Refuse what a JSBSim flight cannot do, with the key and the value."""
     agents = scenario.agents
@@ -99,6 +108,8 @@ def check_jsbsim(scenario: Scenario) -> None:
             f"control.rate = {control.rate:g} Hz"
         )
     _check_wind(scenario, wind)
+    if scenario.communication is not None:
+        _check_communication(scenario.communication, control)
     for k, a in enumerate(agents):
         if a.aircraft not in names:
             raise ScenarioError(
@@ -112,6 +123,26 @@ def check_jsbsim(scenario: Scenario) -> None:
                 f"{key_path('agents', k, 'initial_speed')}: {v0:g} m/s is outside "
                 f"[v_min, v_max] = [{vehicle.v_min:g}, {vehicle.v_max:g}] m/s"
             )
+
+
+def _check_communication(comm, control: ControlSpec) -> None:
+    """``[communication]`` with JSBSim agents runs at the guidance ticks, without dropouts."""
+    if comm.dropouts:
+        raise ScenarioError(
+            "communication.dropouts: a dropout freezes an agent in place, which an aircraft "
+            "in flight cannot do; remove the dropouts (a radio that falls silent is a "
+            "topology switch that removes its edges)"
+        )
+    if comm.rate == "continuous":
+        return
+    ratio = control.rate / comm.rate
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+        raise ScenarioError(
+            f"communication.rate: JSBSim aircraft broadcast at guidance ticks, so the "
+            f"broadcast period 1/rate = {1.0 / comm.rate:.6g} s must be a whole number of "
+            f"ticks of 1/control.rate = {1.0 / control.rate:.6g} s (rate = {comm.rate:g} Hz, "
+            f"control.rate = {control.rate:g} Hz)"
+        )
 
 
 def _check_wind(scenario: Scenario, wind: list[float]) -> None:

@@ -127,7 +127,7 @@ class Scenario(_Model):
                     f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
                     f"only, but the scenario is {dim}-D (dimension = {dim})"
                 )
-            if not agent.plain and self.communication is not None:
+            if not agent.plain and agent.model != "jsbsim" and self.communication is not None:
                 raise ScenarioError(
                     f"{key_path('agents', k, 'model')}: vehicle models and speed limits do not "
                     "run with [communication] yet; remove one of them"
