@@ -104,6 +104,16 @@ AIRCRAFT_IN_2D = edit(
 )
 
 
+#: escort-c172 with its first aircraft a kinematic fixed-wing.
+JSBSIM_AND_FIXED_WING = edit("escort-c172", ('model = "jsbsim"\naircraft = "c172x"\n',
+                                             'model = "fixed-wing"\n'))
+#: escort-c172-wind flown by kinematic fixed-wing agents, its turbulence kept.
+KINEMATIC_TURBULENCE = re.sub(
+    r"\[(origin|control)\]\n(\w+ = [^\n]*\n)+", "",
+    builtin_text("escort-c172-wind").replace('model = "jsbsim"\naircraft = "c172x"\n',
+                                             'model = "fixed-wing"\n'))
+
+
 def turn_rate(formula: str) -> str:
     """paper-2d with ``target.turn_rate`` set to ``formula`` in the file (TOML-quoted)."""
     return edit("paper-2d", ('turn_rate = "0.5*sin(t)"', f"turn_rate = {json.dumps(formula)}"))
@@ -311,6 +321,69 @@ ROWS = [
     Row("communication-rate-tiny-run", "paper-2d",
         ["--set", "solver.method=rk4", "--set", "solver.step=0.01", "--set",
          "communication.rate=1e-18"], 2, "communication.rate: the broadcast period"),
+    # --- JSBSim aircraft: [[agents]] model = "jsbsim", [control], [environment], [origin] -----
+    Row("jsbsim-unknown-aircraft", "escort-c172", ["--set", "agents.0.aircraft=c999"], 2,
+        "agents.0.aircraft (agent 1): unknown JSBSim aircraft 'c999'; the installed jsbsim "
+        "ships: 737, 787-8"),
+    Row("jsbsim-no-aircraft", "paper-3d", ["--set", "agents.0.model=jsbsim"], 2,
+        'agents.0 (agent 1): model = "jsbsim" needs an aircraft, e.g. aircraft = "c172x"'),
+    Row("jsbsim-2d", "paper-2d",
+        ["--set", "agents.0.model=jsbsim", "--set", "agents.0.aircraft=c172x"], 2,
+        "agents.0.model (agent 1): model 'jsbsim' is 3-D only, but the scenario is 2-D"),
+    Row("jsbsim-mixed-models", JSBSIM_AND_FIXED_WING, [], 2,
+        "agents.0.model (agent 1): a scenario flies all its agents on JSBSim or none; agent 1 "
+        "has model 'fixed-wing'"),
+    Row("jsbsim-initial-speed", "escort-c172", ["--set", "agents.0.initial_speed=60"], 2,
+        "agents.0.initial_speed (agent 1): 60 m/s is outside [v_min, v_max] = [30, 55] m/s"),
+    Row("jsbsim-trim-failure", "escort-c172",
+        ["--set", "agents.0.v_max=90", "--set", "agents.0.initial_speed=85"], 2,
+        "agent 1: JSBSim cannot trim 'c172x' in level flight at 85 m/s airspeed and 670.1 m "
+        "altitude", refused_at_load=False),
+    Row("jsbsim-wind-above-v_min", "escort-c172", ["--set", "environment.wind=[40.0, 0.0, 0.0]"],
+        2, "environment.wind: a horizontal wind of 40 m/s is not below agents.0.v_min (agent 1) "
+        "= 30 m/s"),
+    Row("environment-wind-length", "escort-c172", ["--set", "environment.wind=[1.0, 2.0]"], 2,
+        "environment.wind: must have 3 entries in a 3-D scenario, got 2"),
+    Row("environment-turbulence-unknown", "escort-c172",
+        ["--set", "environment.turbulence=strong"], 2,
+        "environment.turbulence: must be 'none', 'light', 'moderate' or 'severe', got 'strong'"),
+    Row("environment-turbulence-kinematic", KINEMATIC_TURBULENCE, [], 2,
+        "environment.turbulence: 'moderate' needs model = \"jsbsim\" agents"),
+    Row("environment-seed-negative", "escort-c172", ["--set", "environment.seed=-1"], 2,
+        "environment.seed: must be greater than or equal to 0, got -1"),
+    Row("environment-without-aircraft", "paper-2d",
+        ["--set", "environment.wind=[1.0, 0.0, 0.0]"], 2,
+        "environment: [environment] applies to model = \"jsbsim\" agents only (and to "
+        "scenarios whose agents are all model = \"fixed-wing\")"),
+    Row("origin-without-jsbsim", "paper-3d", ["--set", "origin.latitude=10.0"], 2,
+        "origin: [origin] applies to model = \"jsbsim\" agents only"),
+    Row("origin-latitude-range", "escort-c172", ["--set", "origin.latitude=95.0"], 2,
+        "origin.latitude: must be a number in [-90, 90], got 95.0"),
+    Row("origin-latitude-pole", "escort-c172", ["--set", "origin.latitude=89.5"], 2,
+        "origin.latitude: must be within 89 degrees of the equator"),
+    Row("origin-altitude-range", "escort-c172", ["--set", "origin.altitude=1e6"], 2,
+        "origin.altitude: must be a number in [-10000, 100000], got 1000000.0"),
+    Row("control-without-jsbsim", "paper-3d", ["--set", "control.rate=10.0"], 2,
+        "control: [control] applies to model = \"jsbsim\" agents only"),
+    Row("control-rate-zero", "escort-c172", ["--set", "control.rate=0"], 2,
+        "control.rate: must be positive (> 0), got 0.0"),
+    Row("control-physics-below-rate", "escort-c172", ["--set", "control.physics_rate=20.0"], 2,
+        "control.physics_rate: 20 Hz is below the guidance rate control.rate = 50 Hz"),
+    Row("control-physics-rate-huge", "escort-c172",
+        ["--set", "control.rate=1e9", "--set", "control.physics_rate=1e9"], 2,
+        "control.physics_rate: 1e+09 Hz is above the 10000 Hz a flight may ask"),
+    Row("control-ticks-over-budget", "escort-c172",
+        ["--set", "control.rate=10000", "--set", "control.physics_rate=10000", "--set",
+         "t_end=5e4"], 2,
+        "control.rate: 10000 Hz over t_end = 50000 s is 500000001 guidance ticks"),
+    Row("communication-jsbsim-rate", "escort-c172", ["--set", "communication.rate=7.0"], 2,
+        "communication.rate: JSBSim aircraft broadcast at guidance ticks, so the broadcast "
+        "period 1/rate = 0.142857 s must be a whole number of ticks of 1/control.rate = 0.02 s"),
+    Row("communication-jsbsim-dropouts", "escort-c172",
+        ["--set", "communication.rate=5.0", "--set",
+         "communication.dropouts=[{agent = 2, leave = 1.0}]"], 2,
+        "communication.dropouts: a dropout freezes an agent in place, which an aircraft in "
+        "flight cannot do"),
     # --- formulas ---------------------------------------------------------------------------
     Row("formula-unknown-function", turn_rate("0.5*sinus(t)"), [], 2,
         "target.turn_rate: unknown function 'sinus' in formula '0.5*sinus(t)'"),

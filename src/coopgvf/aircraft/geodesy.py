@@ -51,11 +51,11 @@ class LocalFrame:
             v = float(value)
             if not math.isfinite(v) or not lo <= v <= hi:
                 raise CoopGVFError(
-                    f"origin.{name} must be a number in [{lo:g}, {hi:g}], got {value!r}"
+                    f"origin.{name}: must be a number in [{lo:g}, {hi:g}], got {value!r}"
                 )
         if abs(float(self.latitude)) > 89.0:
             raise CoopGVFError(
-                f"origin.latitude must be within 89 degrees of the equator (the local frame "
+                f"origin.latitude: must be within 89 degrees of the equator (the local frame "
                 f"and the course are ill-defined at a pole), got {self.latitude!r}"
             )
 

@@ -9,11 +9,16 @@ from typing import TYPE_CHECKING, Annotated, Literal
 from pydantic import Field
 
 from coopgvf.errors import ScenarioError
+from coopgvf.limits import MAX_STORED_NUMBERS
 from coopgvf.scenario.base import _check_length, _Model, key_path
 from coopgvf.scenario.values import Number, PositiveNumber, Vector
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.scenario.scenario import Scenario
+
+
+#: The highest JSBSim rate a flight may ask for, Hz.
+MAX_PHYSICS_RATE = 10_000.0
 
 
 class ControlSpec(_Model):
@@ -87,8 +92,9 @@ def check_jsbsim(scenario: Scenario) -> None:
                 continue
             raise ScenarioError(
                 f"{section}: [{section}] applies to model = \"jsbsim\" agents only"
-                + (" (and [environment] to fixed-wing agents)" if section == "environment"
-                   else "") + "; remove it or fly the agents on JSBSim"
+                + (" (and to scenarios whose agents are all model = \"fixed-wing\")"
+                   if section == "environment" else "") + "; remove it or fly the agents on "
+                "JSBSim"
             )
         return
     if not all(jsb):
@@ -107,6 +113,13 @@ def check_jsbsim(scenario: Scenario) -> None:
             f"control.physics_rate: {control.physics_rate:g} Hz is below the guidance rate "
             f"control.rate = {control.rate:g} Hz"
         )
+    if control.physics_rate > MAX_PHYSICS_RATE:
+        raise ScenarioError(
+            f"control.physics_rate: {control.physics_rate:g} Hz is above the "
+            f"{MAX_PHYSICS_RATE:g} Hz a flight may ask (JSBSim's default is 120 Hz)"
+        )
+    _check_origin(scenario)
+    _check_ticks(scenario, control)
     _check_wind(scenario, wind)
     if scenario.communication is not None:
         _check_communication(scenario.communication, control)
@@ -123,6 +136,31 @@ def check_jsbsim(scenario: Scenario) -> None:
                 f"{key_path('agents', k, 'initial_speed')}: {v0:g} m/s is outside "
                 f"[v_min, v_max] = [{vehicle.v_min:g}, {vehicle.v_max:g}] m/s"
             )
+
+
+def _check_origin(scenario: Scenario) -> None:
+    """The origin's rules are the local frame's (:class:`~coopgvf.aircraft.geodesy.LocalFrame`)."""
+    from coopgvf.aircraft.geodesy import LocalFrame
+    from coopgvf.errors import CoopGVFError
+
+    origin = scenario.origin if scenario.origin is not None else OriginSpec()
+    try:
+        LocalFrame(origin.latitude, origin.longitude, origin.altitude)
+    except CoopGVFError as err:
+        raise ScenarioError(str(err)) from None
+
+
+def _check_ticks(scenario: Scenario, control: ControlSpec) -> None:
+    """The target's state at every guidance tick is computed before the flight (three
+    arrays of its state per tick): refuse a number of ticks beyond the memory budget."""
+    ticks = math.floor(scenario.t_end * control.rate) + 1
+    m = scenario.build_system().kinematics.state_size
+    if ticks * 3 * m > MAX_STORED_NUMBERS:
+        raise ScenarioError(
+            f"control.rate: {control.rate:g} Hz over t_end = {scenario.t_end:g} s is {ticks} "
+            f"guidance ticks, whose target states ({3 * m} numbers a tick) exceed the memory "
+            f"budget of {MAX_STORED_NUMBERS} numbers; lower the rate or shorten the flight"
+        )
 
 
 def _check_communication(comm, control: ControlSpec) -> None:
