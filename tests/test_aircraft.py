@@ -283,6 +283,36 @@ def test_wind_estimate_against_jsbsim_true_wind():
     assert max(errors) < 0.5
 
 
+@pytest.mark.parametrize(("turbulence", "bound"), [("none", 0.05), ("moderate", 1.0)])
+def test_air_data_wind_estimate_against_jsbsim_true_wind(turbulence, bound):
+    """With the air data (airspeed, angle of attack, sideslip) and the attitude, the
+    estimate finds JSBSim's wind in all three axes: the steady wind in a banked turn to
+    a few cm/s (the airspeed and heading alone: 0.5 m/s), and the gusts of moderate
+    turbulence through the 0.3 s filter to under 1 m/s RMS."""
+    from coopgvf.aircraft import Autopilot
+    from coopgvf.aircraft.wind import air_velocity
+
+    wind = np.array([6.0, -5.29, 0.0])
+    with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0, wind=wind,
+                        turbulence=turbulence, seed=2) as plane:
+        pilot, est = Autopilot(plane), WindEstimator(tau=0.3)
+        errors = []
+        for k in range(round(40.0 / plane.dt)):
+            plane.controls(*pilot.update(plane.attitude(), 0.25, 0.0, 42.0))
+            plane.step()
+            if k % 2 == 0:
+                m = plane.measure()
+                a = air_velocity(m.airspeed, m.alpha, m.beta, m.roll, m.pitch, m.heading)
+                w = est.update_air(m.velocity, a, 2 * plane.dt)
+                if m.t > 10.0:
+                    errors.append(np.linalg.norm(w - plane.true_wind()))
+    errors = np.array(errors)
+    if turbulence == "none":
+        assert errors.max() < bound
+    else:
+        assert math.sqrt(np.mean(errors**2)) < bound
+
+
 def test_escort_in_wind_flies_the_wind_triangle():
     """30 s of escort-c172-wind without turbulence: airspeed differs from ground speed by the
     wind, and the estimate is near the true 8 m/s."""

@@ -4,10 +4,11 @@ Four PI(D) loops, run at JSBSim's rate (signs: positive aileron rolls right, pos
 elevator pitches nose down, positive rudder yaws nose left)::
 
     aileron  = sat( K_phi (phi_c - phi) + I_phi - K_p p )                    roll
-    theta_c  = theta_trim + asin(hdot_c / V) + K_h (hdot_c - hdot) + I_h
+    theta_c  = theta_trim + asin((hdot_c - w_up) / V) + K_h (hdot_c - hdot) + I_h
                + K_vtheta (V - V_c)                                         climb rate
     elevator = sat( -K_theta (theta_c - theta) + K_q q )                      pitch
-    throttle = sat( throttle_trim + K_ff hdot_c + K_v (V_c - V) + I_v, 0, 1 )  airspeed
+    throttle = sat( throttle_trim + K_ff (hdot_c - w_up) + K_v (V_c - V) + I_v, 0, 1 )
+                                                                             airspeed
     rudder   = sat( -K_beta beta - I_beta )                                   turn coordination
 
 Speed priority: while the throttle sits at a stop (full with the airspeed below ``V_c``, or
@@ -15,6 +16,11 @@ idle above it) the engine cannot give the energy the climb and the airspeed ask 
 climb-rate command gives way, ``hdot_c <- hdot_c - K_prio (V_c - V)``, before its prefilter:
 the aircraft keeps its airspeed (and its place along the path) and gives up height, as a
 total-energy controller does.
+
+``w_up`` is the vertical wind the aircraft estimates (0 without air data): the
+feed-forwards of the flight path and of the throttle are those of the climb through the air,
+``hdot_c - w_up``, so that a downdraft is met at once by the pitch and the power a climb
+through the air needs, not after it has become a climb-rate error.
 
 ``I_*`` are integrals of the same errors times ``Ki_*``, frozen while their output saturates
 (anti-windup); the roll and sideslip integrals start at the trim's aileron and rudder.
@@ -110,10 +116,11 @@ class Autopilot:
         self._climb_a = min(1.0, self.dt / self.gains.climb_tau)
 
     def update(self, state: tuple[float, ...], roll: float, climb_rate: float,
-               airspeed: float) -> tuple[float, float, float, float]:
+               airspeed: float, updraft: float = 0.0) -> tuple[float, float, float, float]:
         """``(aileron, elevator, rudder, throttle)`` for the commanded roll (rad, JSBSim's
         sign: right wing down), climb rate (m/s) and true airspeed (m/s), from the aircraft's
-        :meth:`~.jsbsim_model.JSBSimAircraft.attitude` ``state``."""
+        :meth:`~.jsbsim_model.JSBSimAircraft.attitude` ``state``; ``updraft`` is the
+        estimated vertical wind ``w_up`` (m/s, up positive)."""
         # the same loops as the docstring's, written for speed (it runs at every JSBSim step
         # of every aircraft): locals, and the saturations inline
         g, dt = self.gains, self.dt
@@ -134,7 +141,8 @@ class Autopilot:
             climb_rate -= g.speed_priority * (airspeed - v_air)
         climb_rate = self.climb_f = self.climb_f + (climb_rate - self.climb_f) * self._climb_a
         e_climb = climb_rate - hdot
-        sin_gamma = climb_rate / v
+        climb_air = climb_rate - updraft  # the climb through the air
+        sin_gamma = climb_air / v
         sin_gamma = -0.9 if sin_gamma < -0.9 else 0.9 if sin_gamma > 0.9 else sin_gamma
         trim = self.pitch_trim
         theta_c = trim + math.asin(sin_gamma) + g.climb_kp * e_climb + self.i_climb \
@@ -149,7 +157,7 @@ class Autopilot:
         elevator = -1.0 if elevator < -1.0 else 1.0 if elevator > 1.0 else elevator
         # airspeed by throttle
         e_v = airspeed - v_air
-        throttle = self.throttle_trim + g.climb_throttle * climb_rate + g.speed_kp * e_v \
+        throttle = self.throttle_trim + g.climb_throttle * climb_air + g.speed_kp * e_v \
             + self.i_speed
         if 0.0 < throttle < 1.0:
             self.i_speed += g.speed_ki * e_v * dt

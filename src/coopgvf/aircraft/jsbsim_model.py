@@ -52,7 +52,7 @@ _READ = ("position/ecef-x-ft", "position/ecef-y-ft", "position/ecef-z-ft",
          "position/lat-geod-deg", "position/long-gc-deg", "attitude/phi-rad",
          "attitude/theta-rad", "attitude/psi-rad", "velocities/vt-fps", "velocities/p-rad_sec",
          "velocities/q-rad_sec", "velocities/r-rad_sec", "aero/beta-rad",
-         "velocities/v-down-fps")
+         "velocities/v-down-fps", "aero/alpha-rad")
 
 
 
@@ -130,7 +130,8 @@ class Measurement:
     ``pitch`` (rad, aerospace signs: right wing down, nose up) and ``heading`` (rad, the
     project's convention: from east, counter-clockwise); ``airspeed`` (true airspeed, m/s);
     body rates ``p, q, r`` (rad/s); ``beta`` (sideslip, rad: the sideslip vane or the lateral
-    accelerometer).
+    accelerometer); ``alpha`` (angle of attack, rad: the angle-of-attack vane of an air-data
+    boom).
     """
 
     t: float
@@ -146,6 +147,7 @@ class Measurement:
     beta: float
     latitude: float
     longitude: float
+    alpha: float = 0.0
 
 
 class JSBSimAircraft:
@@ -333,7 +335,7 @@ class JSBSimAircraft:
             airspeed=g["velocities/vt-fps"]() * FT, p=g["velocities/p-rad_sec"](),
             q=g["velocities/q-rad_sec"](), r=g["velocities/r-rad_sec"](),
             beta=g["aero/beta-rad"](), latitude=g["position/lat-geod-deg"](),
-            longitude=g["position/long-gc-deg"](),
+            longitude=g["position/long-gc-deg"](), alpha=g["aero/alpha-rad"](),
         )
 
     def attitude(self) -> tuple[float, float, float, float, float, float, float]:

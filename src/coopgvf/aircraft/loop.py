@@ -32,7 +32,7 @@ from scipy.integrate import solve_ivp
 from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
-from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.aircraft.wind import WindEstimator, air_commands, air_velocity
 from coopgvf.communication.config import Communication
 from coopgvf.communication.log import CommunicationLog
 from coopgvf.communication.onboard import TickExchange
@@ -88,7 +88,9 @@ class FlightSettings:
     seed : int
     gains : AutopilotGains, optional
     wind_tau : float
-        Time constant of the wind estimate's filter, s.
+        Time constant of the wind estimate's filter, s (0.3 s: faster than the airspeed
+        and climb loops, so that the wind triangle follows the gusts they can act on;
+        docs/real-dynamics.md).
     communication : Communication, optional
         How the neighbours' ``theta`` reach each controller (at the guidance ticks; its
         broadcast period a whole number of ticks); None: at once, at every tick.
@@ -96,7 +98,7 @@ class FlightSettings:
 
     def __init__(self, aircraft, initial_speeds, origin: LocalFrame, *, rate: float = 50.0,
                  physics_rate: float = 120.0, wind=(0.0, 0.0, 0.0), turbulence: str = "none",
-                 seed: int = 0, gains: AutopilotGains | None = None, wind_tau: float = 5.0,
+                 seed: int = 0, gains: AutopilotGains | None = None, wind_tau: float = 0.3,
                  communication: Communication | None = None):
         self.aircraft = tuple(aircraft)
         self.initial_speeds = tuple(float(v) for v in initial_speeds)
@@ -227,7 +229,8 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
     target = TargetTicks(system, ticks * dt)
     n_tick = 0
     thetas = np.array([c.theta for c in ctrls])
-    held = [(0.0, 0.0, p.trim_airspeed) for p in planes]  # (roll JSBSim sign, climb, airspeed)
+    # (roll JSBSim sign, climb rate, airspeed, estimated vertical wind)
+    held = [(0.0, 0.0, p.trim_airspeed, 0.0) for p in planes]
     rec: dict[str, list] = {k: [] for k in ("t", "x", "theta", "zeta", "w", *SERIES)}
     cmd_rec = np.full((n_agents, 5), np.nan)  # speed, airspeed, roll, omega, climb
     w_est = np.zeros((n_agents, 3))
@@ -276,7 +279,8 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
                     if rates is not None:  # what the next message carries
                         rates[i] = cmd.thetadot if total_rate else \
                             cmd.thetadot - c.coupling(theta_i, heard[i])
-                    w = winds[i].update(v, m.airspeed, m.heading, tick)
+                    w = winds[i].update_air(v, air_velocity(m.airspeed, m.alpha, m.beta,
+                                                            m.roll, m.pitch, m.heading), tick)
                     w_est[i] = w
                     climb = cmd.climb_rate
                     vg_h = math.sqrt(max(cmd.speed ** 2 - climb ** 2, 0.0))
@@ -284,7 +288,7 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
                                              math.hypot(v[0], v[1]), w, gravity=gravity[i])
                     air = min(max(air, v_lo[i]), v_hi[i])
                     roll = min(max(roll, -bank[i]), bank[i])
-                    held[i] = (-roll, climb, air)
+                    held[i] = (-roll, climb, air, float(w[2]))
                     cmd_rec[i] = (cmd.speed, air, roll, cmd.turn_rate, climb)
                 thetas = new
                 n_tick += 1
@@ -297,9 +301,9 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
                     recorder(t, planes)
             if k == n_steps:
                 break
-            for control, update, attitude, step, (roll, climb, air) in zip(
+            for control, update, attitude, step, (roll, climb, air, w_up) in zip(
                     controls, updates, attitudes, steps, held, strict=True):
-                control(*update(attitude(), roll, climb, air))
+                control(*update(attitude(), roll, climb, air, w_up))
                 step()
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {k * dt:.3f} s"
@@ -352,7 +356,8 @@ def flight_result(system, s: FlightSettings, rec, status, message, wall,
     result.extra["wind_estimate"] = (("time", "agent", "axis"),
                                      np.asarray(rec["w"], dtype=float).reshape(len(t), -1, 3),
                                      {"units": "m/s", "long_name": "the aircraft's own wind "
-                                      "estimate in {I} (its vertical part is taken as 0)"})
+                                      "estimate in {I} (ground velocity minus air velocity, "
+                                      "filtered)"})
     flown = float(t[-1]) if len(t) else 0.0
     result.attrs.update({
         "vehicle_models": ",".join("jsbsim" for _ in range(system.n_agents)),

@@ -1,14 +1,19 @@
 """The wind an aircraft can estimate from its own sensors, and the wind triangle.
 
-Estimate: the ground velocity (GNSS) minus the air velocity made from the true airspeed and
-the heading (compass), horizontally::
+Estimate: the ground velocity (GNSS) minus the air velocity, through a first-order filter::
 
-    V_air,h = sqrt(V^2 - hdot^2)                        (no vertical wind assumed)
-    w_raw   = v_ground,h - V_air,h (cos psi, sin psi)   (psi the heading, from east, CCW)
-    w       = w + (w_raw - w) dt / tau                  (first-order filter, tau seconds)
+    w_raw = v_ground - v_air
+    w     = w + (w_raw - w) dt / tau                    (tau seconds)
 
-It neglects the sideslip and the vertical wind (a few tenths of a metre per second for a
-coordinated aircraft); the simulator's true wind is never read by the guidance.
+With air data (:func:`air_velocity`, :meth:`WindEstimator.update_air`: true airspeed, angle
+of attack and sideslip from an air-data boom, and the attitude), ``v_air`` is the air
+velocity vector itself, and the estimate has all three components, the vertical wind
+included. With the airspeed and the heading only (:meth:`WindEstimator.update`, what
+MAVLink's VFR_HUD gives), ``v_air = sqrt(V^2 - hdot^2) (cos psi, sin psi, 0)``: it neglects
+the sideslip, the angle of attack in a bank and the vertical wind (0.5 m/s while turning at
+12 degrees of bank in calm air; 1.5 m/s RMS in moderate turbulence, whose lateral gusts
+are sideslip until the aircraft weathercocks into them). The simulator's true wind is never
+read by the guidance.
 
 The wind triangle turns the guidance's ground velocity into air-relative commands::
 
@@ -29,11 +34,38 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["WindEstimator", "air_commands"]
+__all__ = ["WindEstimator", "air_commands", "air_velocity"]
+
+
+def air_velocity(airspeed: float, alpha: float, beta: float, roll: float, pitch: float,
+                 heading: float) -> NDArray[np.float64]:
+    """The air velocity in ``{I}`` (east, north, up; m/s) from the air data and the attitude.
+
+    ``airspeed`` true, m/s; ``alpha``, ``beta`` angle of attack and sideslip; ``roll``,
+    ``pitch`` aerospace signs (right wing down, nose up); ``heading`` the project's (from
+    east, counter-clockwise), all in rad. The body-axis air velocity ``V (cos alpha cos beta,
+    sin beta, sin alpha cos beta)`` rotated by the Z-Y-X Euler angles into north-east-down.
+
+    Examples
+    --------
+    Wings level, nose 0.1 rad above a level flight path: the flight path is level.
+
+    >>> [round(float(c), 9) for c in air_velocity(40.0, 0.1, 0.0, 0.0, 0.1, math.pi / 2)]
+    [0.0, 40.0, 0.0]
+    """
+    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+    u, v, w = airspeed * ca * cb, airspeed * sb, airspeed * sa * cb
+    cf, sf, ct, st = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    psi = math.pi / 2 - heading  # from north, clockwise
+    cp, sp = math.cos(psi), math.sin(psi)
+    north = u * ct * cp + v * (sf * st * cp - cf * sp) + w * (cf * st * cp + sf * sp)
+    east = u * ct * sp + v * (sf * st * sp + cf * cp) + w * (cf * st * sp - sf * cp)
+    down = -u * st + v * sf * ct + w * cf * ct
+    return np.array([east, north, -down])
 
 
 class WindEstimator:
-    """First-order filtered horizontal wind estimate (east, north; up is taken as 0).
+    """First-order filtered wind estimate in ``{I}`` (east, north, up).
 
     Parameters
     ----------
@@ -54,11 +86,22 @@ class WindEstimator:
 
     def update(self, ground_velocity: NDArray[np.float64], airspeed: float, heading: float,
                dt: float) -> NDArray[np.float64]:
-        """Take one measurement; return the filtered estimate ``(3,)`` (m/s, ``{I}``)."""
+        """Take one measurement of the airspeed and heading only; return the filtered
+        estimate ``(3,)`` (m/s, ``{I}``; its vertical part 0)."""
         vz = float(ground_velocity[2])
         vah = math.sqrt(max(airspeed * airspeed - vz * vz, 0.0))
         raw = np.array([ground_velocity[0] - vah * math.cos(heading),
                         ground_velocity[1] - vah * math.sin(heading), 0.0])
+        return self._filter(raw, dt)
+
+    def update_air(self, ground_velocity: NDArray[np.float64],
+                   air_velocity: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Take one measurement of the air velocity (:func:`air_velocity`); return the
+        filtered estimate ``(3,)`` (m/s, ``{I}``, the vertical wind included)."""
+        raw = np.asarray(ground_velocity, dtype=float) - np.asarray(air_velocity, dtype=float)
+        return self._filter(raw, dt)
+
+    def _filter(self, raw: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
         if self.wind is None:
             self.wind = raw
         else:
