@@ -50,7 +50,7 @@ def air_velocity(airspeed: float, alpha: float, beta: float, roll: float, pitch:
     --------
     Wings level, nose 0.1 rad above a level flight path: the flight path is level.
 
-    >>> [round(float(c), 9) for c in air_velocity(40.0, 0.1, 0.0, 0.0, 0.1, math.pi / 2)]
+    >>> [round(float(c), 9) + 0.0 for c in air_velocity(40.0, 0.1, 0.0, 0.0, 0.1, math.pi / 2)]
     [0.0, 40.0, 0.0]
     """
     ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
