@@ -24,7 +24,7 @@ from coopgvf.aircraft.jsbsim_model import FT
 from coopgvf.aircraft.measures import flight_metrics
 from coopgvf.aircraft.steps import step_response
 from coopgvf.errors import CoopGVFError, ScenarioError
-from coopgvf.runner import fly_scenario
+from coopgvf.runner import fly_scenario, run_with_log
 from coopgvf.scenario import load_scenario, load_text
 
 # JSBSim flights: trims, step responses, escorts
@@ -282,6 +282,36 @@ def test_wind_estimate_against_jsbsim_true_wind():
     assert max(errors) < 0.5
 
 
+@pytest.mark.parametrize(("turbulence", "bound"), [("none", 0.05), ("moderate", 1.0)])
+def test_air_data_wind_estimate_against_jsbsim_true_wind(turbulence, bound):
+    """With the air data (airspeed, angle of attack, sideslip) and the attitude, the
+    estimate finds JSBSim's wind in all three axes: the steady wind in a banked turn to
+    a few cm/s (the airspeed and heading alone: 0.5 m/s), and the gusts of moderate
+    turbulence through the 0.3 s filter to under 1 m/s RMS."""
+    from coopgvf.aircraft import Autopilot
+    from coopgvf.aircraft.wind import air_velocity
+
+    wind = np.array([6.0, -5.29, 0.0])
+    with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0, wind=wind,
+                        turbulence=turbulence, seed=2) as plane:
+        pilot, est = Autopilot(plane), WindEstimator(tau=0.3)
+        errors = []
+        for k in range(round(40.0 / plane.dt)):
+            plane.controls(*pilot.update(plane.attitude(), 0.25, 0.0, 42.0))
+            plane.step()
+            if k % 2 == 0:
+                m = plane.measure()
+                a = air_velocity(m.airspeed, m.alpha, m.beta, m.roll, m.pitch, m.heading)
+                w = est.update_air(m.velocity, a, 2 * plane.dt)
+                if m.t > 10.0:
+                    errors.append(np.linalg.norm(w - plane.true_wind()))
+    errors = np.array(errors)
+    if turbulence == "none":
+        assert errors.max() < bound
+    else:
+        assert math.sqrt(np.mean(errors**2)) < bound
+
+
 def test_escort_in_wind_flies_the_wind_triangle():
     """30 s of escort-c172-wind without turbulence: airspeed differs from ground speed by the
     wind, and the estimate is near the true 8 m/s."""
@@ -350,3 +380,72 @@ def test_environment_needs_aircraft():
     """A wind would be ignored by integrators (here a [ring]): refused."""
     with pytest.raises(ScenarioError, match=r"environment: \[environment\] applies"):
         load_scenario("ring-2d", ["environment.wind=[1.0, 0.0, 0.0]"])
+
+
+# ----------------------------------------------------------------------------- communication
+
+
+def test_ideal_communication_is_the_loop_without_it():
+    """A broadcast at every guidance tick with no delay or loss, or continuous communication:
+    every controller uses its neighbours' theta of the same tick, as without [communication]
+    (bit for bit)."""
+    plain = fly_scenario(_escort("t_end=6"))
+    for rate in ("50.0", "continuous"):
+        r, log = run_with_log(_escort("t_end=6", f"communication.rate={rate}"))
+        np.testing.assert_array_equal(r.position, plain.position)
+        np.testing.assert_array_equal(r.theta, plain.theta)
+        assert r.attrs["communication_rate_hz"] == (50.0 if rate == "50.0" else "continuous")
+    summary = log.summary()
+    assert summary["sent"] == summary["delivered"] == 0  # continuous: no messages
+    r, log = run_with_log(_escort("t_end=6", "communication.rate=50.0"))
+    # 301 ticks (0 .. 6 s), 3 edges, both directions
+    assert log.summary()["sent"] == log.summary()["delivered"] == 301 * 6
+    assert r.attrs["messages_sent"] == 301 * 6
+
+
+def test_lossy_delayed_link_keeps_the_formation():
+    """5 Hz, 200 ms and 30 % loss on every link: the four aircraft still close on their
+    slots (as test_short_calm_escort_converges asks), extrapolating what they hear."""
+    r, log = run_with_log(_escort(
+        "t_end=40", "communication.rate=5.0", "communication.delay=0.2",
+        "communication.jitter=0.05", "communication.loss=0.3", "communication.seed=3"))
+    assert r.success
+    s = log.summary()
+    assert 0.2 < s["lost"] / s["sent"] < 0.4 and s["delivered"] > 0
+    heard = log.status == 0  # delivered
+    assert np.all(log.t_received[heard] - log.t_sent[heard] >= 0.2 - 1e-9)
+    pe, ce = r.path_error, np.abs(r.coordination_error)
+    assert np.all(pe[-1] < 0.25 * pe[0])
+    assert np.max(ce[-1]) < 0.2 * np.max(ce[0])
+    plain = fly_scenario(_escort("t_end=40"))
+    # the link costs little coordination against the ideal run
+    assert np.max(ce[-1]) < np.max(np.abs(plain.coordination_error[-1])) + 0.5
+
+
+def test_communication_with_jsbsim_writes_the_message_log(tmp_path):
+    import xarray as xr
+
+    from coopgvf.cli import main
+
+    out = tmp_path / "out"
+    assert main(["run", "escort-c172", "--out", str(out), "--quiet", "--no-figures",
+                 "--set", "t_end=2", "--set", "communication.rate=10.0",
+                 "--set", "communication.loss=0.5"]) == 0
+    with xr.open_dataset(out / "communication.nc") as ds:
+        assert ds.sizes["message"] == 21 * 6
+    with xr.open_dataset(out / "results.nc") as ds:
+        assert ds.attrs["communication_loss"] == 0.5
+
+
+@pytest.mark.parametrize(
+    ("sets", "match"),
+    [
+        (["communication.rate=7.0"], r"communication\.rate: JSBSim aircraft broadcast at "
+                                     r"guidance ticks.*1/control\.rate = 0\.02 s"),
+        (["communication.rate=5.0", "communication.dropouts=[{agent = 2, leave = 1.0}]"],
+         r"communication\.dropouts: a dropout freezes an agent in place"),
+    ],
+)
+def test_communication_with_jsbsim_refusals(sets, match):
+    with pytest.raises(ScenarioError, match=match):
+        _escort(*sets)

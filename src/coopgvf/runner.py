@@ -4,8 +4,9 @@ runs on.
 The scenario only describes a run (it builds the system, the communication model, the flight
 settings and the solver's options); this module runs it, on exactly one engine:
 
-1. ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly`, the fixed-rate
-   loop of on-board controllers);
+1. ``model = "jsbsim"`` agents fly on JSBSim (:func:`coopgvf.aircraft.fly_with_log`, the
+   fixed-rate loop of on-board controllers; a ``[communication]`` section acts at its
+   guidance ticks);
 2. a ``[communication]`` section runs the sampled, delayed, lossy exchange of ``theta``
    (:func:`coopgvf.communication.simulate_with_communication`), which also returns the
    message log;
@@ -82,7 +83,11 @@ def run_with_log(
     """
     kind = engine(scenario)
     if kind == "jsbsim":
-        return fly_scenario(scenario, progress=progress), None
+        from coopgvf.aircraft.loop import fly_with_log
+
+        return fly_with_log(scenario.build_system(), scenario.flight_settings(),
+                            scenario.t_end, output_interval=scenario.output_interval(),
+                            name=scenario.name, progress=progress)
     if kind == "communication":
         from coopgvf.communication.run import simulate_with_communication
         from coopgvf.simulation import with_time_limit

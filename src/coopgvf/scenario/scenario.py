@@ -128,7 +128,7 @@ class Scenario(_Model):
                     f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
                     f"only, but the scenario is {dim}-D (dimension = {dim})"
                 )
-            if not agent.plain and self.communication is not None:
+            if not agent.plain and agent.model != "jsbsim" and self.communication is not None:
                 raise ScenarioError(
                     f"{key_path('agents', k, 'model')}: vehicle models and speed limits do not "
                     "run with [communication] yet; remove one of them"
@@ -294,7 +294,8 @@ class Scenario(_Model):
         """What a JSBSim flight needs besides the system (:class:`coopgvf.aircraft.FlightSettings`):
         each agent's aircraft and initial airspeed (``initial_speed``, else the middle of
         ``[v_min, v_max]``), the ``[origin]``, the ``[control]`` rates and the
-        ``[environment]`` (their defaults when a section is absent).
+        ``[environment]`` (their defaults when a section is absent), and the
+        ``[communication]`` model if any.
 
         Examples
         --------
@@ -318,7 +319,8 @@ class Scenario(_Model):
             [a.aircraft for a in self.agents], speeds,
             LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
             physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
-            seed=env.seed)
+            seed=env.seed,
+            communication=self.communication.build() if self.communication is not None else None)
 
     def controller(self, agent: int, *, rate: float = 50.0) -> Controller:
         """The on-board :class:`~coopgvf.controller.Controller` of agent ``agent`` (numbered
