@@ -58,7 +58,7 @@ def main() -> None:
     ap.add_argument("--speedup", type=float, default=10.0)
     args = ap.parse_args()
     from coopgvf.aircraft.measures import flight_metrics
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:

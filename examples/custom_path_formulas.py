@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import coopgvf as cg
+from coopgvf.plots import plot_summary
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
            tempfile.mkdtemp(prefix="coopgvf-example-"))
@@ -39,7 +40,7 @@ system = cg.CooperativeSystem(
 )
 result = cg.simulate(system, 20.0, rtol=1e-8, atol=1e-10)
 
-result.plot().savefig(out / "custom_path_formulas.png", dpi=80)
+plot_summary(result).savefig(out / "custom_path_formulas.png", dpi=80)
 print(f"custom path from formulas: {result.status}, max final path error "
       f"{result.path_error[-1].max():.1e} m, max coordination error "
       f"{np.abs(result.coordination_error[-1]).max():.1e} rad (figure in {out})")

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import coopgvf as cg
+from coopgvf.plots import plot_summary
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
            tempfile.mkdtemp(prefix="coopgvf-example-"))
@@ -48,7 +49,7 @@ samples = {t: float(worst[np.argmin(np.abs(result.t - t))]) for t in (0.0, 10.0,
 if not (result.success and samples[30.0] < 1e-4 and samples[30.0] < samples[10.0] < samples[0.0]):
     sys.exit(f"deforming frame: the path error did not converge: {samples} ({result.message})")
 
-result.plot().savefig(out / "deforming_frame.png", dpi=80)
+plot_summary(result).savefig(out / "deforming_frame.png", dpi=80)
 print("deforming frame: max path error " +
       ", ".join(f"{err:.1e} m at t = {t:g} s" for t, err in samples.items()) +
       f" (figure in {out})")

@@ -33,8 +33,7 @@ scenario = load_scenario(
     ["ring.agents=500", "solver.method=rk4", "solver.step=0.01", "solver.output_interval=0.1"],
 )
 result = scenario.run()
-write_results(result, prepare_output(out, force=True), scenario_text=scenario.source_text,
-              figures=False)
+write_results(result, prepare_output(out, force=True), scenario_text=scenario.source_text)
 
 print(f"large ring: {result.n_agents} agents, {result.status} in {result.wall_time:.1f} s, "
       f"final path error median {np.median(result.path_error[-1]):.1e} m, max "

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import coopgvf as cg
+from coopgvf.plots import plot_summary
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
            tempfile.mkdtemp(prefix="coopgvf-example-"))
@@ -39,7 +40,7 @@ system = cg.CooperativeSystem(
 )
 result = cg.simulate(system, 40.0, rtol=1e-8, atol=1e-10)
 
-result.plot().savefig(out / "spline_waypoints.png", dpi=80)
+plot_summary(result).savefig(out / "spline_waypoints.png", dpi=80)
 theta = result.theta[-1]
 spacing = (theta[:-1] - theta[1:]) % path.period  # theta_i - theta_(i+1), along the loop
 print(f"spline through {len(waypoints)} waypoints (loop {path.period:.2f} m): {result.status}, "

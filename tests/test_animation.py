@@ -15,18 +15,13 @@ import pytest
 from matplotlib.colors import to_rgb
 from PIL import Image
 
-from coopgvf import animation
-from coopgvf.animation import (
-    AnimationError,
-    animate,
-    cli_main,
-    frame_indices,
-    heading_vectors,
-    load_run,
-)
+from coopgvf.animation import AnimationError, animate, cli_main, frame_indices
+from coopgvf.animation.scene import Scene
 from coopgvf.cli import main as coopgvf_main
+from coopgvf.display import agent_colors, heading_vectors
 from coopgvf.errors import CoopGVFError
 from coopgvf.io import OutputError
+from coopgvf.runs import load_run
 
 
 @pytest.fixture(scope="module")
@@ -143,9 +138,9 @@ def test_gif_first_frame_shows_agents_where_they_are(gif2d, run2d):
     first = frames[0]
     height = first.shape[0]
     # the same layout as the animation (the scene is laid out once, deterministically)
-    scene = animation._Scene(run2d, frame_indices(run2d, fps=10), 0.75, 50)
+    scene = Scene(run2d, frame_indices(run2d, fps=10), 0.75, 50)
     try:
-        colors = animation._agent_colors(run2d.n_agents)
+        colors = agent_colors(run2d.n_agents)
         for ax, x in ((scene.ax_i, run2d.position), (scene.ax_p, run2d.position_moving)):
             for i, color in enumerate(colors):
                 px, py = ax.transData.transform(x[0, i])
@@ -185,7 +180,7 @@ def test_3d_gif(run3d, tmp_path):
     assert len(frames) == 20 and sum(delays) == 2000
     assert frames[0].shape == (208, 440, 3)  # 11 x 5.2 in at 40 dpi
     assert np.count_nonzero(np.any(frames[0] != frames[-1], axis=-1)) > 200
-    scene = animation._Scene(run3d, frame_indices(run3d, fps=10), 0.5, 40)
+    scene = Scene(run3d, frame_indices(run3d, fps=10), 0.5, 40)
     try:
         assert scene.ax_i.name == "3d" and scene.ax_p.name == "3d"
     finally:

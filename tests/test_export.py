@@ -271,7 +271,7 @@ def test_vehicle_run_has_headings_and_commands(vehicle_dir, tmp_path):
 
 
 def test_write_mcap_from_python_and_arrays_of_other_shapes(tmp_path, dir2d):
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     result = load_run(dir2d)
     n_t = len(result.t)
@@ -293,7 +293,7 @@ def test_write_mcap_from_python_and_arrays_of_other_shapes(tmp_path, dir2d):
 
 
 def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     result = load_run(dir2d)
     n_t = len(result.t)
@@ -315,7 +315,7 @@ def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
 
 @pytest.mark.parametrize("name", ["pose", "path", "agent_1", "9lives", "a-b", "x__y"])
 def test_extra_names_that_cannot_be_topics_are_refused(name, tmp_path, dir2d):
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     result = load_run(dir2d)
     result.extra[name] = (("time", "agent"), np.zeros((len(result.t), 2)), {})
@@ -325,7 +325,7 @@ def test_extra_names_that_cannot_be_topics_are_refused(name, tmp_path, dir2d):
 
 
 def test_run_without_path_writes_no_path(tmp_path, dir2d):
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     result = load_run(dir2d)
     result.path = result.transform = None
@@ -345,7 +345,7 @@ def test_parse_start():
 
 
 def test_times_out_of_range_are_refused(tmp_path, dir2d):
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     result = load_run(dir2d)
     result.t = result.t - 10.0  # starts at t = -10 s: before the epoch with --start 0

@@ -94,7 +94,7 @@ def test_fly_escort_end_to_end(tmp_path):
     assert 0 < lat["median"] <= lat["p99"] < 50.0
     assert "GUIDED (requested)" in sitl
     # results.nc holds the usual variables in vehicle time
-    from coopgvf.animation import load_run
+    from coopgvf.runs import load_run
 
     result = load_run(tmp_path / "fly")
     assert result.t[-1] == pytest.approx(200.0)

@@ -380,8 +380,8 @@ def test_save_figures_rejects_bad_arguments(run2d, tmp_path):
     ]
 
 
-def test_result_plot_delegates_to_the_summary(run2d):
-    fig = run2d.plot(figsize=(8, 6))
+def test_summary_takes_a_figure_size(run2d):
+    fig = plot_summary(run2d, figsize=(8, 6))
     assert len(fig.axes) == 4 and tuple(fig.get_size_inches()) == (8, 6)
 
 
@@ -415,7 +415,7 @@ def test_theta_unit_follows_the_path(tmp_path):
     ax = plot_coordination_errors(res)
     assert ax.get_ylabel() == "coordination error (m)"
     plt.close(ax.figure)
-    write_results(res, tmp_path, figures=False)
+    write_results(res, tmp_path)
     import xarray as xr
 
     with xr.open_dataset(tmp_path / "results.nc") as ds:

@@ -385,7 +385,7 @@ def test_a_vehicle_too_slow_for_the_target_is_flagged(tmp_path):
     assert {d["agent"] for d in res.attrs["infeasibilities"]} == {1, 2}
     from coopgvf.io import write_results
 
-    write_results(res, tmp_path, scenario_text=sc.source_text, figures=False)
+    write_results(res, tmp_path, scenario_text=sc.source_text)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["feasible"] is False
     assert summary["infeasible_first"]["agent"] == 1
@@ -508,7 +508,7 @@ def test_results_keep_the_vehicle_series_through_netcdf(tmp_path, unicycle_run):
     for name in ("heading", "speed", "speed_command", "turn_rate_command", "demand_speed"):
         dims, arr, attrs = res.extra[name]
         assert dims == ("time", "agent") and arr.shape == res.theta.shape and attrs["units"]
-    write_results(res, tmp_path, figures=False)
+    write_results(res, tmp_path)
     with xr.open_dataset(tmp_path / "results.nc") as ds:
         ds.load()
     assert ds["turn_rate_command"].attrs["units"] == "rad/s"

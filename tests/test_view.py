@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from coopgvf.animation import AnimationError, load_run
+from coopgvf.animation import AnimationError
 from coopgvf.cli import main as coopgvf_main
 from coopgvf.errors import CoopGVFError
+from coopgvf.runs import load_run
 from coopgvf.view import MAX_SAMPLES, cli_main, read_view_data, sample_indices, write_view
 
 CHROMIUM = Path("/usr/bin/chromium")

@@ -197,17 +197,9 @@ def _progress(t_end: float, enabled: bool):
     """A rich progress bar over simulated time (a no-op when not enabled)."""
     if not enabled:
         return None, None
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from coopgvf.display import progress_bar
 
-    bar = Progress(
-        TextColumn("simulating"),
-        BarColumn(),
-        TextColumn("t = {task.completed:.2f} / {task.total:.2f} s"),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    )
+    bar = progress_bar("simulating", "t = {task.completed:.2f} / {task.total:.2f} s")
     task = bar.add_task("run", total=t_end)
     last = [0.0]
 
@@ -330,8 +322,8 @@ def _by_signal(result) -> None:
 def _cmd_run(args) -> int:
     import numpy as np
 
-    from coopgvf.io import prepare_output, write_results
     from coopgvf.rundir import check_output_path, default_output
+    from coopgvf.runs import prepare_run, write_run
     from coopgvf.scenario import load_scenario
 
     if args.out:  # a path that cannot be written is refused before the scenario is loaded
@@ -340,7 +332,7 @@ def _cmd_run(args) -> int:
     system = sc.build_system()
     kwargs = sc.simulate_kwargs()
     directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
-    out = prepare_output(directory, force=args.force, figures=not args.no_figures)
+    out = prepare_run(directory, force=args.force, figures=not args.no_figures)
     from coopgvf.simulation import simulate
 
     show = not args.quiet and sys.stderr.isatty()
@@ -379,8 +371,8 @@ def _cmd_run(args) -> int:
 
         ds = communication_log_to_xarray(log)
         extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
-    write_results(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
-                  extra=extra, precision=sc.solver.output_precision)
+    write_run(result, out, scenario_text=sc.source_text, figures=not args.no_figures,
+              extra=extra, precision=sc.solver.output_precision)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")
@@ -399,9 +391,8 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from coopgvf.animation import load_run
     from coopgvf.io import read_results
-    from coopgvf.plots import save_figures
+    from coopgvf.plots import FIGURE_FILES, save_figures
     from coopgvf.rundir import (
         Commit,
         FolderLock,
@@ -417,13 +408,12 @@ def _cmd_plot(args) -> int:
     check_output_path(directory / "figures", option="plot", kind="directory")
     with FolderLock(directory):
         recover(directory)
+        from coopgvf.runs import load_run
+
         result = load_run(directory)
         manifest = read_manifest(directory)
         old = [n for n in (manifest.files if manifest else ()) if n.startswith("figures/")]
-        from coopgvf.io import _run_files
-
-        names = [n for n in _run_files(True) if n.startswith("figures/")]
-        check_replaceable(directory, [*names, *old], manifest)
+        check_replaceable(directory, [*FIGURE_FILES, *old], manifest)
         with Commit(directory, kind="run", run_id=manifest.run_id if manifest else None,
                     keep=lambda name: not name.startswith("figures/")) as commit:
             commit.write("figures", lambda p: save_figures(result, p))

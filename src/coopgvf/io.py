@@ -1,18 +1,22 @@
-"""Writing and reading a run's outputs: ``results.nc``, ``summary.json``, ``scenario.toml``.
+"""Writing and reading a run's data: ``results.nc``, ``summary.json``, ``scenario.toml``.
 
 A run's files are written into a stage folder inside the output directory and switched in
 together with the run's manifest (:class:`coopgvf.rundir.Commit`), so the directory holds
 exactly the earlier run or exactly the new one, whatever happens while writing. Earlier
 results are never overwritten silently, and ``force`` replaces only files coopgvf wrote
-(see :func:`prepare_output`). Single files elsewhere are written with :func:`atomic_write`.
+(see :func:`prepare_output`). Single files elsewhere are written with
+:func:`coopgvf.files.atomic_write`.
+
+This module writes data only: a run's figures are drawn by :mod:`coopgvf.plots` and written
+with the data by :func:`coopgvf.runs.write_run` (as the ``extra`` files of
+:func:`write_results`).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,7 +39,6 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "RESULT_FILES",
     "OutputError",
-    "atomic_write",
     "prepare_output",
     "read_results",
     "write_results",
@@ -49,24 +52,20 @@ _RUN_VARIABLES = ("time", "position", "position_moving", "theta", "path_error",
                   "edge_tail", "edge_head", "edge_offset")
 
 
-def _run_files(figures: bool) -> list[str]:
-    """Every name a run may write in its directory (relative paths)."""
-    names = [*RESULT_FILES, "communication.nc"]
-    if figures:
-        from coopgvf.plots import PANEL_NAMES
-
-        names += [f"figures/{stem}.{fmt}" for stem in ("summary", *PANEL_NAMES)
-                  for fmt in ("png", "pdf")]
-    return names
+def _run_files(files: Sequence[str] = ()) -> list[str]:
+    """Every name a run may write in its directory (relative paths), ``files`` included."""
+    return [*RESULT_FILES, "communication.nc", *files]
 
 
 def prepare_output(directory: str | os.PathLike, *, force: bool = False,
-                   figures: bool = True) -> Path:
+                   files: Sequence[str] = ()) -> Path:
     """Check and lock ``directory`` for a run, before the run computes anything.
 
     The directory is created (with its parents) and locked (:class:`coopgvf.rundir.FolderLock`,
     released by :func:`write_results` or when the process ends); what a killed earlier
-    command left there is finished or removed (:func:`coopgvf.rundir.recover`).
+    command left there is finished or removed (:func:`coopgvf.rundir.recover`). ``files``
+    names (relative paths) the run will write besides its data (for example its figures,
+    :data:`coopgvf.plots.FIGURE_FILES`), checked as the data files are.
 
     Raises
     ------
@@ -74,8 +73,7 @@ def prepare_output(directory: str | os.PathLike, *, force: bool = False,
         If the path is unusable (not UTF-8, a dangling link, a file, not writable), if
         another command holds the directory, if it holds earlier results and ``force`` is
         false, or, with ``force``, if a file the run would replace or remove was not written
-        by coopgvf (no manifest lists it unchanged; with ``figures`` false the figure names
-        are not checked).
+        by coopgvf (no manifest lists it unchanged).
     """
     out = Path(directory)
     lock, manifest = claim_folder(out, "run")
@@ -90,44 +88,11 @@ def prepare_output(directory: str | os.PathLike, *, force: bool = False,
             )
         if force:
             old = sorted(manifest.files) if manifest is not None else []
-            check_replaceable(out, [*_run_files(figures), *old], manifest)
+            check_replaceable(out, [*_run_files(files), *old], manifest)
     except BaseException:
         lock.release()
         raise
     return out
-
-
-def _file_mode() -> int:
-    """The mode a newly created file gets under the current umask."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write(target: str | os.PathLike, writer: Callable[[Path], Any]) -> Path:
-    """Call ``writer(tmp_path)`` on a temporary file beside ``target``, then move it there.
-
-    The temporary file gets the usual permissions (``mkstemp`` makes 0600 files) and is
-    removed if ``writer`` fails or is interrupted, so ``target`` is either the old file or
-    the complete new one. An :class:`OSError` of the writer is raised naming ``target``.
-    """
-    target = Path(target)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        writer(tmp_path)
-        os.chmod(tmp_path, _file_mode())
-        os.replace(tmp_path, target)
-    except OSError as err:  # e.g. a full disk: name the file, not its temporary name
-        tmp_path.unlink(missing_ok=True)
-        if err.filename is None or str(err.filename) == str(tmp_path):
-            raise OSError(err.errno, err.strerror or str(err), str(target)) from err
-        raise
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
-    return target
 
 
 def write_results(
@@ -135,15 +100,18 @@ def write_results(
     directory: str | os.PathLike,
     *,
     scenario_text: str = "",
-    figures: bool = True,
     extra: Mapping[str, Callable[[Path], Any]] | None = None,
+    files: Sequence[str] = (),
     precision: str = "float64",
 ) -> list[Path]:
-    """Write ``results.nc``, ``summary.json``, ``scenario.toml``, figures and ``extra`` files.
+    """Write ``results.nc``, ``summary.json``, ``scenario.toml`` and ``extra`` files.
 
     All are staged and committed together with the run's manifest, replacing the earlier run
     (if any) whole: its files that this run does not write again (figures, a message log)
-    are removed. ``extra`` maps a file name to a function writing it at the path given.
+    are removed. ``extra`` maps a file (or folder) name to a function writing it at the path
+    given (:func:`coopgvf.runs.write_run` passes the figures this way); ``files`` names the
+    files they write, checked as in :func:`prepare_output` when the directory was not
+    prepared.
     The directory should have been checked with :func:`prepare_output`, whose lock is
     released here. ``precision`` (``"float64"`` or ``"float32"``) is that of the swarm's
     time series in ``results.nc`` (:mod:`coopgvf.encoding`). Returns the paths written.
@@ -164,7 +132,7 @@ def write_results(
         if not prepared:
             recover(out)
             manifest = read_manifest(out)
-            check_replaceable(out, [*_run_files(figures), *(manifest.files if manifest else ())],
+            check_replaceable(out, [*_run_files(files), *(manifest.files if manifest else ())],
                               manifest)
         attrs = {"scenario": scenario_text, "coopgvf_version": __version__,
                  "solver_status": result.status}
@@ -179,10 +147,6 @@ def write_results(
                 commit.write("scenario.toml", lambda p: p.write_text(scenario_text))
             for name, writer in (extra or {}).items():
                 commit.write(name, writer)
-            if figures:
-                from coopgvf.plots import save_figures
-
-                commit.write("figures", lambda p: save_figures(result, p))
             return commit.commit()
     finally:
         lock.release()

@@ -34,9 +34,8 @@ import os
 import textwrap
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backend_bases import FigureCanvasBase
@@ -45,12 +44,14 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D
 from numpy.typing import NDArray
 
-from coopgvf.io import atomic_write
+from coopgvf.display import agent_colors, path_points
+from coopgvf.files import atomic_write
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.result import SimulationResult
 
 __all__ = [
+    "FIGURE_FILES",
     "PANEL_NAMES",
     "PATH_ERROR_FLOOR",
     "plot_coordination_errors",
@@ -73,6 +74,11 @@ PANEL_NAMES = (
     "coordination_errors",
 )
 
+#: The files :func:`save_figures` writes by default, as a run's folder names them (under
+#: ``figures/``; an aircraft run flown on JSBSim adds ``flight.png`` and ``flight.pdf``).
+FIGURE_FILES = tuple(f"figures/{stem}.{fmt}" for stem in ("summary", *PANEL_NAMES)
+                     for fmt in ("png", "pdf"))
+
 _PATH_SAMPLES = 600
 _PATH_COLOR = "0.55"
 _SUMMARY_FIGSIZE = {2: (12.0, 9.0), 3: (13.0, 10.5)}
@@ -91,13 +97,6 @@ def _new_axes(result: SimulationResult, ax: Axes | None, *, spatial: bool) -> Ax
         need = "3-D axes (projection='3d')" if want_3d else "2-D axes"
         raise ValueError(f"a {result.dim}-D result needs {need} for this panel")
     return ax
-
-
-def _agent_colors(n_agents: int) -> list[Any]:
-    """One distinct colour per agent (tab10, or a sampled colormap beyond ten agents)."""
-    if n_agents <= 10:
-        return list(matplotlib.colormaps["tab10"].colors[:n_agents])
-    return list(matplotlib.colormaps["turbo"](np.linspace(0.05, 0.95, n_agents)))
 
 
 def _xyz(points: NDArray[np.float64]) -> list[NDArray[np.float64]]:
@@ -138,31 +137,6 @@ def _is_3d(ax: Axes) -> bool:
 
 def _no_data(ax: Axes, text: str) -> None:
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
-
-
-def _path_thetas(result: SimulationResult) -> NDArray[np.float64] | None:
-    """Parameters to draw the path at: one period if closed, else the agents' theta range."""
-    path = result.path
-    if path is None:
-        return None
-    period = getattr(path, "period", None)
-    if period is not None and np.isfinite(period) and period > 0:
-        return np.linspace(0.0, float(period), _PATH_SAMPLES)
-    theta = np.asarray(result.theta, dtype=float)
-    theta = theta[np.isfinite(theta)]
-    if theta.size == 0:
-        return None
-    lo, hi = float(theta.min()), float(theta.max())
-    if hi - lo < 1e-9:  # nothing covered yet (one sample, agents at rest): show a stretch
-        lo, hi = lo - 1.0, hi + 1.0
-    return np.linspace(lo, hi, _PATH_SAMPLES)
-
-
-def _path_points(result: SimulationResult) -> NDArray[np.float64] | None:
-    theta = _path_thetas(result)
-    if theta is None:
-        return None
-    return np.asarray(result.path.evaluate(theta), dtype=float).reshape(len(theta), -1)
 
 
 def _snap(result: SimulationResult, instant: float | None) -> int:
@@ -218,7 +192,7 @@ def plot_inertial(
         return ax
 
     # the path in {I} at a few instants, underneath everything else
-    points = _path_points(result) if result.transform is not None else None
+    points = path_points(result, _PATH_SAMPLES) if result.transform is not None else None
     if points is not None and path_instants > 0:
         ks = np.unique(np.round(np.linspace(0, n_t - 1, int(path_instants))).astype(int))
         times = ", ".join(_fmt_time(float(result.t[k])) for k in ks)
@@ -235,7 +209,7 @@ def plot_inertial(
     ax.plot(*_xyz(target[:1]), ls="none", marker="s", mfc="none", mec="k", ms=7)
     ax.plot(*_xyz(target[-1:]), ls="none", marker="s", color="k", ms=7)
 
-    for i, color in enumerate(_agent_colors(result.n_agents)):
+    for i, color in enumerate(agent_colors(result.n_agents)):
         x = result.position[:, i, :]
         ax.plot(*_xyz(x), color=color, lw=1.4, label=f"agent {i + 1}")
         ax.plot(*_xyz(x[:1]), ls="none", marker="o", mfc="none", mec=color, ms=7)
@@ -282,11 +256,11 @@ def plot_moving(
     t_k = float(result.t[k])
     ax.set_title(f"(b) robots in {{P}} (formation at t = {t_k:.2f} s)")
 
-    points = _path_points(result)
+    points = path_points(result, _PATH_SAMPLES)
     if points is not None:
         ax.plot(*_xyz(points), color=_PATH_COLOR, lw=2.0, alpha=0.8, label="path f(theta)")
 
-    colors = _agent_colors(result.n_agents)
+    colors = agent_colors(result.n_agents)
     xp = result.position_moving
     for i, color in enumerate(colors):
         ax.plot(*_xyz(xp[:, i, :]), color=color, lw=1.0, alpha=0.9, label=f"agent {i + 1}")
@@ -329,7 +303,7 @@ def plot_path_errors(result: SimulationResult, ax: Axes | None = None) -> Axes:
     ax = _new_axes(result, ax, spatial=False)
     t = np.asarray(result.t, dtype=float)
     errors = np.maximum(np.asarray(result.path_error, dtype=float), PATH_ERROR_FLOOR)
-    for i, color in enumerate(_agent_colors(result.n_agents)):
+    for i, color in enumerate(agent_colors(result.n_agents)):
         ax.plot(t, errors[:, i], color=color, lw=1.4, marker=_dot(t), label=f"agent {i + 1}")
     if np.any(np.isfinite(errors)):
         ax.set_yscale("log")
@@ -365,7 +339,7 @@ def plot_coordination_errors(result: SimulationResult, ax: Axes | None = None) -
     t = np.asarray(result.t, dtype=float)
     labels = result.edge_labels
     if labels:
-        colors = _agent_colors(len(labels))
+        colors = agent_colors(len(labels))
         for e, label in enumerate(labels):
             ax.plot(t, result.coordination_error[:, e], color=colors[e], lw=1.4,
                     marker=_dot(t), label=f"edge {label}")
@@ -443,7 +417,7 @@ def plot_flight(result: SimulationResult) -> Figure:
     rows = 5 if windy else 4
     fig = Figure(figsize=(9.0, 2.0 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True)
-    colours = _agent_colors(result.n_agents)
+    colours = agent_colors(result.n_agents)
     panels = [("roll", "roll_command", "roll (rad)"), ("pitch", None, "pitch (rad)"),
               ("airspeed", "airspeed_command", "airspeed (m/s)"),
               ("altitude", None, "altitude (m)")]

@@ -243,12 +243,6 @@ class SimulationResult:
             },
         )
 
-    def plot(self, **kwargs):
-        """The paper's four panels (delegates to :func:`coopgvf.plots.plot_summary`)."""
-        from coopgvf.plots import plot_summary
-
-        return plot_summary(self, **kwargs)
-
 
 def _check_matches(ds: xarray.Dataset, path: AbstractPath | None,
                    transform: AbstractTransform | None) -> None:

@@ -47,15 +47,10 @@ import numpy as np
 from matplotlib.colors import to_hex
 from numpy.typing import NDArray
 
-from coopgvf.animation import (
-    AnimationError,
-    _agent_colors,
-    heading_vectors,
-    load_run,
-    path_inertial,
-    path_points,
-)
-from coopgvf.io import atomic_write
+from coopgvf.animation import AnimationError
+from coopgvf.display import agent_colors, heading_vectors, path_inertial, path_points
+from coopgvf.files import atomic_write
+from coopgvf.runs import load_run
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.paths.base import AbstractPath
@@ -151,7 +146,7 @@ def view_data(
         "n_samples": len(idx),
         "t": _numbers(t, 6),
         "edges": [[int(a), int(b)] for a, b in result.edges],
-        "colors": [to_hex(c) for c in _agent_colors(result.n_agents)],
+        "colors": [to_hex(c) for c in agent_colors(result.n_agents)],
         "trail": span / 4 if span > 0 else 0.0,
         "agents_inertial": _numbers(x_i, decimals),
         "agents_moving": _numbers(x_p, decimals),

@@ -58,9 +58,9 @@ def export_run(
         If the format is unknown, ``directory`` holds no coopgvf run, or the output may not be
         written (see :func:`write_mcap`).
     """
-    from coopgvf.animation import load_run
     from coopgvf.errors import CoopGVFError
     from coopgvf.io import OutputError
+    from coopgvf.runs import load_run
 
     if fmt not in FORMATS:
         raise ExportError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")

@@ -41,7 +41,7 @@ The coordination error is ``theta_i - theta_j - Delta_ij``; the path is publishe
   topic ``/coopgvf/NAME`` (row-major, its dimensions named in the layout); an extra without a
   time dimension is not a time series and is not written. A name that is not a ROS 2 topic
   token, or that would take one of the topics above, is refused.
-- The path: :func:`coopgvf.animation.path_points` samples it in ``{P}`` (one period of a closed
+- The path: :func:`coopgvf.display.path_points` samples it in ``{P}`` (one period of a closed
   path, else the range of theta the agents covered), mapped into ``{I}`` with the inverse
   transformation at each published time. It is published at most ``path_rate`` times per
   second of run time (the first output time of each ``1 / path_rate`` interval, and the last
@@ -378,7 +378,7 @@ def _time_series_extras(result: SimulationResult) -> list[tuple[str, tuple, NDAr
 
 def _write_messages(bag: _Bag, result: SimulationResult, ns: list[int], path_rate: float,
                     path_samples: int, info: dict) -> None:
-    from coopgvf.animation import path_inertial, path_points
+    from coopgvf.display import path_inertial, path_points
     from coopgvf.transforms import Rigid2D, Rigid3D
 
     T = bag.t
@@ -460,7 +460,7 @@ def write_mcap(
     ----------
     result
         A run (from :func:`coopgvf.simulate`, or read back with
-        :func:`coopgvf.animation.load_run`); its ``path`` and ``transform`` give the path in
+        :func:`coopgvf.runs.load_run`); its ``path`` and ``transform`` give the path in
         ``{I}`` (without them no path is written).
     path
         The file to write; its name must end in ``.mcap``. It is written to a temporary name
@@ -505,7 +505,7 @@ def write_mcap(
     from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from coopgvf.io import atomic_write
+    from coopgvf.files import atomic_write
 
     target = Path(path)
     if target.suffix != ".mcap":

@@ -496,13 +496,14 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
             summary["metrics_last_s"] = window
             summary["metrics"] = flight_metrics(result, window=window)
     if o.out is not None:
-        from coopgvf.io import atomic_write, write_results
+        from coopgvf.files import atomic_write
+        from coopgvf.io import write_results
 
         out = Path(o.out)
         if result is not None:
             from coopgvf.export.rosbag import write_mcap
 
-            write_results(result, out, scenario_text=scenario.source_text, figures=False)
+            write_results(result, out, scenario_text=scenario.source_text)
             write_mcap(result, out / "flight.mcap", force=True, source="coopgvf fly")
             summary = {**result.summary(), "fly": summary}
         else:

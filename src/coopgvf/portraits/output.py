@@ -8,7 +8,7 @@ from pathlib import Path
 from matplotlib.backend_bases import FigureCanvasBase
 from matplotlib.figure import Figure
 
-from coopgvf.io import atomic_write
+from coopgvf.files import atomic_write
 from coopgvf.portraits.checks import PortraitError
 from coopgvf.portraits.style import DPI
 

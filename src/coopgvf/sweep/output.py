@@ -122,7 +122,7 @@ def _discard_records(out: Path) -> None:
 def write_record(out: Path, index: int, text: str) -> None:
     """Write ``runs/<index>.json``, listed in the records log first (so a kill in between
     leaves a listed record or none, never an unlisted one)."""
-    from coopgvf.io import atomic_write
+    from coopgvf.files import atomic_write
 
     folder = out / "runs"
     name = f"{index}.json"

@@ -6,25 +6,8 @@ from __future__ import annotations
 def _progress_bar(total: int, done: int, enabled: bool):
     if not enabled:
         return None, None
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    from coopgvf.display import progress_bar
 
-    bar = Progress(
-        TextColumn("runs"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("failed {task.fields[failed]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    )
+    bar = progress_bar("runs", "failed {task.fields[failed]}", count=True, remaining=True)
     task = bar.add_task("runs", total=total, completed=done, failed=0)
     return bar, task
