@@ -207,3 +207,38 @@ def test_page_in_headless_chromium(pages, dim):
         finally:
             browser.close()
     assert errors == []
+
+
+def test_page_is_the_one_the_string_constants_gave(tmp_path):
+    """The page (HTML, CSS, JS) moved from string constants in view.py into package data files
+    (coopgvf/view_page/) unchanged: this digest is that of the page the constants wrote for
+    this run before the move. A deliberate change of the page updates it."""
+    import hashlib
+
+    from coopgvf import CooperativeSystem, Ellipse, Formation, GuidingField, Unicycle, simulate
+
+    system = CooperativeSystem(
+        GuidingField(Ellipse(2, 1)), Unicycle([0, 0], np.pi / 4, 1.0, "0.5*sin(t)"),
+        positions=[[2, 1], [1, -2]], thetas=[0, 0],
+        formation=Formation(2, [(1, 2)], [np.pi / 4]), k_c=1.0)
+    result = simulate(system, 1.0, output_interval=0.05)
+    page = write_view(result, out=tmp_path / "view.html").read_bytes()
+    assert len(page) == 88814
+    assert hashlib.sha256(page).hexdigest() == (
+        "43deaaccda4133226f50e7262178c9d13efd3fe581afc770e027c797aabf6ef6")
+
+
+def test_page_files_are_package_data():
+    from importlib import resources
+
+    from coopgvf.view import page_file
+
+    folder = resources.files("coopgvf") / "view_page"
+    names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
+    assert names == ["index.html", "view.css", "view.js"]
+    page = page_file("index.html")
+    assert sorted(set(re.findall(r"@([A-Z_]+)@", page))) == [
+        "DATA", "DATA_ID", "SCRIPT", "STYLE", "TITLE"]
+    assert not re.search(r"@[A-Z_]+@", page_file("view.js") + page_file("view.css"))
+    assert page_file("view.js").lstrip().startswith("(function () {")
+    assert page_file("view.css").startswith("html, body {")
