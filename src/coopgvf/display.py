@@ -110,8 +110,8 @@ def progress_bar(label: str, *texts: str, count: bool = False,
     elapsed, and the time remaining if ``remaining``.
 
     >>> bar = progress_bar("frames", count=True)
-    >>> [type(c).__name__ for c in bar.columns]
-    ['TextColumn', 'BarColumn', 'MofNCompleteColumn', 'TimeElapsedColumn']
+    >>> " ".join(type(c).__name__ for c in bar.columns)
+    'TextColumn BarColumn MofNCompleteColumn TimeElapsedColumn'
     """
     from rich.console import Console
     from rich.progress import (
