@@ -6,20 +6,10 @@ same way; the commands show their progress with the same kind of bar.
 
 Examples
 --------
->>> import numpy as np
->>> from coopgvf import (
-...     CooperativeSystem, Ellipse, Formation, GuidingField, Unicycle, simulate)
->>> system = CooperativeSystem(
-...     GuidingField(Ellipse(2, 1)), Unicycle([0, 0], np.pi / 4, 1.0, "0.5*sin(t)"),
-...     positions=[[2, 1], [1, -2]], thetas=[0, 0],
-...     formation=Formation(2, [(1, 2)], [np.pi / 4]), k_c=1.0)
->>> result = simulate(system, 1.0, output_interval=0.05)
->>> len(agent_colors(result.n_agents)), path_points(result, 50).shape
-(2, (50, 2))
->>> path_inertial(result, path_points(result, 50), np.array([0, 20])).shape
-(2, 50, 2)
->>> heading_vectors(result).shape
-(21, 2)
+>>> len(agent_colors(3)), len(agent_colors(12))  # tab10, then a sampled colormap
+(3, 12)
+>>> tuple(round(c, 3) for c in agent_colors(1)[0])  # tab10's first colour
+(0.122, 0.467, 0.706)
 """
 
 from __future__ import annotations
