@@ -147,13 +147,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _delegate(module: str):
-    """A command implemented by ``cli_main(args) -> int`` in a library module."""
+def _delegate(module: str, *, geometry: bool = False):
+    """A command implemented by ``cli_main(args) -> int`` in a library module; with
+    ``geometry``, one that reads a run folder back and gets the scenario reader for it
+    (:func:`coopgvf.runner.geometry`: the outputs layer does not read scenarios)."""
 
     def command(args) -> int:
         import importlib
 
-        return importlib.import_module(module).cli_main(args)
+        main = importlib.import_module(module).cli_main
+        if geometry:
+            from coopgvf.runner import geometry as rebuild
+
+            return main(args, geometry=rebuild)
+        return main(args)
 
     return command
 
@@ -197,17 +204,9 @@ def _progress(t_end: float, enabled: bool):
     """A rich progress bar over simulated time (a no-op when not enabled)."""
     if not enabled:
         return None, None
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from coopgvf.display import progress_bar
 
-    bar = Progress(
-        TextColumn("simulating"),
-        BarColumn(),
-        TextColumn("t = {task.completed:.2f} / {task.total:.2f} s"),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    )
+    bar = progress_bar("simulating", "t = {task.completed:.2f} / {task.total:.2f} s")
     task = bar.add_task("run", total=t_end)
     last = [0.0]
 
@@ -330,8 +329,8 @@ def _by_signal(result) -> None:
 def _cmd_run(args) -> int:
     import numpy as np
 
-    from coopgvf.io import prepare_output
     from coopgvf.rundir import check_output_path, default_output
+    from coopgvf.runs import prepare_run
     from coopgvf.scenario import load_scenario
 
     if args.out:  # a path that cannot be written is refused before the scenario is loaded
@@ -340,7 +339,7 @@ def _cmd_run(args) -> int:
     system = sc.build_system()
     kwargs = sc.simulate_kwargs()
     directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
-    out = prepare_output(directory, force=args.force, figures=not args.no_figures)
+    out = prepare_run(directory, force=args.force, figures=not args.no_figures)
     from coopgvf.runner import run_with_log, write_run
 
     show = not args.quiet and sys.stderr.isatty()
@@ -381,9 +380,8 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from coopgvf.animation import load_run
     from coopgvf.io import read_results
-    from coopgvf.plots import save_figures
+    from coopgvf.plots import FIGURE_FILES, save_figures
     from coopgvf.rundir import (
         Commit,
         FolderLock,
@@ -399,13 +397,12 @@ def _cmd_plot(args) -> int:
     check_output_path(directory / "figures", option="plot", kind="directory")
     with FolderLock(directory):
         recover(directory)
+        from coopgvf.runner import load_run
+
         result = load_run(directory)
         manifest = read_manifest(directory)
         old = [n for n in (manifest.files if manifest else ()) if n.startswith("figures/")]
-        from coopgvf.io import _run_files
-
-        names = [n for n in _run_files(True) if n.startswith("figures/")]
-        check_replaceable(directory, [*names, *old], manifest)
+        check_replaceable(directory, [*FIGURE_FILES, *old], manifest)
         with Commit(directory, kind="run", run_id=manifest.run_id if manifest else None,
                     keep=lambda name: not name.startswith("figures/")) as commit:
             commit.write("figures", lambda p: save_figures(result, p))
@@ -421,10 +418,10 @@ _COMMANDS = {
     "validate": _cmd_validate,
     "plot": _cmd_plot,
     "field": _delegate("coopgvf.portraits"),
-    "animate": _delegate("coopgvf.animation"),
-    "view": _delegate("coopgvf.view"),
+    "animate": _delegate("coopgvf.animation", geometry=True),
+    "view": _delegate("coopgvf.view", geometry=True),
     "sweep": _delegate("coopgvf.sweep"),
-    "export": _delegate("coopgvf.export"),
+    "export": _delegate("coopgvf.export", geometry=True),
     "fly": _delegate("coopgvf.mavlink.fly"),
     "sitl": _delegate("coopgvf.mavlink.sitl"),
 }

@@ -36,7 +36,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.result import SimulationResult
     from coopgvf.scenario import Scenario
 
-__all__ = ["engine", "fly_scenario", "run", "run_with_log", "write_run"]
+__all__ = ["engine", "fly_scenario", "geometry", "load_run", "run", "run_with_log", "write_run"]
 
 Progress = Callable[[float], None]
 
@@ -131,7 +131,8 @@ def run(scenario: Scenario, progress: Progress | None = None) -> SimulationResul
 def write_run(scenario: Scenario, result: SimulationResult, directory: str | os.PathLike, *,
               log: CommunicationLog | None = None, figures: bool = True) -> list[Path]:
     """Write the run folder of ``scenario``'s ``result`` (:func:`coopgvf.io.write_results`):
-    ``results.nc`` at ``solver.output_precision``, ``summary.json``, the scenario as TOML,
+    (:func:`coopgvf.runs.write_run`): ``results.nc`` at ``solver.output_precision``,
+    ``summary.json``, the scenario as TOML,
     the figures unless ``figures`` is False, and ``communication.nc`` when a message ``log``
     is given. ``directory`` should have been prepared by :func:`coopgvf.io.prepare_output`.
     Returns the paths written.
@@ -139,16 +140,16 @@ def write_run(scenario: Scenario, result: SimulationResult, directory: str | os.
     Examples
     --------
     >>> import tempfile
-    >>> from coopgvf.io import prepare_output
+    >>> from coopgvf.runs import prepare_run
     >>> from coopgvf.scenario import load_scenario
     >>> sc = load_scenario("paper-2d", ["t_end=1"])
     >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     out = prepare_output(Path(tmp) / "run", figures=False)
+    ...     out = prepare_run(Path(tmp) / "run", figures=False)
     ...     names = sorted(p.name for p in write_run(sc, run(sc), out, figures=False))
     >>> "results.nc" in names and "scenario.toml" in names
     True
     """
-    from coopgvf.io import write_results
+    from coopgvf.runs import write_run as write_folder
 
     extra = {}
     if log is not None:
@@ -156,5 +157,37 @@ def write_run(scenario: Scenario, result: SimulationResult, directory: str | os.
 
         ds = communication_log_to_xarray(log)
         extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
-    return write_results(result, directory, scenario_text=scenario.source_text, figures=figures,
-                         extra=extra, precision=scenario.solver.output_precision)
+    return write_folder(result, directory, scenario_text=scenario.source_text, figures=figures,
+                        extra=extra, precision=scenario.solver.output_precision)
+
+
+def geometry(text: str, source: str) -> tuple[Any, Any]:
+    """The path and transformation of the scenario ``text`` stored in a run's results
+    (``source`` names the file in messages): the :data:`coopgvf.runs.Geometry` that
+    :func:`load_run` and the commands ``plot``, ``animate``, ``view`` and ``export`` use."""
+    from coopgvf.scenario import load_text
+
+    system = load_text(text, source=source).build_system()
+    return system.field.path, system.transform
+
+
+def load_run(directory: str | os.PathLike) -> SimulationResult:
+    """Read a run folder back as a result, with the path and transformation of its stored
+    scenario (:func:`coopgvf.runs.load_run` with :func:`geometry`).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from coopgvf.runs import prepare_run
+    >>> from coopgvf.scenario import load_scenario
+    >>> sc = load_scenario("paper-2d", ["t_end=1"])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = prepare_run(Path(tmp) / "run", figures=False)
+    ...     _ = write_run(sc, run(sc), out, figures=False)
+    ...     back = load_run(out)
+    >>> type(back.path).__name__, back.n_agents
+    ('Ellipse', 2)
+    """
+    from coopgvf.runs import load_run as load_folder
+
+    return load_folder(directory, geometry)

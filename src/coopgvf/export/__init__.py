@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from coopgvf.export.rosbag import (
     DEFAULT_PATH_RATE,
@@ -22,6 +23,9 @@ from coopgvf.export.rosbag import (
     write_mcap,
     written_by_coopgvf,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.runs import Geometry
 
 __all__ = [
     "DEFAULT_NAMES",
@@ -48,9 +52,14 @@ def export_run(
     force: bool = False,
     start_ns: int = 0,
     path_rate: float = DEFAULT_PATH_RATE,
+    geometry: Geometry | None = None,
 ) -> Path:
     """Write the run saved in ``directory`` as ``fmt`` to ``out`` (default
     ``directory/run.mcap``); returns the file written.
+
+    ``geometry`` rebuilds the run's path and transformation from its stored scenario
+    (:func:`coopgvf.runs.load_run`; :func:`coopgvf.runner.geometry` is the scenario reader,
+    which the CLI passes); without it the log has no ``nav_msgs/Path`` of the moving path.
 
     Raises
     ------
@@ -58,9 +67,9 @@ def export_run(
         If the format is unknown, ``directory`` holds no coopgvf run, or the output may not be
         written (see :func:`write_mcap`).
     """
-    from coopgvf.animation import load_run
     from coopgvf.errors import CoopGVFError
     from coopgvf.io import OutputError
+    from coopgvf.runs import load_run
 
     if fmt not in FORMATS:
         raise ExportError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
@@ -68,7 +77,7 @@ def export_run(
     if not directory.is_dir():
         raise ExportError(f"{str(directory)!r} is not a directory (give a run's --out directory)")
     try:
-        result = load_run(directory)
+        result = load_run(directory, geometry)
     except OutputError as err:
         raise ExportError(str(err)) from None
     except CoopGVFError:  # e.g. the stored scenario text is no longer valid: its own message
@@ -83,7 +92,7 @@ def export_run(
                       source=str(directory / "results.nc"))
 
 
-def cli_main(args) -> int:
+def cli_main(args, *, geometry: Geometry | None = None) -> int:
     """``coopgvf export RUN_DIR [--format mcap] [--out FILE] [--force] [--start T]
     [--path-rate HZ]``."""
     start = getattr(args, "start", None)
@@ -94,6 +103,7 @@ def cli_main(args) -> int:
         force=bool(getattr(args, "force", False)),
         start_ns=parse_start(start) if start is not None else 0,
         path_rate=float(getattr(args, "path_rate", DEFAULT_PATH_RATE)),
+        geometry=geometry,
     )
     print(f"{written} written ({written.stat().st_size / 1e6:.2f} MB)")
     return 0
