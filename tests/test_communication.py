@@ -354,7 +354,7 @@ def test_simulation_refuses_systems_with_more_states():
 
 
 def test_simulation_refuses_a_bad_output_interval():
-    with pytest.raises(SimulationError, match="whole multiple of the step"):
+    with pytest.raises(SimulationError, match=r"whole multiple of solver\.step"):
         simulate_with_communication(paper2d_system(), Communication(5.0), 1.0, step=STEP,
                                     output_interval=0.015)
 

@@ -21,8 +21,9 @@ from coopgvf import (
     simulate_batch,
 )
 from coopgvf.errors import SimulationError
+from coopgvf.solvers import RK4
 
-KW = {"method": "rk4", "step": 0.01, "output_interval": 0.05}
+KW = {"output_interval": 0.05}
 FIELDS = ["position", "theta", "target_state", "path_error", "coordination_error", "field_norm"]
 
 
@@ -56,8 +57,8 @@ def assert_same(a, b, atol=1e-12):
     ids=["paper-2d", "paper-3d", "trefoil-gains", "helix-aircraft-chain", "ring-12"],
 )
 def test_compiled_equals_numpy(system):
-    fast = simulate(system, 3.0, engine="compiled", **KW)
-    slow = simulate(system, 3.0, engine="numpy", **KW)
+    fast = simulate(system, 3.0, RK4(0.01, "compiled"), **KW)
+    slow = simulate(system, 3.0, RK4(0.01, "numpy"), **KW)
     assert_same(fast, slow)
     assert fast.nfev == slow.nfev == 4 * 300
 
@@ -66,12 +67,13 @@ def test_auto_engine_falls_back_for_general_transforms():
     tf = ExpressionTransform(["x*(1 + 0.1*t)", "y"], zeta_names=["x_d", "y_d", "psi"])
     system = CooperativeSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]), [[2.0, 0.0]],
                                [0.0], transform=tf)
-    res = simulate(system, 1.0, **KW)  # auto: numpy engine
+    res = simulate(system, 1.0, RK4(0.01), **KW)  # auto: numpy engine
     assert res.success
     with pytest.raises(SimulationError, match="engine 'compiled' needs"):
-        simulate(system, 1.0, engine="compiled", **KW)
-    with pytest.raises(SimulationError, match="unknown engine"):
-        simulate(paper2d_system(), 1.0, engine="gpu", **KW)
+        simulate(system, 1.0, RK4(0.01, "compiled"), **KW)
+    with pytest.raises(SimulationError, match="engine must be one of 'auto', 'compiled', "
+                                              "'numpy', got 'gpu'"):
+        RK4(0.01, "gpu")
 
 
 def test_batch_equals_runs_one_by_one():
@@ -83,25 +85,25 @@ def test_batch_equals_runs_one_by_one():
         paper2d_system(positions=rng.uniform(-3, 3, (3, 2)), thetas=[0, 1, 2],
                        formation=Formation.ring(3)),
     ]
-    batch = simulate_batch(systems, 4.0, step=0.01, output_interval=0.1)
+    batch = simulate_batch(systems, 4.0, RK4(0.01), output_interval=0.1)
     assert len(batch) == len(systems)
     for s, b in zip(systems, batch, strict=True):
-        alone = simulate(s, 4.0, method="rk4", step=0.01, output_interval=0.1, engine="numpy")
+        alone = simulate(s, 4.0, RK4(0.01, "numpy"), output_interval=0.1)
         assert_same(b, alone)
 
 
 def test_batch_validation():
     with pytest.raises(SimulationError, match="whole number of steps"):
-        simulate_batch([paper2d_system()], 1.005, step=0.01)
+        simulate_batch([paper2d_system()], 1.005, RK4(0.01))
     with pytest.raises(SimulationError, match="whole multiple"):
-        simulate_batch([paper2d_system()], 1.0, step=0.01, output_interval=0.015)
+        simulate_batch([paper2d_system()], 1.0, RK4(0.01), output_interval=0.015)
     with pytest.raises(Exception, match="one dimension"):
-        simulate_batch([paper2d_system(), paper3d_system()], 1.0, step=0.01)
+        simulate_batch([paper2d_system(), paper3d_system()], 1.0, RK4(0.01))
 
 
 def test_compiled_failure_non_finite_names_time_and_agent():
     system = paper2d_system(kinematics=Unicycle([0, 0], 0.0, "sqrt(1 - t)", 0.0))
-    fast = simulate(system, 2.0, engine="compiled", **KW)
+    fast = simulate(system, 2.0, RK4(0.01, "compiled"), **KW)
     assert fast.status == "failed" and "t = " in fast.message
     assert fast.t[-1] <= 1.0 + 1e-9 and len(fast.t) > 10
 
@@ -109,8 +111,8 @@ def test_compiled_failure_non_finite_names_time_and_agent():
 def test_compiled_failure_pitch_keeps_partial_results():
     system = CooperativeSystem(GuidingField(Helix()), Aircraft([0, 0, 0], [0, 0, 0], [1, 0, 0],
                                                                [0, 1, 0]), [[1.0, 0.0, 0.0]], [0.0])
-    fast = simulate(system, 3.0, engine="compiled", **KW)
-    slow = simulate(system, 3.0, engine="numpy", **KW)
+    fast = simulate(system, 3.0, RK4(0.01, "compiled"), **KW)
+    slow = simulate(system, 3.0, RK4(0.01, "numpy"), **KW)
     assert fast.status == slow.status == "failed"
     assert "pitch" in fast.message
     n = min(len(fast.t), len(slow.t))
@@ -132,9 +134,8 @@ def test_parallel_loop_for_large_swarms_equals_numpy(dim, monkeypatch):
     else:
         system = paper3d_system(positions=rng.uniform(-2, 2, (n, 3)), thetas=np.zeros(n),
                                 formation=Formation.chain(n, 0.01))
-    kw = {"method": "rk4", "step": 0.01, "output_interval": 0.1}
-    fast = simulate(system, 0.3, engine="compiled", **kw)
-    slow = simulate(system, 0.3, engine="numpy", **kw)
+    fast = simulate(system, 0.3, RK4(0.01, "compiled"), output_interval=0.1)
+    slow = simulate(system, 0.3, RK4(0.01, "numpy"), output_interval=0.1)
     assert_same(fast, slow)
 
 
@@ -148,8 +149,8 @@ def test_general_trig_path_terms_sharing_and_mixing_frequencies():
                     [[1.0, 1.0, 0.0], [1.0, 2.0, 3.0], [2.0, 0.0, 1.0]],
                     [[0.0, 1.3, 0.4], [-1.0, 0.0, 0.2], [0.7, 0.5, 0.0]])
     system = paper3d_system(field=GuidingField(path, k=[1.0, 2.0, 0.5], g=0.7))
-    fast = simulate(system, 2.0, engine="compiled", **KW)
-    slow = simulate(system, 2.0, engine="numpy", **KW)
+    fast = simulate(system, 2.0, RK4(0.01, "compiled"), **KW)
+    slow = simulate(system, 2.0, RK4(0.01, "numpy"), **KW)
     assert_same(fast, slow)
 
 
@@ -184,13 +185,13 @@ def test_without_the_compiled_kernel_runs_fall_back_to_numpy(monkeypatch):
     from coopgvf import kernels
 
     system = paper2d_system()
-    expected = simulate(system, 1.0, engine="numpy", **KW)
+    expected = simulate(system, 1.0, RK4(0.01, "numpy"), **KW)
     monkeypatch.setattr(kernels, "_KERNEL", [None])
     assert not kernels.available()
-    assert_same(simulate(system, 1.0, **KW), expected, atol=0)
+    assert_same(simulate(system, 1.0, RK4(0.01), **KW), expected, atol=0)
     with pytest.raises(SimulationError, match="compiled kernel is not built"):
-        simulate(system, 1.0, engine="compiled", **KW)
-    (batch,) = simulate_batch([system], 1.0, step=0.01, output_interval=0.05)
+        simulate(system, 1.0, RK4(0.01, "compiled"), **KW)
+    (batch,) = simulate_batch([system], 1.0, RK4(0.01), output_interval=0.05)
     assert_same(batch, expected, atol=0)
 
 

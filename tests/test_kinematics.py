@@ -257,7 +257,7 @@ def test_formula_in_other_variable_is_refused():
 def test_unicycle_closed_form_rk4_equals_stepping(x, y, psi, v, w, kind, n, h):
     """The unicycle's RK4 over all steps at once equals stepping derivative() (the base
     class's loop), stage by stage."""
-    from coopgvf.kinematics import AbstractKinematics
+    from coopgvf.trajectory import stepped_rk4, target_rk4
 
     if kind == "formula":
         speed, turn = f"{v!r} + 0.3*sin(t)", f"{w!r}*cos(2*t)"
@@ -266,8 +266,8 @@ def test_unicycle_closed_form_rk4_equals_stepping(x, y, psi, v, w, kind, n, h):
     else:
         speed, turn = (lambda t: v * (1 + t)), (lambda t: w - 0.1 * t)
     tgt = Unicycle([x, y], psi, speed, turn)
-    fast = tgt.rk4_stages(h, n)
-    slow = AbstractKinematics.rk4_stages(tgt, h, n)
+    fast = target_rk4(tgt, h, n)
+    slow = stepped_rk4(tgt, h, n)
     assert fast.error is None and slow.error is None
     for name in ("zs", "ks", "states"):
         np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-13,
@@ -277,9 +277,11 @@ def test_unicycle_closed_form_rk4_equals_stepping(x, y, psi, v, w, kind, n, h):
 def test_unicycle_rk4_with_undefined_inputs_gives_nan_states():
     """sqrt(1 - t) is nan after t = 1: the states become nan there, and the run (which
     checks the target's states) stops with "the target's state became non-finite"."""
+    from coopgvf.trajectory import target_rk4
+
     tgt = Unicycle([0, 0], 0.0, "1", "sqrt(1 - t)")
     with np.errstate(invalid="ignore"):
-        run = tgt.rk4_stages(0.1, 20)
+        run = target_rk4(tgt, 0.1, 20)
     assert run.error is None and np.isnan(run.states[-1, 2]) and np.isfinite(run.states[10, 2])
 
 
@@ -288,7 +290,7 @@ def test_unicycle_rk4_with_undefined_inputs_gives_nan_states():
        st.integers(0, 30), st.sampled_from([0.01, 0.1, 0.4]))
 def test_aircraft_rk4_equals_stepping(seed, kind, n, h):
     """The aircraft's RK4 (attitude stepped, position summed) equals stepping derivative()."""
-    from coopgvf.kinematics import AbstractKinematics
+    from coopgvf.trajectory import stepped_rk4, target_rk4
 
     rng = np.random.default_rng(seed)
     u, p = rng.uniform(-1, 1, 3).tolist(), rng.uniform(-0.5, 0.5, 3).tolist()
@@ -301,8 +303,8 @@ def test_aircraft_rk4_equals_stepping(seed, kind, n, h):
         uvw = [lambda t, a=a: a * (1 + t) for a in u]
         pqr = [lambda t, a=a: a - 0.05 * t for a in p]
     tgt = Aircraft(rng.uniform(-2, 2, 3), rng.uniform(-0.8, 0.8, 3), uvw, pqr)
-    fast = tgt.rk4_stages(h, n)
-    slow = AbstractKinematics.rk4_stages(tgt, h, n)
+    fast = target_rk4(tgt, h, n)
+    slow = stepped_rk4(tgt, h, n)
     assert (fast.error is None) == (slow.error is None)
     assert fast.zs.shape == slow.zs.shape and fast.states.shape == slow.states.shape
     for name in ("zs", "ks", "states"):
@@ -311,10 +313,25 @@ def test_aircraft_rk4_equals_stepping(seed, kind, n, h):
 
 
 def test_aircraft_rk4_stops_at_the_pitch_singularity_like_stepping():
-    from coopgvf.kinematics import AbstractKinematics
+    from coopgvf.trajectory import stepped_rk4, target_rk4
 
     tgt = Aircraft([0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 1, 0])  # pitches up at 1 rad/s
-    fast, slow = tgt.rk4_stages(0.01, 300), AbstractKinematics.rk4_stages(tgt, 0.01, 300)
+    fast, slow = target_rk4(tgt, 0.01, 300), stepped_rk4(tgt, 0.01, 300)
     assert isinstance(fast.error, AttitudeSingularityError)
     assert str(fast.error) == str(slow.error) and len(fast.zs) == len(slow.zs) < 300
     np.testing.assert_allclose(fast.states, slow.states, atol=1e-12)
+
+
+def test_a_subclass_with_its_own_derivative_is_stepped_not_given_the_closed_form():
+    """The closed forms hold for the unicycle's own ODE only: a subclass that changes the
+    derivative is stepped (its trajectory follows its ODE)."""
+    from coopgvf.trajectory import stepped_rk4, target_rk4
+
+    class Faster(Unicycle):
+        def derivative(self, t, zeta):
+            return 2.0 * super().derivative(t, zeta)
+
+    tgt = Faster([0.0, 0.0], 0.0, 1.0, 0.0)
+    run = target_rk4(tgt, 0.1, 10)
+    np.testing.assert_array_equal(run.states, stepped_rk4(tgt, 0.1, 10).states)
+    assert run.states[-1, 0] == pytest.approx(2.0)

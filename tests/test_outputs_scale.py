@@ -480,7 +480,7 @@ def test_a_run_that_blows_up_writes_strict_json(tmp_path, capsys):
 
 def test_a_batch_computes_its_derived_quantities_together_with_the_same_numbers():
     from coopgvf import Ellipse, Static, Unicycle
-    from coopgvf.result import build_result, build_results
+    from coopgvf.assemble import build_result, build_results
     from coopgvf.simulation import CooperativeSystem, simulate
 
     rng = np.random.default_rng(3)

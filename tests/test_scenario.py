@@ -28,6 +28,7 @@ from coopgvf.scenario import (
     load_text,
     parse_override,
 )
+from coopgvf.solvers import RK4, Adaptive
 from coopgvf.transforms import ExpressionTransform
 
 PAPER_2D = """\
@@ -121,10 +122,7 @@ def test_paper_2d_builds_the_right_objects():
     kwargs = load_text(PAPER_2D).simulate_kwargs()
     assert kwargs == {
         "t_end": 15.0,
-        "method": "DOP853",
-        "rtol": 1e-10,
-        "atol": 1e-12,
-        "step": None,
+        "solver": Adaptive("DOP853", rtol=1e-10, atol=1e-12),
         "output_interval": None,
         "name": "paper-2d",
         "time_limit": None,
@@ -254,7 +252,7 @@ def test_overrides():
     assert load_scenario("paper-2d", ["t_end=2*pi"]).t_end == pytest.approx(2 * math.pi)
     sc = load_scenario("paper-2d", ["solver.method=rk4", "solver.step=0.01"])
     assert (sc.solver.method, sc.solver.step) == ("rk4", 0.01)
-    assert sc.simulate_kwargs()["step"] == 0.01
+    assert sc.simulate_kwargs()["solver"] == RK4(0.01)
     assert load_scenario("paper-2d", ["field.k=[2, 2]"]).field.k == [2.0, 2.0]
     sc = load_scenario("paper-2d", ["target.turn_rate=0.2*sin(t)"])
     assert sc.target.turn_rate == "0.2*sin(t)"

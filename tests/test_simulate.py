@@ -20,6 +20,7 @@ from coopgvf import (
     simulate,
 )
 from coopgvf.errors import CoopGVFError, SimulationError
+from coopgvf.solvers import RK4
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +81,7 @@ def test_result_shapes_are_fixed(run2d, run3d):
 def test_rk4_matches_adaptive_and_has_fourth_order(run2d):
     errs = []
     for h in (0.04, 0.02, 0.01):
-        res = simulate(paper2d_system(), 4.0, method="rk4", step=h, output_interval=0.04)
+        res = simulate(paper2d_system(), 4.0, RK4(h), output_interval=0.04)
         ref_pos = run2d.position[np.searchsorted(run2d.t, res.t[-1])]
         errs.append(np.max(np.abs(res.position[-1] - ref_pos)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -89,7 +90,7 @@ def test_rk4_matches_adaptive_and_has_fourth_order(run2d):
 
 
 def test_rk4_output_sampling():
-    res = simulate(paper2d_system(), 1.0, method="rk4", step=0.01, output_interval=0.1)
+    res = simulate(paper2d_system(), 1.0, RK4(0.01), output_interval=0.1)
     np.testing.assert_allclose(res.t, np.linspace(0, 1, 11), atol=1e-12)
     assert res.nfev == 400
 
@@ -99,12 +100,12 @@ def test_many_agents_at_once_equal_one_by_one():
     starts = np.array([[2.0, 1.0], [1.0, -2.0], [-3.0, 0.5]])
     together = simulate(
         paper2d_system(positions=starts, thetas=[0.0, 0.3, -1.0], formation=None, k_c=0.0),
-        3.0, method="rk4", step=0.01, output_interval=0.1,
+        3.0, RK4(0.01), output_interval=0.1,
     )
     for i, (x0, th0) in enumerate(zip(starts, [0.0, 0.3, -1.0], strict=True)):
         alone = simulate(
             paper2d_system(positions=[x0], thetas=[th0], formation=None, k_c=0.0),
-            3.0, method="rk4", step=0.01, output_interval=0.1,
+            3.0, RK4(0.01), output_interval=0.1,
         )
         np.testing.assert_allclose(together.position[:, i], alone.position[:, 0], atol=1e-13)
         np.testing.assert_allclose(together.theta[:, i], alone.theta[:, 0], atol=1e-13)
@@ -117,7 +118,7 @@ def test_singular_jacobian_fails_with_partial_results():
     system = CooperativeSystem(
         GuidingField(Circle(1.0)), Static([0.0, 0.0]), [[2.0, 0.0]], [0.0], transform=tf
     )
-    res = simulate(system, 2.0, method="rk4", step=0.001, output_interval=0.01)
+    res = simulate(system, 2.0, RK4(0.001), output_interval=0.01)
     assert res.status == "failed" and not res.success
     assert "singular" in res.message and "agent 1" in res.message and "t = " in res.message
     assert 0.9 < res.t[-1] < 1.0
@@ -143,7 +144,7 @@ def test_non_finite_state_fails_naming_time():
     system = paper2d_system(
         kinematics=Unicycle([0, 0], 0.0, "sqrt(1 - t)", 0.0)
     )
-    res = simulate(system, 2.0, method="rk4", step=0.01)
+    res = simulate(system, 2.0, RK4(0.01))
     assert res.status == "failed"
     assert "non-finite" in res.message and "t = " in res.message
     assert res.t[-1] <= 1.0 + 1e-9

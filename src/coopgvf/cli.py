@@ -252,7 +252,7 @@ def _not_started(system, kwargs):
     """The result of a run interrupted before ``simulate`` returned one: the initial state."""
     import numpy as np
 
-    from coopgvf.result import build_result
+    from coopgvf.assemble import build_result
 
     return build_result(
         system,
@@ -262,7 +262,7 @@ def _not_started(system, kwargs):
         message="interrupted by the user at t = 0 s, before the first stored step",
         nfev=0,
         wall_time=0.0,
-        method=kwargs["method"],
+        method=kwargs["solver"].method,
         name=kwargs["name"],
     )
 

@@ -1,16 +1,18 @@
 """Compiled fixed-step RK4 for the common case: closed-form paths on rigid moving frames.
 
-The generic engine (:mod:`coopgvf.simulation`) evaluates the right-hand side with numpy, which
-costs tens of array passes per evaluation. For the case that covers the paper, swarms and
-sweeps — a :class:`~coopgvf.paths.TrigPath` (line, circle, ellipse, Lissajous, trefoil,
-lemniscate, helix) on a :class:`~coopgvf.transforms.Rigid2D` or
-:class:`~coopgvf.transforms.Rigid3D` frame — this module fuses the whole RK4 step into one
-compiled loop over agents (C, ``_rk4.c`` in the compiled core :mod:`coopgvf.compiled`, built
-at install and called through ctypes; threads over the machine's cores for large swarms).
+The generic engine (:class:`coopgvf.solvers.RK4` with ``engine="numpy"``) evaluates the
+right-hand side with numpy, which costs tens of array passes per evaluation. For the case
+that covers the paper, swarms and sweeps — a :class:`~coopgvf.paths.TrigPath` (line,
+circle, ellipse, Lissajous, trefoil, lemniscate, helix) on a
+:class:`~coopgvf.transforms.Rigid2D` or :class:`~coopgvf.transforms.Rigid3D` frame — this
+module fuses the whole RK4 step into one compiled loop over agents (C, ``_rk4.c`` in the
+compiled core :mod:`coopgvf.compiled`, built at install and called through ctypes; threads
+over the machine's cores for large swarms).
 
 It computes exactly the same equations as the generic engine (tests compare the two to
 round-off): the target's kinematics do not depend on the agents, so its RK4 stages are
-computed first in Python (calling the user's formulas), and the agents' RK4 then reads them.
+computed first in Python (calling the user's formulas; :mod:`coopgvf.trajectory`), and the
+agents' RK4 then reads them.
 
 Many runs that share the step (a *batch*) are integrated together as one system: each agent
 carries the index of its parameter set (gains, path) and of its target.
@@ -28,6 +30,8 @@ from coopgvf.compiled import Frame2, Frame3, library, parameter_sets
 from coopgvf.errors import CoopGVFError
 from coopgvf.paths.trig import TrigPath
 from coopgvf.rotations import body_rates_from_euler_rates, body_to_inertial_zyx
+from coopgvf.system import CooperativeSystem
+from coopgvf.trajectory import target_rk4
 from coopgvf.transforms import Rigid2D, Rigid3D
 
 __all__ = ["FastRK4", "available", "supports", "threads"]
@@ -35,8 +39,6 @@ __all__ = ["FastRK4", "available", "supports", "threads"]
 
 def supports(system) -> bool:
     """Whether ``system`` can use the compiled RK4 (closed-form path, rigid frame)."""
-    from coopgvf.simulation import CooperativeSystem
-
     if type(system) is not CooperativeSystem:  # subclasses change the dynamics
         return False
     return isinstance(system.field.path, TrigPath) and type(system.transform) in (
@@ -104,7 +106,7 @@ def target_stages(kinematics, dim: int, step: float, n_steps: int):
     when the kinematics raise (e.g. pitch reaching +-pi/2) ``n_done < n_steps`` and ``error``
     is the exception.
     """
-    run = kinematics.rk4_stages(step, n_steps)
+    run = target_rk4(kinematics, step, n_steps)
     params = _frame_params(dim, run.zs, run.ks)
     return params, run.states, len(run.zs), run.error
 

@@ -551,12 +551,12 @@ def vehicle_laws(
 
 @dataclass
 class VehicleSystem(CooperativeSystem):
-    """A :class:`~coopgvf.simulation.CooperativeSystem` whose agents are vehicles.
+    """A :class:`~coopgvf.system.CooperativeSystem` whose agents are vehicles.
 
     The state is ``y = (zeta, I X_1..I X_N, theta_1..theta_N, psi_a, psi_b, ...)``: the
     headings of the agents that have one (unicycles, fixed-wing aircraft), in agent order,
     after the thetas. :meth:`split` still returns ``(zeta, X, theta)``, so that
-    :func:`coopgvf.simulation.simulate` and :func:`coopgvf.result.build_result` work
+    :func:`coopgvf.simulation.simulate` and :func:`coopgvf.assemble.build_result` work
     unchanged; :meth:`headings_of` gives the headings.
 
     Parameters
@@ -812,7 +812,7 @@ class VehicleSystem(CooperativeSystem):
     def finish_result(self, result: SimulationResult, y: NDArray[np.float64]) -> None:
         """Add the vehicles' time series and the feasibility report to ``result``.
 
-        Called by :func:`coopgvf.result.build_result`. ``result.extra`` gains, per agent:
+        Called by :func:`coopgvf.assemble.build_result`. ``result.extra`` gains, per agent:
         ``heading``, ``speed``, ``speed_command``, ``turn_rate_command``, ``roll_command``,
         ``climb_rate_command``, ``field_speed`` and the demands (``demand_speed``,
         ``demand_turn_rate``, ``demand_climb_rate``, ``demand_bank``); ``result.attrs``

@@ -30,9 +30,10 @@ from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
 from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.assemble import build_result
 from coopgvf.controller import Controller, target_rate
 from coopgvf.errors import CoopGVFError
-from coopgvf.result import SimulationResult, build_result
+from coopgvf.result import SimulationResult
 from coopgvf.simulation import CooperativeSystem
 from coopgvf.vehicles import VehicleSystem
 

@@ -1,4 +1,5 @@
-"""The integration loop: fixed-step RK4 with communication events at the step boundaries."""
+"""The integration loop: the numpy RK4 engine with communication events as hooks at the step
+boundaries (:class:`coopgvf.solvers.StepHooks`)."""
 
 from __future__ import annotations
 
@@ -8,15 +9,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from coopgvf.assemble import build_result
 from coopgvf.communication.config import Communication
 from coopgvf.communication.log import CommunicationLog
 from coopgvf.communication.network import _Network
 from coopgvf.communication.rhs import _Rhs
-from coopgvf.errors import CoopGVFError, SimulationError
-from coopgvf.result import SimulationResult, build_result
+from coopgvf.errors import SimulationError
+from coopgvf.result import SimulationResult
+from coopgvf.simulation import check_run_size
+from coopgvf.solvers import RK4
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.simulation import CooperativeSystem
+    from coopgvf.system import CooperativeSystem
 
 __all__ = ["simulate_with_communication"]
 
@@ -72,16 +76,12 @@ def simulate_with_communication(
     >>> res.success, log.summary()["sent"], res.attrs["messages_sent"]
     (True, 20, 20)
     """
+    if step is None:
+        raise SimulationError("communication needs a fixed RK4 step, e.g. step = 0.01")
+    solver = RK4(step, engine="numpy")  # the engine that takes hooks at step boundaries
     t_end = float(t_end)
     if not np.isfinite(t_end) or t_end <= 0:
         raise SimulationError(f"t_end must be a finite number > 0 seconds, got {t_end!r}")
-    if step is None:
-        raise SimulationError("communication needs a fixed RK4 step, e.g. step = 0.01")
-    step = float(step)
-    if not np.isfinite(step) or step <= 0:
-        raise SimulationError(f"step must be a finite number > 0, got {step!r}")
-    if step > t_end:
-        raise SimulationError(f"step = {step:g} s is larger than the run (t_end = {t_end:g} s)")
     if not isinstance(comm, Communication):
         raise SimulationError(f"comm must be a Communication, got {type(comm).__name__}")
     plain = system.kinematics.state_size + system.n_agents * (system.dim + 1)
@@ -90,96 +90,54 @@ def simulate_with_communication(
             f"communication runs agents whose state is (X, theta) only; a "
             f"{type(system).__name__} has {system.state_size - plain} more states (vehicles)"
         )
-    if output_interval is None:
-        output_interval = step
-    output_interval = float(output_interval)
-    ratio = output_interval / step
-    every = round(ratio)
-    if not np.isfinite(ratio) or every < 1 or abs(ratio - every) > 1e-6 * ratio:
-        raise SimulationError(
-            f"output_interval = {output_interval:g} s must be a whole multiple of the "
-            f"step = {step:g} s"
-        )
-    from coopgvf.limits import MAX_STORED_NUMBERS
-
-    n_out = int(np.floor(t_end / output_interval)) + 2
-    if n_out * system.state_size > MAX_STORED_NUMBERS:
-        raise SimulationError(
-            f"output_interval = {output_interval:g} s would store {n_out} samples of "
-            f"{system.state_size} numbers; choose a larger output interval"
-        )
-    comm.check(system, step)
+    output_interval = solver.step if output_interval is None else float(output_interval)
+    solver.check(t_end, output_interval)
+    check_run_size(system, t_end, solver, output_interval=output_interval)
+    comm.check(system, solver.step)
 
     start = _time.perf_counter()
-    net = _Network(system, comm, step)
-    rhs = _Rhs(system, net)
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        ts, ys, status, message = _run(system, net, rhs, t_end, step, every, progress)
+    net = _Network(system, comm, solver.step)
+    run = solver.integrate(system, t_end, output_interval, progress=progress,
+                           hooks=_Hooks(system, net))
     wall = _time.perf_counter() - start
     log = net.log()
-    result = build_result(
-        system,
-        np.asarray(ts),
-        np.asarray(ys).reshape(len(ts), system.state_size),
-        status=status,
-        message=message,
-        nfev=rhs.nfev,
-        wall_time=wall,
-        method="rk4",
-        name=name,
-    )
+    result = build_result(system, run.t, run.y, status=run.status, message=run.message,
+                          nfev=run.nfev, wall_time=wall, method=solver.method, name=name)
     result.attrs.update({f"communication_{k}": v for k, v in log.settings.items()})
     result.attrs.update({f"messages_{k}": v for k, v in log.summary().items()})
     return result, log
 
 
-def _run(system, net: _Network, rhs: _Rhs, t_end, step, every, progress):
-    from coopgvf.simulation import rk4_step
+class _Hooks:
+    """The communication events at the step boundaries of the RK4 engine (contract point 8
+    of :mod:`coopgvf.solvers`): schedules, deliveries and broadcasts before each step, and
+    the consensus from the receivers' estimates in the right-hand side."""
 
-    y = system.initial_state()
-    ts, ys = [0.0], [y.copy()]
-    n_steps = int(np.floor(t_end / step + 1e-9))
-    rest = t_end - n_steps * step
-    status, message = "success", "the run reached t_end"
-    m, n, N = system.kinematics.state_size, system.dim, system.n_agents
-    th = slice(m + N * n, m + N * (n + 1))
-    t, h = 0.0, step
-    try:
-        for s in range(1, n_steps + (1 if rest > 1e-9 * step else 0) + 1):
-            if s > n_steps:
-                h = rest
-            # 1. schedules
-            agents, edges = net.schedule(t)
-            if not (np.array_equal(agents, net.agent_on) and np.array_equal(edges, net.edge_on)):
-                leaving = net.agent_on & ~agents
-                if net.comm.continuous and leaving.any():
-                    k_old = rhs(t, y)  # the leaving agents' last values, as last heard
-                    net.hold_live(t, y[th], rhs.sent_rate(k_old), leaving)
-                net.set_activity(agents, edges)
-            elif s == 1:
-                net.set_activity(agents, edges)
-            # 2. messages arrived by t, then 3. broadcasts of this boundary
-            net.deliver(t)
+    def __init__(self, system: CooperativeSystem, net: _Network):
+        self.net = net
+        self.rhs = _Rhs(system, net)
+        m, n, N = system.kinematics.state_size, system.dim, system.n_agents
+        self.th = slice(m + N * n, m + N * (n + 1))
+
+    def before_step(self, s: int, t: float, y, rhs):
+        net, th = self.net, self.th
+        # 1. schedules
+        agents, edges = net.schedule(t)
+        if not (np.array_equal(agents, net.agent_on) and np.array_equal(edges, net.edge_on)):
+            leaving = net.agent_on & ~agents
+            if net.comm.continuous and leaving.any():
+                k_old = rhs(t, y)  # the leaving agents' last values, as last heard
+                net.hold_live(t, y[th], self.rhs.sent_rate(k_old), leaving)
+            net.set_activity(agents, edges)
+        elif s == 0:
+            net.set_activity(agents, edges)
+        # 2. messages arrived by t, then 3. broadcasts of this boundary
+        net.deliver(t)
+        net.update_mask(t)
+        k1 = rhs(t, y)
+        net.broadcast(s, t, y[th], self.rhs.sent_rate(k1))
+        if net.deliver(t):  # zero-delay messages are used at once
             net.update_mask(t)
             k1 = rhs(t, y)
-            net.broadcast(s - 1, t, y[th], rhs.sent_rate(k1))
-            if net.deliver(t):  # zero-delay messages are used at once
-                net.update_mask(t)
-                k1 = rhs(t, y)
-            # 4. one RK4 step with the estimates evaluated at the stage times
-            y = rk4_step(rhs, t, y, h, k1)
-            t = s * step if s <= n_steps else t_end
-            if not np.all(np.isfinite(y)):
-                status = "failed"
-                message = f"the state became non-finite at t = {t:.6g} s"
-                break
-            if s % every == 0 or s > n_steps or s == n_steps:
-                ts.append(t)
-                ys.append(y)
-            if progress is not None:
-                progress(t)
-    except CoopGVFError as err:
-        status, message = "failed", str(err)
-    except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
-    return ts, ys, status, message
+        # 4. the engine's RK4 step, with the estimates evaluated at the stage times
+        return k1

@@ -139,35 +139,28 @@ class Scenario(_Model):
             )
 
     def _check_solver(self) -> None:
+        from coopgvf.solvers import SolverOptionError
+
         s, t_end = self.solver, self.t_end
-        if s.method == "rk4":
-            if s.step is None:
-                raise ScenarioError("solver.step: method 'rk4' needs a step, e.g. step = 0.01")
-            if s.step > t_end:
+        try:  # the solver object's own rules, under the scenario's names
+            solver = s.build()
+            if s.output_interval is not None and s.output_interval > t_end:
                 raise ScenarioError(
-                    f"solver.step: {s.step:g} s is larger than the run (t_end = {t_end:g} s)"
+                    f"solver.output_interval: {s.output_interval:g} s is larger than the run "
+                    f"(t_end = {t_end:g} s)"
                 )
-        if s.output_interval is not None and s.output_interval > t_end:
-            raise ScenarioError(
-                f"solver.output_interval: {s.output_interval:g} s is larger than the run "
-                f"(t_end = {t_end:g} s)"
-            )
-        interval = self.output_interval()
-        if t_end / interval > MAX_OUTPUT_SAMPLES:
-            given = "" if s.output_interval is not None else " (the default)"
-            raise ScenarioError(
-                f"solver.output_interval: t_end / output_interval = {t_end:g} / {interval:g}"
-                f"{given} would store {t_end / interval:.3g} samples, more than "
-                f"{MAX_OUTPUT_SAMPLES:g}; set solver.output_interval >= "
-                f"{t_end / MAX_OUTPUT_SAMPLES:g}"
-            )
-        if s.method == "rk4":
-            ratio = interval / s.step  # type: ignore[operator]
-            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            interval = self.output_interval()
+            if t_end / interval > MAX_OUTPUT_SAMPLES:
+                given = "" if s.output_interval is not None else " (the default)"
                 raise ScenarioError(
-                    f"solver.output_interval: {interval:g} s must be a whole multiple of "
-                    f"solver.step = {s.step:g} s"
+                    f"solver.output_interval: t_end / output_interval = {t_end:g} / "
+                    f"{interval:g}{given} would store {t_end / interval:.3g} samples, more "
+                    f"than {MAX_OUTPUT_SAMPLES:g}; set solver.output_interval >= "
+                    f"{t_end / MAX_OUTPUT_SAMPLES:g}"
                 )
+            solver.check(t_end, interval)
+        except SolverOptionError as err:
+            raise ScenarioError(f"solver.{err.option}: {err.detail}") from err
 
     def _check_size(self) -> None:
         """Refuse at once a run whose stored results or precomputed target trajectory would
@@ -177,7 +170,7 @@ class Scenario(_Model):
 
         s = self.solver
         try:
-            check_run_size(self._system, self.t_end, method=s.method, step=s.step,
+            check_run_size(self._system, self.t_end, s.build(),
                            output_interval=self.output_interval())
         except CoopGVFError as err:
             raise ScenarioError(str(err)) from err
@@ -188,9 +181,7 @@ class Scenario(_Model):
         s = self.solver
         if s.output_interval is not None:
             return s.output_interval
-        if s.method == "rk4" and s.step is not None:
-            return s.step
-        return min(0.01, self.t_end / 1500)
+        return s.build().default_output_interval(self.t_end)
 
     def build_system(self) -> CooperativeSystem:
         """The library objects this scenario describes, as one :class:`CooperativeSystem`.
@@ -276,14 +267,12 @@ class Scenario(_Model):
             )
 
     def simulate_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`coopgvf.simulation.simulate` besides the system."""
+        """Keyword arguments of :func:`coopgvf.simulation.simulate` besides the system (the
+        solver object under ``"solver"``)."""
         s = self.solver
         return {
             "t_end": self.t_end,
-            "method": s.method,
-            "rtol": s.rtol,
-            "atol": s.atol,
-            "step": s.step,
+            "solver": s.build(),
             "output_interval": s.output_interval,
             "name": self.name,
             "time_limit": s.time_limit,

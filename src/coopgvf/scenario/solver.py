@@ -1,5 +1,9 @@
 """The ``[solver]`` section: the integration method, its tolerances or step, and the
-sampling of the results."""
+sampling of the results.
+
+It describes a solver object of :mod:`coopgvf.solvers` (:meth:`SolverSpec.build`): the
+method list, the defaults and the rules of the options are the solver objects'.
+"""
 
 from __future__ import annotations
 
@@ -11,29 +15,27 @@ from pydantic import BeforeValidator, model_validator
 from coopgvf.limits import MAX_OUTPUT_SAMPLES
 from coopgvf.scenario.base import _Model
 from coopgvf.scenario.values import PositiveNumber
+from coopgvf.solvers import (
+    DEFAULT_ATOL,
+    DEFAULT_METHOD,
+    DEFAULT_RTOL,
+    METHODS,
+    Solver,
+    make_solver,
+    method_name,
+)
 
 __all__ = ["MAX_OUTPUT_SAMPLES", "METHODS", "SolverSpec"]
 
-#: Integration methods: the adaptive methods of ``scipy.integrate.solve_ivp`` and ``rk4``.
-METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4")
-
 
 def _method(value: Any) -> Any:
-    if isinstance(value, str):
-        for name in METHODS:
-            if value.lower() == name.lower():
-                return name
-        raise ValueError(f"unknown method {value!r}; use one of {', '.join(METHODS)}")
-    return value
+    return method_name(value) if isinstance(value, str) else value
 
 
 class SolverSpec(_Model):
-    method: Annotated[
-        Literal["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA", "rk4"],
-        BeforeValidator(_method),
-    ] = "DOP853"
-    rtol: PositiveNumber = 1e-10
-    atol: PositiveNumber = 1e-12
+    method: Annotated[Literal[METHODS], BeforeValidator(_method)] = DEFAULT_METHOD
+    rtol: PositiveNumber = DEFAULT_RTOL
+    atol: PositiveNumber = DEFAULT_ATOL
     step: PositiveNumber | None = None
     output_interval: PositiveNumber | None = None
     time_limit: PositiveNumber | None = None
@@ -51,3 +53,21 @@ class SolverSpec(_Model):
                 stacklevel=2,
             )
         return self
+
+    def build(self) -> Solver:
+        """The solver object this section describes (:func:`coopgvf.solvers.make_solver`).
+
+        Raises
+        ------
+        coopgvf.solvers.SolverOptionError
+            When the solver object refuses an option (``rk4`` without a step); its ``option``
+            names the key.
+
+        Examples
+        --------
+        >>> SolverSpec(method="rk4", step=0.01).build()
+        RK4(step=0.01, engine='auto')
+        >>> SolverSpec().build()
+        Adaptive(method='DOP853', rtol=1e-10, atol=1e-12, max_step=inf)
+        """
+        return make_solver(self.method, rtol=self.rtol, atol=self.atol, step=self.step)
