@@ -147,6 +147,7 @@ def batch(exe, n_runs, repeat, steps=1500, dt=0.01):
 
     from coopgvf.scenario import load_scenario
     from coopgvf.simulation import CooperativeSystem, simulate_batch
+    from coopgvf.solvers import RK4
 
     base = load_scenario("paper-2d").build_system()
     rng = np.random.default_rng(0)
@@ -157,14 +158,14 @@ def batch(exe, n_runs, repeat, steps=1500, dt=0.01):
     ]
     n_agents = sum(s.n_agents for s in systems)
     t_end = steps * dt
-    kw = {"step": dt, "output_interval": 0.1}
-    simulate_batch(systems[:2], t_end, **kw)  # load the compiled code once
+    kw = {"output_interval": 0.1}
+    simulate_batch(systems[:2], t_end, RK4(dt), **kw)  # load the compiled code once
     together, cs = [], []
     for _ in range(repeat):
         if exe is not None:
             cs.append(time_c(exe, n_agents, steps, dt))
         t0 = time.perf_counter()
-        res = simulate_batch(systems, t_end, **kw)
+        res = simulate_batch(systems, t_end, RK4(dt), **kw)
         together.append(time.perf_counter() - t0)
     worst = max(float(np.max(r.path_error[-1])) for r in res)
     t = statistics.median(together)

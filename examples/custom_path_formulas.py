@@ -37,7 +37,7 @@ system = cg.CooperativeSystem(
     formation=cg.Formation.ring(3, path.period),  # offsets 2 pi / 3, summing to 0 round the ring
     k_c=1.0,
 )
-result = cg.simulate(system, 20.0, rtol=1e-8, atol=1e-10)
+result = cg.simulate(system, 20.0, cg.Adaptive(rtol=1e-8, atol=1e-10))
 
 result.plot().savefig(out / "custom_path_formulas.png", dpi=80)
 print(f"custom path from formulas: {result.status}, max final path error "

@@ -40,7 +40,7 @@ system = cg.CooperativeSystem(
     k_c=1.0,
     transform=breathing,
 )
-result = cg.simulate(system, 30.0, rtol=1e-9, atol=1e-11)
+result = cg.simulate(system, 30.0, cg.Adaptive(rtol=1e-9, atol=1e-11))
 
 # the path error (measured in {P}) must decay although the frame keeps deforming
 worst = result.path_error.max(axis=1)

@@ -37,7 +37,7 @@ system = cg.CooperativeSystem(
     formation=cg.Formation.ring(4, path.period),  # a quarter of the loop between neighbours
     k_c=0.5,
 )
-result = cg.simulate(system, 40.0, rtol=1e-8, atol=1e-10)
+result = cg.simulate(system, 40.0, cg.Adaptive(rtol=1e-8, atol=1e-10))
 
 result.plot().savefig(out / "spline_waypoints.png", dpi=80)
 theta = result.theta[-1]

@@ -55,7 +55,9 @@ _EXPORTS = {
     "lyapunov": "coopgvf.metrics",
     "coordination_error": "coopgvf.metrics",
     # simulation
-    "CooperativeSystem": "coopgvf.simulation",
+    "CooperativeSystem": "coopgvf.system",
+    "RK4": "coopgvf.solvers",
+    "Adaptive": "coopgvf.solvers",
     "simulate": "coopgvf.simulation",
     "simulate_batch": "coopgvf.simulation",
     "SimulationResult": "coopgvf.result",
