@@ -12,7 +12,7 @@ import pytest
 import xarray as xr
 
 from conftest import paper2d_system, paper3d_system
-from coopgvf import Circle, CooperativeSystem, Formation, GuidingField, Static
+from coopgvf import Circle, CooperativeSystem, Formation, GuidingField, Static, solvers
 from coopgvf.communication import (
     STATUS_NAMES,
     Communication,
@@ -56,7 +56,7 @@ def circle_system(n: int = 3, thetas=None, k_c: float = 1.0, formation=None) -> 
 @pytest.mark.parametrize(("make", "t_end"), [(paper2d_system, 15.0), (paper3d_system, 5.0)])
 def test_continuous_communication_reproduces_the_ideal_run(make, t_end):
     system = make()
-    ideal = simulate(system, t_end, method="rk4", step=STEP)
+    ideal = simulate(system, t_end, solvers.RK4(STEP))
     res, log = simulate_with_communication(system, Communication("continuous"), t_end, step=STEP)
     assert res.success and ideal.success
     np.testing.assert_array_equal(res.t, ideal.t)
@@ -76,7 +76,7 @@ def test_broadcast_at_every_step_converges_to_the_ideal_run(thetadot, order):
     system = paper2d_system()
     errors = []
     for step in (0.01, 0.005):
-        ideal = simulate(system, 5.0, method="rk4", step=step)
+        ideal = simulate(system, 5.0, solvers.RK4(step))
         res, log = simulate_with_communication(
             system, Communication(1 / step, thetadot=thetadot), 5.0, step=step
         )
@@ -89,7 +89,7 @@ def test_broadcast_at_every_step_converges_to_the_ideal_run(thetadot, order):
 def test_total_loss_equals_no_coordination():
     """Nothing is ever received: the consensus sum is empty, i.e. the run with k_c = 0."""
     system = paper2d_system()
-    alone = simulate(paper2d_system(k_c=0.0), 5.0, method="rk4", step=STEP)
+    alone = simulate(paper2d_system(k_c=0.0), 5.0, solvers.RK4(STEP))
     res, log = simulate_with_communication(system, Communication(5.0, loss=1.0), 5.0, step=STEP)
     np.testing.assert_allclose(res.theta, alone.theta, rtol=0, atol=1e-12)
     assert log.summary()["lost"] == log.n_messages == 2 * 25
@@ -209,7 +209,7 @@ def test_a_neighbour_not_heard_within_the_timeout_leaves_the_sum():
     k = round(2.0 / STEP)
     lone = CooperativeSystem(system.field, Static([0.0, 0.0]), positions=res.position[k, :1],
                              thetas=res.theta[k, :1])
-    ref = simulate(lone, 3.0, method="rk4", step=STEP)
+    ref = simulate(lone, 3.0, solvers.RK4(STEP))
     np.testing.assert_allclose(res.theta[k:, 0], ref.theta[:, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(res.position[k:, 0], ref.position[:, 0], rtol=0, atol=1e-12)
     # with a long timeout agent 1 keeps steering by agent 2's extrapolated theta
@@ -266,7 +266,7 @@ def test_continuous_communication_with_a_dropout_holds_then_drops_the_neighbour(
     k = round(3.0 / STEP)
     pair = CooperativeSystem(system.field, Static([0.0, 0.0]), positions=res.position[k, :2],
                              thetas=res.theta[k, :2], formation=Formation.chain(2, 0.5), k_c=1.0)
-    ref = simulate(pair, 1.0, method="rk4", step=STEP)
+    ref = simulate(pair, 1.0, solvers.RK4(STEP))
     np.testing.assert_allclose(res.theta[k : k + 101, :2], ref.theta, rtol=0, atol=1e-12)
     held, _ = simulate_with_communication(  # a long timeout keeps steering by the held value
         system, Communication(None, timeout=10.0, dropouts=[Dropout(3, 2.0, 4.0)]), 4.0,

@@ -18,11 +18,9 @@ defaults and the method list are defined here only.
 :func:`coopgvf.simulation.simulate` checks the run, calls the solver's :meth:`~RK4.integrate`
 and builds the result from what it returns (:func:`coopgvf.assemble.build_result`).
 
-The engine contract
--------------------
-Every engine (numpy RK4, compiled RK4, adaptive) satisfies these points; the tests check each
-of them for each engine (``tests/test_solvers.py``). ``solver.integrate(system, t_end,
-output_interval, *, progress=None, hooks=None)``:
+**The engine contract.** Every engine (numpy RK4, compiled RK4, adaptive) satisfies these
+points; the tests check each of them for each engine (``tests/test_solvers.py``).
+``solver.integrate(system, t_end, output_interval, *, progress=None, hooks=None)``:
 
 1. **Receives** a system (a :class:`~coopgvf.system.CooperativeSystem` or subclass; the
    engine reads ``initial_state()``, ``rhs(t, y)``, ``split(y)`` and ``state_size``), the
