@@ -32,12 +32,13 @@ from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
 from coopgvf.aircraft.wind import WindEstimator, air_commands, air_velocity
+from coopgvf.assemble import build_result
 from coopgvf.communication.config import Communication
 from coopgvf.communication.log import CommunicationLog
 from coopgvf.communication.onboard import TickExchange
 from coopgvf.controller import Controller, target_rate
 from coopgvf.errors import CoopGVFError
-from coopgvf.result import SimulationResult, build_result
+from coopgvf.result import SimulationResult
 from coopgvf.simulation import CooperativeSystem
 from coopgvf.vehicles import VehicleSystem
 
