@@ -236,6 +236,70 @@ def test_controller_commands_are_the_vehicle_laws(dim, models, data):
              sim["psi_d"][i], sim["thetadot"][i]])
 
 
+def integrators(rng, n):
+    return [IntegratorModel(v_max=None if rng.uniform() < 0.3 else float(rng.uniform(0.5, 3)))
+            for _ in range(n)]
+
+
+VEHICLE_SERIES = ("heading", "speed", "speed_command", "turn_rate_command", "roll_command",
+                  "climb_rate_command", "field_speed", "demand_speed", "demand_turn_rate",
+                  "demand_climb_rate", "demand_bank")
+
+
+@pytest.mark.parametrize("dim, models, wind", [
+    (2, integrators, False), (3, integrators, False), (2, unicycles, False),
+    (3, fixed_wings, False), (3, fixed_wings, True)],
+    ids=["integrator-2d", "integrator-3d", "unicycle", "fixed-wing", "fixed-wing-wind"])
+@settings(max_examples=15, deadline=None, database=None)
+@given(data=st.data())
+def test_compiled_rk4_of_vehicles_is_the_numpy_engine(dim, models, wind, data):
+    """From a random state (positions, thetas, headings, and a wind), a compiled RK4 run of a
+    vehicle system (the laws of _core.h) is the numpy engine's (vehicles.py) to TOL: states,
+    every vehicle series of result.extra and the feasibility report."""
+    system = data.draw(random_systems(dim=dim, vehicles=models))
+    if wind:
+        rng = np.random.default_rng(data.draw(st.integers(0, 2**31)))
+        system = VehicleSystem(system.field, system.kinematics, positions=system.positions,
+                               thetas=system.thetas, formation=system.formation,
+                               k_c=system.k_c, vehicles=system.vehicles,
+                               headings=system.headings, wind=rng.uniform(-0.5, 0.5, 3))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            u = system.commands(0.0, system.initial_state())["u"]
+    except Exception:  # an aircraft target at its pitch singularity
+        assume(False)
+    # the heading rate divides by the horizontal field's squared norm: away from zero
+    assume(np.all(np.hypot(u[:, 0], u[:, 1]) > 0.3))
+    kw = {"method": "rk4", "step": 0.01, "output_interval": 0.05}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # a random start may be infeasible
+        fast = simulate(system, 0.3, engine="compiled", **kw)
+        slow = simulate(system, 0.3, engine="numpy", **kw)
+    assert fast.status == slow.status
+    assert_close(fast.t, slow.t)
+    for name in ("position", "theta", "target_state", "path_error", "coordination_error"):
+        assert_close(getattr(fast, name), getattr(slow, name))
+    for name in VEHICLE_SERIES:
+        assert_close(fast.extra[name][1], slow.extra[name][1])
+    assert fast.attrs["feasible"] == slow.attrs["feasible"]
+    assert_same_report(fast.attrs["infeasibilities"], slow.attrs["infeasibilities"])
+    assert_same_report([fast.attrs["infeasible_first"] or {}],
+                       [slow.attrs["infeasible_first"] or {}])
+
+
+def assert_same_report(fast: list[dict], slow: list[dict]) -> None:
+    """The same violations (agent, reason, unit, sample times), their numbers to TOL."""
+    assert len(fast) == len(slow)
+    for a, b in zip(fast, slow, strict=True):
+        assert a.keys() == b.keys()
+        for k in a:
+            if isinstance(a[k], float):
+                assert_close(a[k], b[k])
+            else:
+                assert a[k] == b[k], k
+
+
 # ----------------------------------------------------------------------------- no compiler
 
 

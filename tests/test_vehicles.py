@@ -531,7 +531,7 @@ def test_vehicle_figure(unicycle_run, fixed_wing_run, tmp_path):
         assert (tmp_path / f"{res.name}.png").stat().st_size > 1000
 
 
-def test_aircraft_target_with_vehicles_runs_the_numpy_engine():
+def test_aircraft_target_with_vehicles_runs_on_both_engines():
     rate = "0.01*pi/180*sin(t)"
     system = VehicleSystem(
         GuidingField(Lissajous([46.0, 23.0, 23.0], [0.1, 0.1, 0.05], [0, -np.pi / 2, 0]),
@@ -540,9 +540,65 @@ def test_aircraft_target_with_vehicles_runs_the_numpy_engine():
         positions=[[23.0, 0.0, 100.0]], thetas=[0.0],
         vehicles=FixedWingModel(climb_rate_max=5.0, k_psi=0.5),
     )
-    res = simulate(system, 2.0, method="rk4", step=0.05)
-    assert res.success and res.method == "rk4"
-    assert np.all(np.isfinite(res.extra["roll_command"][1]))
+    runs = [simulate(system, 2.0, method="rk4", step=0.05, engine=e)
+            for e in ("numpy", "compiled")]
+    for res in runs:
+        assert res.success and res.method == "rk4"
+        assert np.all(np.isfinite(res.extra["roll_command"][1]))
+    np.testing.assert_allclose(runs[1].position, runs[0].position, rtol=1e-12, atol=1e-10)
+
+
+#: Whole runs of the two RK4 engines: states (positions, thetas, headings) agree to
+#: ``STATE_TOL`` relative to their largest magnitude, the commands to ``COMMAND_TOL``. The
+#: turn rate reads the central difference du/dt, whose round-off is about 1e-16 / 1e-5 of
+#: the field: measured, the headings differ by up to 2e-12 rad and the turn-rate commands by
+#: 5e-11 rad/s (positions 6e-14 relative).
+STATE_TOL, COMMAND_TOL = 1e-10, 1e-9
+
+
+@pytest.mark.parametrize("name, t_end", [
+    ("paper-2d-unicycle", None),
+    pytest.param("paper-3d-fixed-wing", 10.0, marks=pytest.mark.slow)])
+def test_vehicle_builtins_agree_on_the_two_rk4_engines(name, t_end):
+    """The built-in vehicle scenarios (run with RK4): the compiled engine's run is the numpy
+    engine's, states, commands and the feasibility report."""
+    scenario = load_scenario(name)
+    system = scenario.build_system()
+    t_end = scenario.t_end if t_end is None else t_end
+    kw = {"method": "rk4", "step": 0.01, "output_interval": 0.1}
+    slow = simulate(system, t_end, engine="numpy", **kw)
+    fast = simulate(system, t_end, engine="compiled", **kw)
+    assert fast.success and slow.success
+    for a, b in ((fast.position, slow.position), (fast.theta, slow.theta),
+                 (fast.extra["heading"][1], slow.extra["heading"][1])):
+        np.testing.assert_allclose(a, b, rtol=0, atol=STATE_TOL * np.max(np.abs(b)))
+    for key in ("speed_command", "turn_rate_command", "roll_command", "climb_rate_command"):
+        a, b = fast.extra[key][1], slow.extra[key][1]
+        np.testing.assert_allclose(a, b, rtol=COMMAND_TOL, atol=COMMAND_TOL, equal_nan=True)
+    assert fast.attrs["feasible"] == slow.attrs["feasible"]
+    assert [(d["agent"], d["reason"], d["t"]) for d in fast.attrs["infeasibilities"]] == [
+        (d["agent"], d["reason"], d["t"]) for d in slow.attrs["infeasibilities"]]
+
+
+def test_compiled_rk4_takes_vehicle_systems_but_not_their_subclasses():
+    from coopgvf.kernels import FastRK4, supports
+
+    system = VehicleSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]),
+                           positions=[[3.0, 0.0]], thetas=[0.0],
+                           vehicles=UnicycleModel(v_max=2.0))
+
+    class Changed(VehicleSystem):
+        def rhs(self, t, y):  # other dynamics: the compiled laws would be wrong
+            return 2 * super().rhs(t, y)
+
+    changed = Changed(GuidingField(Circle(1.0)), Static([0.0, 0.0]), positions=[[3.0, 0.0]],
+                      thetas=[0.0], vehicles=UnicycleModel(v_max=2.0))
+    plain = CooperativeSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]), [[3.0, 0.0]],
+                              [0.0])
+    assert supports(system) and supports(plain) and not supports(changed)
+    with pytest.raises(CoopGVFError, match="all vehicle systems or all plain"):
+        FastRK4([system, plain])
+    assert simulate(changed, 1.0, method="rk4", step=0.1).success  # on the numpy engine
 
 
 def test_unicycle_target_kinematics_shared_with_the_paper():

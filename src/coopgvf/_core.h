@@ -11,7 +11,8 @@
  *             angles), the rows the field reads
  *   field     chi in the frame and the inertial command u, its Jacobians du/dX, du/dtheta
  *   target    the rates of the built-in targets' kinematics (unicycle, aircraft)
- *   laws      the vehicle laws (integrator with limits, unicycle, fixed-wing)
+ *   laws      the vehicle laws (integrator with limits, unicycle, fixed-wing), the wind
+ *             triangle of a fixed-wing
  *   consensus one term of the coupling -sum_j a_ij (theta_i - theta_j - Delta_ij)
  *
  * Every row passed between Python and C has its layout here as an enum of named offsets; the
@@ -391,6 +392,38 @@ CG_INLINE void cg_vehicle_law(int n, const double *restrict u, double chi_theta,
     out[CG_OUT_PSID_DOT] = psid_dot;
     out[CG_OUT_NORM] = norm;
     out[CG_OUT_CHI_THETA] = chi_theta;
+}
+
+/* A fixed-wing's command flown in the steady wind w (3, in {I}; coopgvf.vehicles'
+ * VehicleSystem.apply_wind for one agent): from the cg_out row of cg_vehicle_law, the ground
+ * velocity (3) and the roll of the coordinated turn in wind; returns the airspeed V_a. The
+ * law's horizontal velocity V_h e is the ground velocity wanted; the aircraft flies
+ * V_a = sat(sqrt(|V_h e - w_h|^2 + hdot^2), v_min, v_max) with the heading that keeps its
+ * course, and moves at G e + (0, 0, hdot + w_z), G = w_h.e + sqrt(V_ah^2 - (w_h x e)^2). */
+CG_INLINE double cg_wind(const double *restrict out, const double *restrict vp,
+                         const double *restrict w, double psi, double *restrict xdot,
+                         double *restrict roll) {
+    const double climb = out[CG_OUT_CLIMB], speed = out[CG_OUT_SPEED];
+    const double e0 = cos(psi), e1 = sin(psi);
+    const double s = speed * speed - climb * climb;
+    const double vh = sqrt(s > 0.0 ? s : 0.0);
+    const double a0 = vh * e0 - w[0], a1 = vh * e1 - w[1];
+    const double va = cg_clip(sqrt((a0 * a0 + a1 * a1) + climb * climb), vp[CG_V_LO],
+                              vp[CG_V_HI]);
+    const double sa = va * va - climb * climb;
+    const double vah = sqrt(sa > 0.0 ? sa : 0.0);
+    const double along = e0 * w[0] + e1 * w[1];
+    const double cross = e0 * w[1] - e1 * w[0];
+    const double sg = vah * vah - cross * cross;
+    const double g = along + sqrt(sg > 0.0 ? sg : 0.0);
+    const double psi_a = atan2(g * e1 - w[1], g * e0 - w[0]);
+    const double c = cos(psi - psi_a);
+    const double r = atan(out[CG_OUT_OMEGA] * g / (vp[CG_V_G0] * (c > 0.5 ? c : 0.5)));
+    *roll = cg_clip(r, -vp[CG_V_BANK], vp[CG_V_BANK]);
+    xdot[0] = g * e0;
+    xdot[1] = g * e1;
+    xdot[2] = climb + w[2];
+    return va;
 }
 
 #endif

@@ -4,7 +4,8 @@ One C header, ``_core.h``, holds the mathematics of one agent — the closed-for
 rigid frame, the field and its Jacobians, the rates of the built-in targets, the vehicle laws,
 the consensus term — as inline functions, used by the library's entry points:
 
-- ``coopgvf_rk4``, the fixed-step RK4 over agents (``_rk4.c``; :mod:`coopgvf.kernels`);
+- ``coopgvf_rk4``, the fixed-step RK4 over agents (``_rk4.c``; :mod:`coopgvf.kernels`), and
+  ``coopgvf_rk4_vehicles``, the same for vehicle systems (the vehicle laws below);
 - ``coopgvf_command``, the command of one agent on board (``_core.c``;
   :mod:`coopgvf.controller`);
 - ``coopgvf_target_rate``, the rate of a unicycle or aircraft target
@@ -256,6 +257,8 @@ def library() -> ctypes.CDLL | None:
                 lib.coopgvf_rk4.restype = i64
                 lib.coopgvf_rk4.argtypes = [i64, i64, i64, f64, ptr, ptr, i64, i64, i64, i64]
                 lib.coopgvf_rk4.argtypes += [ptr] * 8
+                lib.coopgvf_rk4_vehicles.restype = i64
+                lib.coopgvf_rk4_vehicles.argtypes = lib.coopgvf_rk4.argtypes + [ptr] * 3 + [f64]
                 lib.coopgvf_command.restype = i64
                 lib.coopgvf_command.argtypes = [i64, i64, i64, ptr, ptr, ptr, i64, ptr, ptr]
                 lib.coopgvf_target_rate.restype = i64

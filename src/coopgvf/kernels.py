@@ -26,23 +26,40 @@ from numpy.typing import NDArray
 
 from coopgvf.compiled import Frame2, Frame3, library, parameter_sets
 from coopgvf.errors import CoopGVFError
+from coopgvf.kinematics import Aircraft, Static, Unicycle
 from coopgvf.paths.trig import TrigPath
-from coopgvf.rotations import body_rates_from_euler_rates, body_to_inertial_zyx
+from coopgvf.rotations import PITCH_MARGIN, body_rates_from_euler_rates, body_to_inertial_zyx
 from coopgvf.transforms import Rigid2D, Rigid3D
+from coopgvf.vehicles import TIME_STEP
 
 __all__ = ["FastRK4", "available", "supports", "threads"]
 
 
 def supports(system) -> bool:
-    """Whether ``system`` can use the compiled RK4 (closed-form path, rigid frame)."""
+    """Whether ``system`` can use the compiled RK4 (closed-form path, rigid frame).
+
+    A plain :class:`~coopgvf.simulation.CooperativeSystem`, or a vehicle system (see
+    :func:`is_vehicle_system`); other subclasses change the dynamics.
+    """
     from coopgvf.simulation import CooperativeSystem
 
-    if type(system) is not CooperativeSystem:  # subclasses change the dynamics
+    if type(system) is not CooperativeSystem and not is_vehicle_system(system):
         return False
     return isinstance(system.field.path, TrigPath) and type(system.transform) in (
         Rigid2D,
         Rigid3D,
     )
+
+
+def is_vehicle_system(system) -> bool:
+    """Whether the class of ``system`` itself defines ``vehicle_rows``.
+
+    Such a system (:class:`~coopgvf.vehicles.VehicleSystem`) declares that its agents run the
+    vehicle laws of the compiled core: state ``(X, theta, psi)`` per agent, the laws of
+    ``vehicle_rows()`` (its rows and wind), its headings in ``headings`` and which agents have
+    one in ``params.steered``. A subclass that changes the dynamics does not inherit it.
+    """
+    return "vehicle_rows" in vars(type(system))
 
 
 # ----------------------------------------------------------------------------------------
@@ -97,30 +114,74 @@ def trajectory_bytes(dim: int, n_targets: int, n_steps: int) -> int:
     return int(n_targets) * int(n_steps) * (72 * p + 8 * m)
 
 
-def target_stages(kinematics, dim: int, step: float, n_steps: int):
+def target_stages(kinematics, dim: int, step: float, n_steps: int, *, keep: bool = False):
     """RK4 stages of the target alone: frame parameters ``(n_steps, 4, P)`` and states.
 
     Returns ``(params, states, n_done, error)``: ``states[s]`` is ``zeta`` after ``s`` steps;
     when the kinematics raise (e.g. pitch reaching +-pi/2) ``n_done < n_steps`` and ``error``
-    is the exception.
+    is the exception. With ``keep``, the :class:`~coopgvf.kinematics.RK4Stages` too (fifth).
     """
     run = kinematics.rk4_stages(step, n_steps)
     params = _frame_params(dim, run.zs, run.ks)
+    if keep:
+        return params, run.states, len(run.zs), run.error, run
     return params, run.states, len(run.zs), run.error
+
+
+def _rates(kinematics, t: NDArray, zeta: NDArray) -> NDArray:
+    """``zetadot`` at times ``t (...)`` and states ``zeta (..., m)`` (vectorised for unicycle
+    and aircraft targets; :meth:`~coopgvf.kinematics.AbstractKinematics.derivative` per time
+    otherwise)."""
+    if isinstance(kinematics, Unicycle):
+        v, w = kinematics.speed.values(t), kinematics.turn_rate.values(t)
+        psi = zeta[..., 2]
+        return np.stack([v * np.cos(psi), v * np.sin(psi), w], axis=-1)
+    if isinstance(kinematics, Aircraft):
+        att = zeta[..., 3:6]
+        roll, pitch = att[..., 0], att[..., 1]
+        if np.all(np.abs(np.arctan2(np.sin(pitch), np.cos(pitch))) <= np.pi / 2 - PITCH_MARGIN):
+            uvw = np.stack([f.values(t) for f in kinematics.body_velocity], axis=-1)
+            p, q, r = (f.values(t) for f in kinematics.body_rates)
+            kx = np.matmul(body_to_inertial_zyx(att), uvw[..., None])[..., 0]
+            sr, cr = np.sin(roll), np.cos(roll)
+            a = q * sr + r * cr
+            return np.concatenate([kx, np.stack([p + a * np.tan(pitch), q * cr - r * sr,
+                                                 a / np.cos(pitch)], axis=-1)], axis=-1)
+    out = np.empty(zeta.shape)  # (and an aircraft at its singularity: derivative names it)
+    for k in np.ndindex(t.shape):
+        out[k] = kinematics.derivative(float(t[k]), zeta[k])
+    return out
+
+
+def frames_around(kinematics, dim: int, zs: NDArray, ks: NDArray, first: int, step: float,
+                  h: float) -> NDArray:
+    """The frame rows at each RK4 stage time ``+- h`` of the steps ``first, first + 1, ...``.
+
+    With the stage states and rates ``zs, ks (B, 4, m)``: ``zeta +- h zetadot`` moving at the
+    target's rate there, as :func:`coopgvf.vehicles.field_time_derivative` predicts them for
+    the central difference ``du/dt``. Returns ``(B, 4, 2, P)``: ``[..., 0, :]`` at ``+ h``,
+    ``[..., 1, :]`` at ``- h``.
+    """
+    t = (first + np.arange(len(zs)))[:, None] * step
+    t = np.concatenate([t, t + 0.5 * step, t + 0.5 * step, t + step], axis=1)
+    zp, zm = zs + h * ks, zs - h * ks
+    plus = _frame_params(dim, zp, _rates(kinematics, t + h, zp))
+    minus = _frame_params(dim, zm, _rates(kinematics, t - h, zm))
+    return np.stack([plus, minus], axis=2)
 
 
 # ----------------------------------------------------------------------------------------
 # the compiled kernel (_rk4.c in the compiled core, called through ctypes)
 # ----------------------------------------------------------------------------------------
-_KERNEL: list = []  # [function or None], loaded on first use
+_KERNEL: list = []  # [library or None], loaded on first use
 
 
-def _load_kernel():
-    """The ``coopgvf_rk4`` function of the compiled core, or None when it is not built."""
+def _load_kernel(name: str = "coopgvf_rk4"):
+    """The entry point ``name`` of the compiled core (``coopgvf_rk4``, or
+    ``coopgvf_rk4_vehicles``), or None when it is not built."""
     if not _KERNEL:
-        lib = library()
-        _KERNEL.append(None if lib is None else lib.coopgvf_rk4)
-    return _KERNEL[0]
+        _KERNEL.append(library())
+    return None if _KERNEL[0] is None else getattr(_KERNEL[0], name)
 
 
 def available() -> bool:
@@ -172,7 +233,8 @@ class FastRK4:
     Parameters
     ----------
     systems : sequence of CooperativeSystem
-        Each must satisfy :func:`supports`; all of the same dimension.
+        Each must satisfy :func:`supports`; all of the same dimension, and all vehicle
+        systems (:func:`is_vehicle_system`, run by ``coopgvf_rk4_vehicles``) or none.
     """
 
     systems: Sequence
@@ -190,6 +252,10 @@ class FastRK4:
                     f"system {k + 1} cannot use the compiled RK4: it needs a closed-form path "
                     "(TrigPath) on a rigid frame"
                 )
+        kinds = {is_vehicle_system(s) for s in systems}
+        if len(kinds) != 1:
+            raise CoopGVFError("a batch must be all vehicle systems or all plain systems")
+        self.vehicles = kinds.pop()
         self.systems = systems
         self.dim = dims.pop()
         self.offsets_agents = np.cumsum([0] + [s.n_agents for s in systems])
@@ -217,6 +283,23 @@ class FastRK4:
         self.pset, self.tgt = pset, tgt
         self.sets = parameter_sets(sets, self.dim)
         self._adjacency(systems, n_total)
+        if self.vehicles:
+            self._vehicle_rows(systems)
+
+    def _vehicle_rows(self, systems) -> None:
+        """The vehicle rows ``(N, Vehicle.SIZE)``, the wind per agent ``(N, 3)`` (zero: calm;
+        None when every run is calm) and which targets move (``du/dt`` then is not 0)."""
+        rows, winds, calm = [], [], True
+        for s in systems:
+            r, w = s.vehicle_rows()
+            rows.append(np.asarray(r, dtype=float))
+            calm = calm and w is None
+            winds.append(np.zeros((s.n_agents, 3)) if w is None else np.broadcast_to(
+                np.asarray(w, dtype=float), (s.n_agents, 3)))
+        self.vrows = np.ascontiguousarray(np.concatenate(rows))
+        self.wind = None if calm else np.ascontiguousarray(np.concatenate(winds))
+        self.moving = np.array([not isinstance(k, Static) for k in self.targets],
+                               dtype=np.int64)
 
     def _adjacency(self, systems, n_total: int) -> None:
         """CSR neighbour lists: for agent i, neighbours j with Delta_ij and weight a_ij."""
@@ -246,6 +329,30 @@ class FastRK4:
             self.wts = np.zeros(0)
             self.ptr = np.zeros(n_total + 1, dtype=np.int64)
         self.ptr = self.ptr.astype(np.int64)
+
+    def _frames(self, tp_all: NDArray, runs, step: float, n_run: int):
+        """``frames(a, b)``: the vehicles' frame rows of steps ``a..b-1`` for the kernel,
+        ``(b - a, 4, T, 3 P)``: per target the rows at the stage time, at ``+ TIME_STEP`` and at
+        ``- TIME_STEP`` (left 0 for a static target, whose ``du/dt`` is 0), made for windows of
+        at least 256 steps at a time."""
+        n_t, size = tp_all.shape[2], tp_all.shape[3]
+        window: list = [0, 0, None]
+
+        def frames(a: int, b: int) -> NDArray:
+            if not window[0] <= a < b <= window[1]:
+                e = min(n_run, max(b, a + 256))
+                blk = np.zeros((e - a, 4, n_t, 3 * size))
+                blk[..., :size] = tp_all[a:e]
+                for j, kin in enumerate(self.targets):
+                    if self.moving[j]:
+                        r = runs[j]
+                        around = frames_around(kin, self.dim, r.zs[a:e], r.ks[a:e], a, step,
+                                               TIME_STEP)
+                        blk[:, :, j, size:] = around.reshape(e - a, 4, 2 * size)
+                window[:] = [a, e, blk]
+            return window[2][a - window[0]:b - window[0]]
+
+        return frames
 
     def _interrupted_at_start(self, n: int):
         """Ctrl-C while the target's stages were computed: the initial state only."""
@@ -278,7 +385,7 @@ class FastRK4:
         Returns, per system, ``(ts, ys, status, message, nfev)`` in the layout of the
         generic engine (``ys``: ``(n_samples, state_size)``).
         """
-        kernel = _load_kernel()
+        kernel = _load_kernel("coopgvf_rk4_vehicles" if self.vehicles else "coopgvf_rk4")
         if kernel is None:
             raise CoopGVFError(
                 "the compiled kernel is not built (it needs a C compiler when coopgvf is "
@@ -288,13 +395,16 @@ class FastRK4:
         n = self.dim
         stages, states, done = [], [], []
         first_error = None
+        vehicles = self.vehicles
         try:
-            computed = [target_stages(kin, n, step, n_steps) for kin in self.targets]
+            computed = [target_stages(kin, n, step, n_steps, keep=vehicles)
+                        for kin in self.targets]
         except KeyboardInterrupt:
             computed = None
         if computed is None:
             return self._interrupted_at_start(n)
-        for par, st, n_done, err in computed:
+        runs = [c[4] for c in computed] if vehicles else []
+        for par, st, n_done, err, *_ in computed:
             stages.append(par)
             states.append(st)
             done.append(n_done)
@@ -311,18 +421,29 @@ class FastRK4:
             first_error = (n_run, CoopGVFError(
                 f"the target's state became non-finite at t = {(n_run + 1) * step:.6g} s"))
         n_total = int(self.offsets_agents[-1])
-        y = np.empty((n_total, n + 1))
+        y = np.empty((n_total, n + 2 if vehicles else n + 1))
         for k, s in enumerate(self.systems):
             a, b = self.offsets_agents[k], self.offsets_agents[k + 1]
             y[a:b, :n] = s.positions
             y[a:b, n] = s.thetas
+            if vehicles:
+                y[a:b, n + 1] = s.headings
         n_threads = threads(n_total)
         work = np.empty(3 * y.size)
         fixed = (n, n_threads)
-        sizes = (tp_all.shape[2], tp_all.shape[3], n_total, self.sets.shape[1])
+        n_par = tp_all.shape[3] * (3 if vehicles else 1)
+        sizes = (tp_all.shape[2], n_par, n_total, self.sets.shape[1])
         arrays = [a.ctypes.data for a in (self.tgt, self.pset, self.sets, self.ptr, self.nbr,
                                           self.dlt, self.wts, work)]
         step_bytes = tp_all[0].nbytes if n_run else 0
+        frames = None
+        if vehicles:
+            arrays += [self.vrows.ctypes.data, 0 if self.wind is None else self.wind.ctypes.data,
+                       self.moving.ctypes.data, TIME_STEP]
+            frames = self._frames(tp_all, runs, step, n_run)
+        # steered agents: their headings follow the thetas in each system's output rows
+        steered = [np.flatnonzero(s.params.steered) if vehicles else np.zeros(0, dtype=int)
+                   for s in self.systems]
         # each system's output rows ``[zeta, positions, thetas]``, allocated once (t = 0, every
         # ``every``-th step, and t_end) and filled as the run samples
         n_rows = 1 + n_run // every + int(n_run == n_steps and n_steps % every != 0)
@@ -331,17 +452,24 @@ class FastRK4:
         many = len(self.systems) > 1
         if many:  # a batch: every agent's sample in one array, split into the runs at the end
             pos, ths = np.empty((n_rows, n_total, n)), np.empty((n_rows, n_total))
+            psis = np.empty((n_rows, n_total)) if vehicles else None
 
             def record(row: int) -> None:
                 pos[row] = y[:, :n]
                 ths[row] = y[:, n]
+                if psis is not None:
+                    psis[row] = y[:, n + 1]
         else:  # one system: its output rows directly (no second copy of a large swarm)
             z0 = zsize[0]
-            outs = [np.empty((n_rows, z0 + n_total * (n + 1)))]
+            heads = steered[0]
+            end = z0 + n_total * (n + 1)
+            outs = [np.empty((n_rows, end + len(heads)))]
 
             def record(row: int) -> None:
                 outs[0][row, z0:z0 + n_total * n] = y[:, :n].reshape(-1)
-                outs[0][row, z0 + n_total * n:] = y[:, n]
+                outs[0][row, z0 + n_total * n:end] = y[:, n]
+                if len(heads):
+                    outs[0][row, end:] = y[heads, n + 1]
 
         samples = [0]
         record(0)
@@ -357,8 +485,12 @@ class FastRK4:
             while s_done < n_run:
                 upto = min(n_run, s_done + chunk, (s_done // every + 1) * every)
                 m = upto - s_done
-                done = kernel(*fixed, m, h, y.ctypes.data,
-                              tp_all.ctypes.data + s_done * step_bytes, *sizes, *arrays)
+                if frames is None:
+                    tp = tp_all.ctypes.data + s_done * step_bytes
+                else:  # the frames at the stage times and +- TIME_STEP (kept alive as block)
+                    block = frames(s_done, upto)
+                    tp = block.ctypes.data
+                done = kernel(*fixed, m, h, y.ctypes.data, tp, *sizes, *arrays)
                 bad = done < m
                 s_done += done
                 if bad or not np.all(np.isfinite(y)):
@@ -386,11 +518,14 @@ class FastRK4:
         out = []
         ts = np.array(samples, dtype=float) * h
         r = len(samples)
-        for z, (a, b) in zip(zsize, bounds, strict=True):
+        for z, (a, b), heads in zip(zsize, bounds, steered, strict=True):
             if many:
-                yk = np.empty((r, z + (b - a) * (n + 1)))
+                end = z + (b - a) * (n + 1)
+                yk = np.empty((r, end + len(heads)))
                 yk[:, z:z + (b - a) * n] = pos[:r, a:b].reshape(r, -1)
-                yk[:, z + (b - a) * n:] = ths[:r, a:b]
+                yk[:, z + (b - a) * n:end] = ths[:r, a:b]
+                if len(heads):
+                    yk[:, end:] = psis[:r, a + heads]
             else:
                 yk = outs[0] if r == n_rows else outs[0][:r].copy()  # stopped early: the rows
             yk[:, :z] = states[self.tgt[a]][samples]

@@ -653,6 +653,24 @@ class VehicleSystem(CooperativeSystem):
         out[..., self._heading_index] = y[..., start:]
         return out
 
+    def vehicle_rows(self) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """The agents' vehicle rows ``(N, 9)`` (the model's code, then
+        :meth:`VehicleModel.row`: the layout of :class:`coopgvf.compiled.Vehicle`) and the
+        wind (or None), for the compiled RK4 (:func:`coopgvf.kernels.is_vehicle_system`).
+
+        Examples
+        --------
+        >>> from coopgvf import Circle, Static
+        >>> sys_ = VehicleSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]),
+        ...                      positions=[[3.0, 0.0]], thetas=[0.0],
+        ...                      vehicles=UnicycleModel(v_max=2.0))
+        >>> rows, wind = sys_.vehicle_rows()
+        >>> rows[0, :3].tolist(), wind is None
+        ([1.0, 0.0, 2.0], True)
+        """
+        rows = np.array([(m.code, *m.row()) for m in self.vehicles], dtype=float)
+        return rows, self.wind
+
     # -- the laws -------------------------------------------------------------------------
     def _time_derivative(self, x, theta, zeta, zetadot, t):
         if isinstance(self.kinematics, Static) and isinstance(self.transform, Rigid2D | Rigid3D):
@@ -664,14 +682,21 @@ class VehicleSystem(CooperativeSystem):
         """Every agent's command (:func:`vehicle_laws` with this system's models)."""
         return vehicle_laws(self.params, u, chi_theta, coupling, dudx, dudtheta, dudt, psi)
 
-    def commands(self, t: float, y: NDArray[np.float64]) -> dict[str, Any]:
-        """Every agent's command at state ``y`` (see :meth:`laws`), plus ``zetadot``."""
+    def commands(self, t: float, y: NDArray[np.float64],
+                 coupling: NDArray[np.float64] | None = None) -> dict[str, Any]:
+        """Every agent's command at state ``y`` (see :meth:`laws`), plus ``zetadot``.
+
+        ``coupling`` (shape ``(N,)``) is ``k_c c_i``; by default the consensus of the
+        formation over the true thetas (the communication engine gives its own, from the
+        messages each agent holds).
+        """
         zeta, x, theta = self.split(y)
         psi = self.headings_of(y)
         zetadot = self.kinematics.derivative(t, zeta)
-        coupling = np.zeros(self.n_agents)
-        if self.formation is not None and self.k_c:
-            coupling = self.k_c * self.formation.consensus(theta)
+        if coupling is None:
+            coupling = np.zeros(self.n_agents)
+            if self.formation is not None and self.k_c:
+                coupling = self.k_c * self.formation.consensus(theta)
         u, chi_theta, dudx, dudth = field_jacobians(self.field, self.transform, x, theta, zeta,
                                                    zetadot, t)
         dudt = self._time_derivative(x, theta, zeta, zetadot, t)
@@ -718,7 +743,11 @@ class VehicleSystem(CooperativeSystem):
 
     def rhs(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         """``dy/dt``: the target, every agent's motion, theta and the headings."""
-        c = self.commands(t, y)
+        return self.state_rate(self.commands(t, y))
+
+    def state_rate(self, commands: dict[str, Any]) -> NDArray[np.float64]:
+        """``dy/dt`` from the :meth:`commands` at a state."""
+        c = commands
         return np.concatenate([c["zetadot"], c["xdot"].ravel(), c["thetadot"],
                                c["omega"][self._heading_index]])
 
@@ -834,23 +863,13 @@ class VehicleSystem(CooperativeSystem):
                     d = self.demand(float(t[k]), y[k])
                 except CoopGVFError:
                     continue
-                series["heading"][k] = c["psi"]
-                series["speed"][k] = np.sqrt(np.sum(c["xdot"] ** 2, axis=-1))
-                series["speed_command"][k] = c["speed"]
-                series["turn_rate_command"][k] = c["omega"]
-                series["roll_command"][k] = c["roll"]
-                series["climb_rate_command"][k] = c["climb"]
-                series["field_speed"][k] = c["field_speed"]
+                _store_commands(series, k, c)
                 series["demand_speed"][k] = d["speed"]
                 series["demand_turn_rate"][k] = d["turn_rate"]
                 series["demand_climb_rate"][k] = d["climb_rate"]
                 series["demand_bank"][k] = d["bank"]
-        units = {"heading": "rad", "speed": "m/s", "speed_command": "m/s",
-                 "turn_rate_command": "rad/s", "roll_command": "rad",
-                 "climb_rate_command": "m/s", "field_speed": "m/s", "demand_speed": "m/s",
-                 "demand_turn_rate": "rad/s", "demand_climb_rate": "m/s", "demand_bank": "rad"}
         for name in names:
-            result.extra[name] = (("time", "agent"), series[name], {"units": units[name]})
+            result.extra[name] = (("time", "agent"), series[name], {"units": _UNITS[name]})
         dem = {"speed": series["demand_speed"], "turn_rate": series["demand_turn_rate"],
                "climb_rate": series["demand_climb_rate"], "bank": series["demand_bank"]}
         found = self._violations(t, dem)
@@ -870,6 +889,52 @@ class VehicleSystem(CooperativeSystem):
                 UserWarning,
                 stacklevel=2,
             )
+
+
+    def record_commands(self, result: SimulationResult, y: NDArray[np.float64],
+                        coupling: NDArray[np.float64]) -> None:
+        """Replace the command series of ``result.extra`` by those at the couplings applied.
+
+        :meth:`finish_result` evaluates the commands with the formation's consensus over the
+        true thetas; a run whose agents heard each other through messages
+        (:func:`coopgvf.communication.simulate_with_communication`) applied ``coupling``
+        (``k_c c_i`` per sample and agent, shape ``(T, N)``) instead: the turn-rate and roll
+        commands depend on it. The demands and the feasibility report do not.
+        """
+        t = np.asarray(result.t, dtype=float)
+        y = np.asarray(y, dtype=float).reshape(len(t), self.state_size)
+        series = {k: np.full((len(t), self.n_agents), np.nan) for k in _COMMAND_SERIES}
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            for k in range(len(t)):
+                if not np.all(np.isfinite(y[k])):
+                    continue
+                try:
+                    c = self.commands(float(t[k]), y[k], np.asarray(coupling[k], dtype=float))
+                except CoopGVFError:
+                    continue
+                _store_commands(series, k, c)
+        for name in _COMMAND_SERIES:
+            result.extra[name] = (("time", "agent"), series[name], {"units": _UNITS[name]})
+
+
+#: The series of :meth:`VehicleSystem.finish_result` taken from the commands, and all units.
+_COMMAND_SERIES = ("heading", "speed", "speed_command", "turn_rate_command", "roll_command",
+                   "climb_rate_command", "field_speed")
+_UNITS = {"heading": "rad", "speed": "m/s", "speed_command": "m/s",
+          "turn_rate_command": "rad/s", "roll_command": "rad", "climb_rate_command": "m/s",
+          "field_speed": "m/s", "demand_speed": "m/s", "demand_turn_rate": "rad/s",
+          "demand_climb_rate": "m/s", "demand_bank": "rad"}
+
+
+def _store_commands(series: dict[str, NDArray], k: int, c: dict[str, Any]) -> None:
+    """Sample ``k`` of the command series from the :meth:`VehicleSystem.commands` ``c``."""
+    series["heading"][k] = c["psi"]
+    series["speed"][k] = np.sqrt(np.sum(c["xdot"] ** 2, axis=-1))
+    series["speed_command"][k] = c["speed"]
+    series["turn_rate_command"][k] = c["omega"]
+    series["roll_command"][k] = c["roll"]
+    series["climb_rate_command"][k] = c["climb"]
+    series["field_speed"][k] = c["field_speed"]
 
 
 def _first_long_run(t: NDArray, bad: NDArray, grace: float) -> tuple[int, int] | None:
