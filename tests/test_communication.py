@@ -437,3 +437,57 @@ def test_scenario_with_communication_round_trips():
                                     "communication.dropouts=[{agent = 2, leave = 8, rejoin = 12}]",
                                     "communication.topology=[{time = 1, edges = [[1, 2]]}]"])
     assert load_text(dump_scenario(sc)) == sc
+
+
+# ----------------------------------------------------------------------------- vehicles
+
+#: Vehicles with ideal (continuous) communication against the run without [communication]:
+#: the same laws, the consensus summed over links instead of edges (round-off only).
+VEHICLE_TOL = 1e-10
+
+
+@pytest.mark.parametrize("name", ["paper-2d-unicycle",
+                                  pytest.param("paper-3d-fixed-wing", marks=pytest.mark.slow)])
+def test_vehicles_with_continuous_communication_equal_the_run_without(name):
+    """The vehicle laws run on the communication engine: with ideal links the run (states,
+    headings and commands) is the one without [communication]."""
+    over = [*RK4, "t_end=4"]
+    plain = load_scenario(name, over).run()
+    comm = load_scenario(name, [*over, "communication.rate=continuous"]).run()
+    assert comm.success and plain.success
+    np.testing.assert_array_equal(comm.t, plain.t)
+    for a, b in ((comm.position, plain.position), (comm.theta, plain.theta)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=VEHICLE_TOL * np.max(np.abs(b)))
+    for key in ("heading", "turn_rate_command", "roll_command", "speed_command"):
+        np.testing.assert_allclose(comm.extra[key][1], plain.extra[key][1], rtol=VEHICLE_TOL,
+                                   atol=VEHICLE_TOL, equal_nan=True)
+    assert comm.attrs["feasible"] == plain.attrs["feasible"]
+
+
+def test_unicycles_with_delays_and_loss_still_converge():
+    """5 Hz, 100 ms delay, 20 % loss: paper-2d-unicycle still reaches its path and formation,
+    and its recorded turn-rate commands are those the messages gave (not the ideal ones)."""
+    over = [*RK4, "t_end=15"]
+    ideal = load_scenario("paper-2d-unicycle", over).run()
+    res, log = run_scenario(load_scenario("paper-2d-unicycle", [
+        *over, "communication.rate=5", "communication.delay=0.1", "communication.loss=0.2"]))
+    assert res.success and log.n_messages > 0 and res.attrs["messages_lost"] > 0
+    assert np.max(res.path_error[-100:]) < 1e-3
+    assert last_error(res) < 1e-3
+    assert res.attrs["feasible"]
+    w_comm, w_ideal = res.extra["turn_rate_command"][1], ideal.extra["turn_rate_command"][1]
+    assert np.all(np.abs(w_comm) <= 8.0 + 1e-12)  # the unicycles' turn limit
+    assert not np.allclose(w_comm, w_ideal, rtol=0, atol=1e-6)
+    # at each sample the command is that of the coupling the agent applied: recomputed
+    system = load_scenario("paper-2d-unicycle", over).build_system()
+    y = np.concatenate([res.target_state, res.position.reshape(len(res.t), -1), res.theta,
+                        res.extra["heading"][1]], axis=1)
+    k = len(res.t) // 2
+    free = system.commands(float(res.t[k]), y[k])
+    assert not np.isclose(free["omega"], w_comm[k]).all()
+
+
+def test_jsbsim_agents_are_still_refused_with_communication():
+    with pytest.raises(ScenarioError, match="model 'jsbsim' does not run with"):
+        load_scenario("escort-c172", ["communication.rate=5", "solver.method=rk4",
+                                      "solver.step=0.01"])

@@ -85,10 +85,10 @@ def simulate_with_communication(
     if not isinstance(comm, Communication):
         raise SimulationError(f"comm must be a Communication, got {type(comm).__name__}")
     plain = system.kinematics.state_size + system.n_agents * (system.dim + 1)
-    if system.state_size != plain:
+    if system.state_size != plain and not callable(getattr(system, "state_rate", None)):
         raise SimulationError(
-            f"communication runs agents whose state is (X, theta) only; a "
-            f"{type(system).__name__} has {system.state_size - plain} more states (vehicles)"
+            f"communication runs agents whose state is (X, theta), or vehicle systems; a "
+            f"{type(system).__name__} has {system.state_size - plain} more states"
         )
     if output_interval is None:
         output_interval = step
@@ -114,13 +114,15 @@ def simulate_with_communication(
     net = _Network(system, comm, step)
     rhs = _Rhs(system, net)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        ts, ys, status, message = _run(system, net, rhs, t_end, step, every, progress)
+        ts, ys, status, message, couplings = _run(system, net, rhs, t_end, step, every,
+                                                  progress)
     wall = _time.perf_counter() - start
     log = net.log()
+    y_all = np.asarray(ys).reshape(len(ts), system.state_size)
     result = build_result(
         system,
         np.asarray(ts),
-        np.asarray(ys).reshape(len(ts), system.state_size),
+        y_all,
         status=status,
         message=message,
         nfev=rhs.nfev,
@@ -128,6 +130,8 @@ def simulate_with_communication(
         method="rk4",
         name=name,
     )
+    if rhs.vehicles:  # the commands at the couplings the agents applied, from their messages
+        system.record_commands(result, y_all, np.asarray(couplings))
     result.attrs.update({f"communication_{k}": v for k, v in log.settings.items()})
     result.attrs.update({f"messages_{k}": v for k, v in log.summary().items()})
     return result, log
@@ -138,6 +142,7 @@ def _run(system, net: _Network, rhs: _Rhs, t_end, step, every, progress):
 
     y = system.initial_state()
     ts, ys = [0.0], [y.copy()]
+    couplings: list = []  # vehicles: k_c c_i applied at each sample (at the next step's start)
     n_steps = int(np.floor(t_end / step + 1e-9))
     rest = t_end - n_steps * step
     status, message = "success", "the run reached t_end"
@@ -166,6 +171,8 @@ def _run(system, net: _Network, rhs: _Rhs, t_end, step, every, progress):
             if net.deliver(t):  # zero-delay messages are used at once
                 net.update_mask(t)
                 k1 = rhs(t, y)
+            if rhs.vehicles and len(couplings) < len(ys):
+                couplings.append(rhs.coupling.copy())
             # 4. one RK4 step with the estimates evaluated at the stage times
             y = rk4_step(rhs, t, y, h, k1)
             t = s * step if s <= n_steps else t_end
@@ -182,4 +189,7 @@ def _run(system, net: _Network, rhs: _Rhs, t_end, step, every, progress):
         status, message = "failed", str(err)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
-    return ts, ys, status, message
+    if rhs.vehicles:  # the last samples: the messages held then (none delivered at t_end)
+        for k in range(len(couplings), len(ys)):
+            couplings.append(rhs.coupling_at(ts[k], ys[k][th]))
+    return ts, ys, status, message, couplings

@@ -127,10 +127,11 @@ class Scenario(_Model):
                     f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
                     f"only, but the scenario is {dim}-D (dimension = {dim})"
                 )
-            if not agent.plain and self.communication is not None:
+            if agent.model == "jsbsim" and self.communication is not None:
                 raise ScenarioError(
-                    f"{key_path('agents', k, 'model')}: vehicle models and speed limits do not "
-                    "run with [communication] yet; remove one of them"
+                    f"{key_path('agents', k, 'model')}: model 'jsbsim' does not run with "
+                    "[communication] (its flight loop has its own ideal links); remove one of "
+                    "them"
                 )
         if len(self.agents) > 1 and self.field.k_c > 0 and not self.edges:
             raise ScenarioError(
