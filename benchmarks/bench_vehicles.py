@@ -25,7 +25,8 @@ import numpy as np
 
 from coopgvf import Ellipse, Formation, GuidingField, Unicycle
 from coopgvf.simulation import simulate
-from coopgvf.vehicles import UnicycleModel, VehicleSystem
+from coopgvf.vehicle_system import VehicleSystem
+from coopgvf.vehicles import UnicycleModel
 
 
 def swarm(n: int, seed: int = 0) -> VehicleSystem:

@@ -23,7 +23,8 @@ from coopgvf import (
 from coopgvf.controller import Command, Controller, target_rate
 from coopgvf.errors import CoopGVFError
 from coopgvf.scenario import load_scenario
-from coopgvf.vehicles import FixedWingModel, IntegratorModel, UnicycleModel, VehicleSystem
+from coopgvf.vehicle_system import VehicleSystem
+from coopgvf.vehicles import FixedWingModel, IntegratorModel, UnicycleModel
 
 
 def mid_run_state(system, t_end=2.0):

@@ -33,12 +33,12 @@ from coopgvf import (
 from coopgvf import compiled as core
 from coopgvf.controller import Controller
 from coopgvf.paths import TrigPath
+from coopgvf.vehicle_system import VehicleSystem
 from coopgvf.vehicles import (
     SPEED_EPS,
     FixedWingModel,
     IntegratorModel,
     UnicycleModel,
-    VehicleSystem,
 )
 
 #: The one tolerance between the numpy reference, the compiled RK4 and the controller:
@@ -213,7 +213,7 @@ def fixed_wings(rng, n):
 @settings(max_examples=40, deadline=None, database=None)
 @given(data=st.data())
 def test_controller_commands_are_the_vehicle_laws(dim, models, data):
-    """The controller's commands equal VehicleSystem's laws (vehicles.py) at random states."""
+    """The controller's commands equal VehicleSystem's laws (coopgvf.vehicles) at random states."""
     system = data.draw(random_systems(dim=dim, vehicles=models))
     t, y = random_state(system, data.draw(st.integers(0, 2**31)))
     try:
@@ -254,7 +254,7 @@ VEHICLE_SERIES = ("heading", "speed", "speed_command", "turn_rate_command", "rol
 @given(data=st.data())
 def test_compiled_rk4_of_vehicles_is_the_numpy_engine(dim, models, wind, data):
     """From a random state (positions, thetas, headings, and a wind), a compiled RK4 run of a
-    vehicle system (the laws of _core.h) is the numpy engine's (vehicles.py) to TOL: states,
+    vehicle system (the laws of _core.h) is the numpy engine's (coopgvf.vehicles) to TOL: states,
     every vehicle series of result.extra and the feasibility report."""
     system = data.draw(random_systems(dim=dim, vehicles=models))
     if wind:

@@ -27,17 +27,17 @@ from coopgvf import (
 )
 from coopgvf.errors import CoopGVFError, ScenarioError
 from coopgvf.field import inertial_command
+from coopgvf.plots_vehicles import plot_vehicle_result
 from coopgvf.result import SimulationResult
 from coopgvf.scenario import dump_scenario, load_scenario, load_text
+from coopgvf.vehicle_system import VehicleSystem
 from coopgvf.vehicles import (
     FixedWingModel,
     IntegratorModel,
     UnicycleModel,
-    VehicleSystem,
     field_jacobians,
     field_time_derivative,
     heading_correction,
-    plot_vehicle_result,
 )
 
 UNICYCLE_1MS = ["agents.0.v_max=1", "agents.1.v_max=1"]

@@ -394,7 +394,7 @@ CG_INLINE void cg_vehicle_law(int n, const double *restrict u, double chi_theta,
     out[CG_OUT_CHI_THETA] = chi_theta;
 }
 
-/* A fixed-wing's command flown in the steady wind w (3, in {I}; coopgvf.vehicles'
+/* A fixed-wing's command flown in the steady wind w (3, in {I}; coopgvf.vehicle_system's
  * VehicleSystem.apply_wind for one agent): from the cg_out row of cg_vehicle_law, the ground
  * velocity (3) and the roll of the coordinated turn in wind; returns the airspeed V_a. The
  * law's horizontal velocity V_h e is the ground velocity wanted; the aircraft flies

@@ -12,7 +12,7 @@ its vehicle, and advances its own ``theta`` by one fixed step::
     cmd.velocity                  # integrator: the inertial velocity
     cmd.theta                     # the updated theta, to broadcast
 
-It computes exactly what :class:`coopgvf.vehicles.VehicleSystem` integrates (the tests compare
+It computes exactly what :class:`coopgvf.vehicle_system.VehicleSystem` integrates (the tests compare
 the two at the same states). For the common case — a closed-form path
 (:class:`~coopgvf.paths.TrigPath`) on a rigid frame, a target whose kinematics are
 :class:`~coopgvf.kinematics.Static`, :class:`~coopgvf.kinematics.Unicycle`,
@@ -32,7 +32,7 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -61,18 +61,19 @@ from coopgvf.kinematics import (
 )
 from coopgvf.paths.trig import TrigPath
 from coopgvf.rotations import PITCH_MARGIN, euler_rates_zyx
-from coopgvf.simulation import CooperativeSystem
 from coopgvf.transforms import AbstractTransform, Rigid2D, Rigid3D
 from coopgvf.vehicles import (
     TIME_STEP,
     IntegratorModel,
     VehicleModel,
     VehicleParams,
-    VehicleSystem,
     field_jacobians,
     field_time_derivative,
     vehicle_laws,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from coopgvf.simulation import CooperativeSystem
 
 __all__ = ["Command", "Controller", "target_rate"]
 
@@ -312,7 +313,8 @@ class Controller:
         if not 1 <= int(agent) <= n_agents:
             raise CoopGVFError(f"agent must be 1..{n_agents}, got {agent!r}")
         i = int(agent)
-        vehicle = system.vehicles[i - 1] if isinstance(system, VehicleSystem) else None
+        models = getattr(system, "vehicles", None)  # a VehicleSystem's, one per agent
+        vehicle = models[i - 1] if models is not None else None
         neighbours = []
         form = system.formation
         if form is not None and system.k_c:

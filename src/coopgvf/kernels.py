@@ -54,7 +54,7 @@ def supports(system) -> bool:
 def is_vehicle_system(system) -> bool:
     """Whether the class of ``system`` itself defines ``vehicle_rows``.
 
-    Such a system (:class:`~coopgvf.vehicles.VehicleSystem`) declares that its agents run the
+    Such a system (:class:`~coopgvf.vehicle_system.VehicleSystem`) declares that its agents run the
     vehicle laws of the compiled core: state ``(X, theta, psi)`` per agent, the laws of
     ``vehicle_rows()`` (its rows and wind), its headings in ``headings`` and which agents have
     one in ``params.steered``. A subclass that changes the dynamics does not inherit it.

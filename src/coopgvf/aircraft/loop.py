@@ -34,7 +34,7 @@ from coopgvf.controller import Controller, target_rate
 from coopgvf.errors import CoopGVFError
 from coopgvf.result import SimulationResult, build_result
 from coopgvf.simulation import CooperativeSystem
-from coopgvf.vehicles import VehicleSystem
+from coopgvf.vehicle_system import VehicleSystem
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.scenario import Scenario

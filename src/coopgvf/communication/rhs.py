@@ -21,7 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
 class _Rhs:
     """The right-hand side with the consensus term from the receivers' estimates.
 
-    For a vehicle system (:class:`coopgvf.vehicles.VehicleSystem`) the coupling ``k_c c_i``
+    For a vehicle system (:class:`coopgvf.vehicle_system.VehicleSystem`) the coupling ``k_c c_i``
     from the messages goes into the vehicle laws (the heading rate reads ``thetadot``), and
     :attr:`coupling` keeps the last one applied.
     """

@@ -249,7 +249,7 @@ class Scenario(_Model):
                         weights=[e.weight for e in self.edges],
                     )
         if self.ring is None and not all(a.plain for a in self.agents):
-            from coopgvf.vehicles import VehicleSystem
+            from coopgvf.vehicle_system import VehicleSystem
 
             vehicles = []
             for k, agent in enumerate(self.agents):
