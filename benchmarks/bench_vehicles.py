@@ -12,6 +12,10 @@ sample every 0.1 s, and every vehicle series of ``result.extra``: headings, comm
 the feasibility report). The two engines run one after the other, ``--repeat`` times, and the
 medians of the wall times are reported side by side, for the whole ``simulate`` call and for
 the integration alone (``simulate`` storing two samples only: ``output_interval = t_end``).
+Both engines are warmed up first (imports, first calls). The compiled kernel runs in threads
+from 100 agents (``COOPGVF_THREADS`` sets how many; on a machine whose cores are shared with
+other work, a thread descheduled at one of the four barriers of each step stalls the others:
+measure there with ``COOPGVF_THREADS=1``).
 """
 
 from __future__ import annotations
@@ -65,6 +69,8 @@ def main() -> None:
     print(f"unicycle swarm, RK4 step 0.01 s, t_end = {args.t_end:g} s, medians of "
           f"{args.repeat} (seconds)")
     print(f"{'N':>6} {'outputs':>14} {'numpy':>9} {'compiled':>9} {'ratio':>7}")
+    for engine in ("numpy", "compiled"):  # imports and first calls outside the timings
+        timed(swarm(4), 0.1, engine, 0.1)
     for n in args.n:
         system = swarm(n)
         for label, interval in (("default (0.1 s)", 0.1), ("none", args.t_end)):
