@@ -609,3 +609,33 @@ def test_unicycle_target_kinematics_shared_with_the_paper():
         math.atan2(*inertial_command(system.field, system.transform, [[2.0, 1.0]], [0.0],
                                      tgt.initial_state(),
                                      tgt.derivative(0.0, tgt.initial_state()))[0][0][::-1]))
+
+
+@pytest.mark.filterwarnings("ignore:.*infeasible:UserWarning")  # the static target: too slow
+def test_a_batch_of_vehicle_systems_is_each_run_alone():
+    """simulate_batch of vehicle systems (different models, headings, winds, one static and
+    one moving target) on the compiled RK4: each run is its numpy run."""
+    from coopgvf.simulation import simulate_batch
+
+    def system(k, target, wind):
+        return VehicleSystem(
+            GuidingField(Lissajous([46.0, 23.0, 23.0], [0.1, 0.1, 0.05], [0, -np.pi / 2, 0]),
+                         k=0.1, g=0.2), target,
+            positions=[[23.0 + k, 0.0, 100.0], [0.0, 20.0, 110.0]], thetas=[0.0, 1.0],
+            vehicles=[FixedWingModel(climb_rate_max=5.0, k_psi=0.5), IntegratorModel(v_max=20)],
+            headings=[0.3 * k, None], wind=wind)
+
+    moving = Aircraft([0, 0, 123.0], [0, 0, np.pi / 4], ["18.4", "0", "0"], ["0", "0", "0.01"])
+    systems = [system(0, Static([0.0, 0.0, 100.0]), None), system(1, moving, [3.0, -2.0, 0.0]),
+               system(2, moving, None)]
+    batch = simulate_batch(systems, 3.0, step=0.05, output_interval=0.5)
+    for sys_, fast in zip(systems, batch, strict=True):
+        slow = simulate(sys_, 3.0, method="rk4", step=0.05, output_interval=0.5,
+                        engine="numpy")
+        assert fast.success and slow.success
+        np.testing.assert_allclose(fast.position, slow.position, rtol=0,
+                                   atol=1e-10 * np.max(np.abs(slow.position)))
+        np.testing.assert_allclose(fast.extra["heading"][1], slow.extra["heading"][1],
+                                   rtol=0, atol=1e-10)
+        np.testing.assert_allclose(fast.extra["roll_command"][1], slow.extra["roll_command"][1],
+                                   rtol=1e-9, atol=1e-9, equal_nan=True)
