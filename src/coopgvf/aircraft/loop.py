@@ -39,8 +39,8 @@ from coopgvf.communication.onboard import TickExchange
 from coopgvf.controller import Controller, target_rate
 from coopgvf.errors import CoopGVFError
 from coopgvf.result import SimulationResult
-from coopgvf.simulation import CooperativeSystem
-from coopgvf.vehicles import VehicleSystem
+from coopgvf.system import CooperativeSystem
+from coopgvf.vehicle_system import VehicleSystem
 
 __all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly",
            "fly_with_log"]

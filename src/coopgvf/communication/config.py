@@ -15,7 +15,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import networkx as nx
 
     from coopgvf.coordination import Formation
-    from coopgvf.simulation import CooperativeSystem
+    from coopgvf.system import CooperativeSystem
 
 __all__ = ["ESTIMATORS", "THETADOTS", "Communication"]
 

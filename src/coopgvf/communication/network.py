@@ -22,7 +22,7 @@ from coopgvf.communication.log import (
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.communication.config import Communication
-    from coopgvf.simulation import CooperativeSystem
+    from coopgvf.system import CooperativeSystem
 
 
 class _Network:

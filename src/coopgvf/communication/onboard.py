@@ -35,7 +35,7 @@ from coopgvf.communication.network import _Network
 from coopgvf.errors import CoopGVFError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.simulation import CooperativeSystem
+    from coopgvf.system import CooperativeSystem
 
 __all__ = ["TickExchange"]
 

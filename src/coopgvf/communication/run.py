@@ -20,6 +20,8 @@ from coopgvf.simulation import check_run_size
 from coopgvf.solvers import RK4
 
 if TYPE_CHECKING:  # pragma: no cover
+    from numpy.typing import NDArray
+
     from coopgvf.system import CooperativeSystem
 
 __all__ = ["simulate_with_communication"]
@@ -85,24 +87,26 @@ def simulate_with_communication(
     if not isinstance(comm, Communication):
         raise SimulationError(f"comm must be a Communication, got {type(comm).__name__}")
     plain = system.kinematics.state_size + system.n_agents * (system.dim + 1)
-    if system.state_size != plain:
+    if system.state_size != plain and not callable(getattr(system, "state_rate", None)):
         raise SimulationError(
-            f"communication runs agents whose state is (X, theta) only; a "
-            f"{type(system).__name__} has {system.state_size - plain} more states (vehicles)"
+            f"communication runs agents whose state is (X, theta), or vehicle systems; a "
+            f"{type(system).__name__} has {system.state_size - plain} more states"
         )
     output_interval = solver.step if output_interval is None else float(output_interval)
-    solver.check(t_end, output_interval)
+    every = solver.check(t_end, output_interval)
     check_run_size(system, t_end, solver, output_interval=output_interval)
     comm.check(system, solver.step)
 
     start = _time.perf_counter()
     net = _Network(system, comm, solver.step)
-    run = solver.integrate(system, t_end, output_interval, progress=progress,
-                           hooks=_Hooks(system, net))
+    hooks = _Hooks(system, net, t_end, solver.step, every)
+    run = solver.integrate(system, t_end, output_interval, progress=progress, hooks=hooks)
     wall = _time.perf_counter() - start
     log = net.log()
     result = build_result(system, run.t, run.y, status=run.status, message=run.message,
                           nfev=run.nfev, wall_time=wall, method=solver.method, name=name)
+    if hooks.rhs.vehicles:  # the commands at the couplings the agents applied, from messages
+        system.record_commands(result, run.y, hooks.couplings_at(run.t, run.y))
     result.attrs.update({f"communication_{k}": v for k, v in log.settings.items()})
     result.attrs.update({f"messages_{k}": v for k, v in log.summary().items()})
     return result, log
@@ -113,11 +117,16 @@ class _Hooks:
     of :mod:`coopgvf.solvers`): schedules, deliveries and broadcasts before each step, and
     the consensus from the receivers' estimates in the right-hand side."""
 
-    def __init__(self, system: CooperativeSystem, net: _Network):
+    def __init__(self, system: CooperativeSystem, net: _Network, t_end: float, step: float,
+                 every: int):
         self.net = net
         self.rhs = _Rhs(system, net)
         m, n, N = system.kinematics.state_size, system.dim, system.n_agents
         self.th = slice(m + N * n, m + N * (n + 1))
+        # vehicles: k_c c_i applied from each output sample on (the engine samples the state
+        # after steps 0, every, 2 every, ... and the last whole step)
+        self.every, self.n_steps = every, int(np.floor(t_end / step + 1e-9))
+        self.couplings: list[NDArray[np.float64]] = []
 
     def before_step(self, s: int, t: float, y, rhs):
         net, th = self.net, self.th
@@ -139,5 +148,16 @@ class _Hooks:
         if net.deliver(t):  # zero-delay messages are used at once
             net.update_mask(t)
             k1 = rhs(t, y)
+        if self.rhs.vehicles and (s % self.every == 0 or s == self.n_steps):
+            self.couplings.append(self.rhs.coupling.copy())
         # 4. the engine's RK4 step, with the estimates evaluated at the stage times
         return k1
+
+    def couplings_at(self, t: NDArray[np.float64], y: NDArray[np.float64]
+                     ) -> NDArray[np.float64]:
+        """The coupling each vehicle applied from each output sample ``(t[k], y[k])`` on: the
+        one of the step that started there, or for samples no step started from (the end of
+        the run) the messages held then (none is delivered at ``t_end``)."""
+        held = self.couplings[: len(t)]
+        held += [self.rhs.coupling_at(t[k], y[k][self.th]) for k in range(len(held), len(t))]
+        return np.asarray(held)

@@ -26,7 +26,7 @@ from coopgvf.scenario.values import PositiveNumber
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.aircraft.loop import FlightSettings
     from coopgvf.controller import Controller
-    from coopgvf.simulation import CooperativeSystem
+    from coopgvf.system import CooperativeSystem
 
 
 class Scenario(_Model):
@@ -128,11 +128,6 @@ class Scenario(_Model):
                     f"{key_path('agents', k, 'model')}: model {agent.model!r} is {wanted}-D "
                     f"only, but the scenario is {dim}-D (dimension = {dim})"
                 )
-            if not agent.plain and agent.model != "jsbsim" and self.communication is not None:
-                raise ScenarioError(
-                    f"{key_path('agents', k, 'model')}: vehicle models and speed limits do not "
-                    "run with [communication] yet; remove one of them"
-                )
         if len(self.agents) > 1 and self.field.k_c > 0 and not self.edges:
             raise ScenarioError(
                 f"edges: {len(self.agents)} agents with field.k_c = {self.field.k_c:g} > 0 need "
@@ -201,7 +196,7 @@ class Scenario(_Model):
     def _build_system(self) -> CooperativeSystem:
         from coopgvf.coordination import Formation
         from coopgvf.field import GuidingField
-        from coopgvf.simulation import CooperativeSystem
+        from coopgvf.system import CooperativeSystem
 
         dim = self.dimension
         with in_section("path"):
@@ -240,7 +235,7 @@ class Scenario(_Model):
                         weights=[e.weight for e in self.edges],
                     )
         if self.ring is None and not all(a.plain for a in self.agents):
-            from coopgvf.vehicles import VehicleSystem
+            from coopgvf.vehicle_system import VehicleSystem
 
             vehicles = []
             for k, agent in enumerate(self.agents):
