@@ -39,7 +39,8 @@ from coopgvf.vehicles import VehicleSystem
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.scenario import Scenario
 
-__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly", "fly_scenario"]
+__all__ = ["FlightSettings", "TargetTicks", "flight_result", "flight_settings", "fly",
+           "fly_scenario", "make_aircraft"]
 
 #: Series recorded per agent at every output sample: name -> (units, long name).
 SERIES: dict[str, tuple[str, str]] = {
@@ -166,10 +167,7 @@ def fly(system: VehicleSystem, settings: FlightSettings, t_end: float, *,
     planes: list[JSBSimAircraft] = []
     try:
         for i in range(n_agents):
-            planes.append(JSBSimAircraft(
-                s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
-                s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
-                turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}"))
+            planes.append(make_aircraft(system, s, i))
         return _loop(system, s, ctrls, planes, t_end, output_interval, name,
                      progress, recorder, wall0)
     finally:
@@ -317,22 +315,41 @@ def flight_result(system, s: FlightSettings, rec, status, message, wall,
     return result
 
 
-def fly_scenario(scenario: Scenario, *, progress=None, **kwargs) -> SimulationResult:
-    """Fly a scenario whose agents have ``model = "jsbsim"`` (see :func:`fly`)."""
+def flight_settings(scenario: Scenario, system: VehicleSystem) -> FlightSettings:
+    """The :class:`FlightSettings` of a scenario's ``[control]``, ``[environment]`` and
+    ``[origin]``; an agent's initial airspeed is its ``initial_speed``, else the middle of
+    its ``[v_min, v_max]`` (NaN for an agent that is not ``model = "jsbsim"``)."""
     from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec
 
-    system = scenario.build_system()
     control = scenario.control or ControlSpec()
     env = scenario.environment or EnvironmentSpec()
     origin = scenario.origin or OriginSpec()
     speeds = []
     for a, v in zip(scenario.agents, system.vehicles, strict=True):
+        if a.model != "jsbsim":
+            speeds.append(math.nan)
+            continue
         speeds.append(a.initial_speed if a.initial_speed is not None
                       else 0.5 * (v.v_min + v.v_max))
-    settings = FlightSettings(
+    return FlightSettings(
         [a.aircraft for a in scenario.agents], speeds,
         LocalFrame(origin.latitude, origin.longitude, origin.altitude), rate=control.rate,
         physics_rate=control.physics_rate, wind=env.wind, turbulence=env.turbulence,
         seed=env.seed)
-    return fly(system, settings, scenario.t_end, output_interval=scenario.output_interval(),
-               name=scenario.name, progress=progress, **kwargs)
+
+
+def make_aircraft(system: VehicleSystem, settings: FlightSettings, i: int) -> JSBSimAircraft:
+    """Agent ``i + 1``'s JSBSim aircraft, trimmed at its start (shared by the flight loop and
+    ``coopgvf sitl``); the caller closes it."""
+    s = settings
+    return JSBSimAircraft(s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
+                          s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
+                          turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}")
+
+
+def fly_scenario(scenario: Scenario, *, progress=None, **kwargs) -> SimulationResult:
+    """Fly a scenario whose agents have ``model = "jsbsim"`` (see :func:`fly`)."""
+    system = scenario.build_system()
+    return fly(system, flight_settings(scenario, system), scenario.t_end,
+               output_interval=scenario.output_interval(), name=scenario.name,
+               progress=progress, **kwargs)

@@ -46,6 +46,7 @@ import numpy as np
 from coopgvf.aircraft.autopilot import Autopilot
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
+from coopgvf.aircraft.loop import flight_settings, make_aircraft
 from coopgvf.errors import CoopGVFError
 from coopgvf.mavlink.link import MODE_NAMES, MODES, Receiver, open_link, roll_pitch
 
@@ -128,23 +129,14 @@ class TestVehicle:
 
 def _vehicles(scenario, guided_timeout: float, armed: bool,
               agents=None) -> list[TestVehicle]:
-    from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec
-
     system = scenario.build_system()
-    control = scenario.control or ControlSpec()
-    env = scenario.environment or EnvironmentSpec()
-    o = scenario.origin or OriginSpec()
-    frame = LocalFrame(o.latitude, o.longitude, o.altitude)
+    settings = flight_settings(scenario, system)
     out: list[TestVehicle] = []
     try:
-        for i, (a, v) in enumerate(zip(scenario.agents, system.vehicles, strict=True)):
+        for i, a in enumerate(scenario.agents):
             if a.model != "jsbsim" or (agents is not None and i + 1 not in agents):
                 continue
-            speed = a.initial_speed if a.initial_speed is not None else 0.5 * (v.v_min + v.v_max)
-            plane = JSBSimAircraft(a.aircraft, frame, system.positions[i],
-                                   float(system.headings[i]), speed, rate=control.physics_rate,
-                                   wind=env.wind, turbulence=env.turbulence, seed=env.seed + i,
-                                   label=f"agent {i + 1}")
+            plane = make_aircraft(system, settings, i)
             out.append(TestVehicle(i + 1, plane, guided_timeout=guided_timeout, armed=armed))
     except BaseException:
         for tv in out:
