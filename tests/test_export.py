@@ -415,6 +415,51 @@ def test_force_never_replaces_a_foreign_file(kind, tmp_path, dir2d, capsys):
     assert out.read_bytes() == before
 
 
+def test_export_is_in_the_manifest_and_run_force_removes_it(tmp_path, dir2d):
+    import shutil
+
+    from coopgvf.rundir import read_manifest
+
+    run = tmp_path / "run"
+    shutil.copytree(dir2d, run)
+    assert coopgvf_main(["export", str(run)]) == 0
+    assert "run.mcap" in read_manifest(run).files  # recorded with the run's own files
+    # export --force again replaces it and keeps it listed, with its new contents
+    assert coopgvf_main(["export", str(run), "--force", "--start", "5"]) == 0
+    from coopgvf.rundir import file_digest
+
+    assert read_manifest(run).files["run.mcap"]["sha256"] == file_digest(run / "run.mcap")
+    assert coopgvf_main(["run", "paper-2d", "--out", str(run), "--force", "--set", "t_end=1",
+                         "--no-figures", "--quiet"]) == 0
+    assert not (run / "run.mcap").exists()  # the stale export went with the old run
+    assert "run.mcap" not in read_manifest(run).files
+
+
+@pytest.mark.parametrize("kind", ["text", "mcap", "changed"])
+def test_run_force_never_touches_a_foreign_run_mcap(kind, tmp_path, dir2d, capsys):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(dir2d, run)
+    mcap = run / "run.mcap"
+    if kind == "text":
+        mcap.write_text("not ours\n")
+    elif kind == "mcap":
+        foreign_mcap(mcap)
+    else:  # coopgvf's export, changed afterwards: no longer what the manifest lists
+        assert coopgvf_main(["export", str(run)]) == 0
+        with open(mcap, "ab") as f:
+            f.write(b"\0")
+    before = mcap.read_bytes()
+    code = coopgvf_main(["run", "paper-2d", "--out", str(run), "--force", "--set", "t_end=1",
+                         "--no-figures", "--quiet"])
+    if kind == "changed":  # listed but changed: the run refuses the folder, as for its own files
+        assert code == 2 and "run.mcap' was changed after coopgvf" in one_line_error(capsys)
+    else:
+        assert code == 0
+    assert mcap.read_bytes() == before
+
+
 def test_bad_inputs_are_one_line(tmp_path, dir2d, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()

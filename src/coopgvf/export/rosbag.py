@@ -548,4 +548,27 @@ def write_mcap(
         finally:
             shutil.rmtree(folder, ignore_errors=True)
 
-    return atomic_write(target, write)
+    return _write_into(target, lambda p: atomic_write(p, write))
+
+
+def _write_into(target: Path, produce) -> Path:
+    """Write ``target`` with ``produce(path)``; in a folder coopgvf manages (a run's), as a
+    commit that lists the file in the folder's manifest, so that a later ``run --force``
+    replaces or removes it with the run's own files (:func:`coopgvf.rundir.write_managed`).
+
+    The caller has checked that an existing ``target`` may be replaced (``force`` and
+    :func:`written_by_coopgvf`); one such file that the manifest does not list (an export of
+    a coopgvf that did not record its exports) is removed first.
+    """
+    from coopgvf.rundir import OutputError, is_managed, read_manifest, write_managed
+
+    folder = target.parent
+    try:
+        if not is_managed(folder):
+            return produce(target)
+        manifest = read_manifest(folder)
+        if os.path.lexists(target) and (manifest is None or target.name not in manifest.files):
+            target.unlink()
+        return write_managed(target, produce)
+    except OutputError as err:
+        raise ExportError(str(err)) from None
