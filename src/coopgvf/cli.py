@@ -105,12 +105,14 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--force", action="store_true",
                     help="start again, discarding this sweep's earlier records (only coopgvf's)")
 
-    fl = sub.add_parser("fly", help="guide MAVLink 2 vehicles (ArduPlane GUIDED) by a scenario")
+    fl = sub.add_parser("fly", help="guide MAVLink 2 vehicles (ArduPilot GUIDED, PX4 OFFBOARD) "
+                        "by a scenario")
     fl.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
     fl.add_argument("--mavlink", metavar="URL", action="append", required=True,
                     help="pymavlink connection: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT "
                     "or DEVICE,BAUD")
-    fl.add_argument("--engage", action="store_true", help="request GUIDED from armed vehicles")
+    fl.add_argument("--engage", action="store_true",
+                    help="request GUIDED (PX4: OFFBOARD) from armed vehicles")
     fl.add_argument("--agent", type=int, action="append", metavar="N",
                     help="guide only agent N (repeatable; default every agent)")
     fl.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
@@ -123,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value")
 
-    si = sub.add_parser("sitl", help="serve a scenario's JSBSim agents as MAVLink test vehicles")
+    si = sub.add_parser("sitl", help="serve a scenario's JSBSim and kinematic agents as MAVLink "
+                        "test vehicles")
     si.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
     si.add_argument("--mavlink", metavar="URL", action="append", required=True,
                     help="pymavlink connection (repeatable: every link hears every vehicle)")
@@ -132,8 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
     si.add_argument("--rate", type=float, default=50.0, metavar="HZ",
                     help="telemetry rate in vehicle time")
-    si.add_argument("--guided-timeout", type=float, default=3.0, metavar="S",
-                    help="back to CRUISE after this long without an attitude target")
+    si.add_argument("--guided-timeout", type=float, metavar="S",
+                    help="no guidance for this long: back to CRUISE (aircraft), stop "
+                    "(ArduPilot) or leave OFFBOARD (PX4); default 3 s, PX4 1 s")
+    si.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
+                    help="the modes the kinematic vehicles report (default ardupilot)")
     si.add_argument("--loss", type=float, default=0.0, metavar="P",
                     help="test feature: drop each packet, both ways, with probability P")
     si.add_argument("--seed", type=int, default=0, help="seed of --loss")
@@ -141,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="test feature: vehicle AGENT stops sending at vehicle time T")
     si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
     si.add_argument("--agent", type=int, action="append", metavar="N",
-                    help="serve only agent N (repeatable; default every jsbsim agent)")
+                    help="serve only agent N (repeatable; default every agent it can serve)")
     si.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value")
     return p

@@ -325,10 +325,11 @@ def flight_settings(scenario: Scenario, system: VehicleSystem) -> FlightSettings
     env = scenario.environment or EnvironmentSpec()
     origin = scenario.origin or OriginSpec()
     speeds = []
-    for a, v in zip(scenario.agents, system.vehicles, strict=True):
+    for i, a in enumerate(scenario.agents):
         if a.model != "jsbsim":
             speeds.append(math.nan)
             continue
+        v = system.vehicles[i]
         speeds.append(a.initial_speed if a.initial_speed is not None
                       else 0.5 * (v.v_min + v.v_max))
     return FlightSettings(

@@ -52,7 +52,8 @@ def flight_metrics(result: SimulationResult, *, window: float = 60.0, threshold:
         ``size_m``, ``path_error_max_m``, ``path_error_max_pct``, ``coordination_max``
         (in ``theta``), ``coordination_max_pct_lap``, ``reach_s`` (None: never),
         ``roll_rms_rad`` (the roll's RMS over the window: ``extra["roll"]`` for JSBSim,
-        ``roll_command`` for the kinematic model, whose roll is its command),
+        ``roll_command`` for the kinematic model, whose roll is its command; None for a run
+        without either, e.g. multirotors and rovers flown by ``coopgvf fly``),
         ``wind_error_rms`` and ``wind_error_max`` (m/s, horizontal, when known).
     """
     t = np.asarray(result.t)
@@ -69,8 +70,8 @@ def flight_metrics(result: SimulationResult, *, window: float = 60.0, threshold:
         reach = None
     else:
         reach = float(t[bad[-1] + 1])
-    roll_key = "roll" if "roll" in result.extra else "roll_command"
-    roll = np.asarray(result.extra[roll_key][1])[last]
+    roll_key = next((k for k in ("roll", "roll_command") if k in result.extra), None)
+    roll = np.asarray(result.extra[roll_key][1])[last] if roll_key else None
     out: dict[str, Any] = {
         "size_m": size,
         "path_error_max_m": float(pe[last].max()),
@@ -78,7 +79,7 @@ def flight_metrics(result: SimulationResult, *, window: float = 60.0, threshold:
         "coordination_max": float(ce[last].max()) if ce.size else 0.0,
         "coordination_max_pct_lap": float(100 * ce[last].max() / lap) if ce.size else 0.0,
         "reach_s": reach,
-        "roll_rms_rad": float(math.sqrt(np.nanmean(roll**2))),
+        "roll_rms_rad": float(math.sqrt(np.nanmean(roll**2))) if roll is not None else None,
     }
     if true_wind is not None and "wind_estimate" in result.extra:
         est = np.asarray(result.extra["wind_estimate"][1])[last, :, :2]

@@ -61,14 +61,23 @@ from coopgvf.aircraft.wind import WindEstimator, air_commands
 from coopgvf.communication import Communication
 from coopgvf.controller import Controller
 from coopgvf.errors import CoopGVFError
-from coopgvf.mavlink.link import MODE_NAMES, MODES, LinkError, Receiver, open_link, quaternion
+from coopgvf.mavlink.link import ARDUPLANE, LinkError, Receiver, modes_of, open_link, quaternion
 from coopgvf.mavlink.theta import ThetaMessage, ThetaMessageError, decode, encode
 
 __all__ = ["FlyOptions", "cli_main", "fly"]
 
 #: ``SET_ATTITUDE_TARGET.type_mask``: ignore the body rates (bits 0-2) and the thrust (bit 6).
 TYPE_MASK = 0b1000111
+#: ``SET_POSITION_TARGET_LOCAL_NED.type_mask`` of a velocity setpoint: position (bits 0-2),
+#: acceleration (6-8), yaw (10) and yaw rate (11) ignored (integrators: multirotors).
+VELOCITY_MASK = 0b110111000111
+#: The same with the yaw rate used (unicycles: rovers).
+VELOCITY_YAW_RATE_MASK = 0b010111000111
+#: The agent models ``fly`` guides, by family.
+FIXED_WING_MODELS, KINEMATIC_MODELS = ("jsbsim", "fixed-wing"), ("integrator", "unicycle")
 _SPEED_EVERY = 0.2
+#: PX4: wall seconds of streamed setpoints before OFFBOARD is first requested.
+_PX4_STREAM_FIRST = 0.5
 #: Broadcast rate of ``CGVF_THETA`` on the link without ``[communication]``, Hz.
 THETA_RATE = 10.0
 
@@ -95,11 +104,17 @@ class _Vehicle:
     ctrl: Controller
     wind: WindEstimator
     sysid: int
+    kind: str = "fixed-wing"  # or "integrator", "unicycle"
+    modes: Any = None  # the link.Modes of its firmware, from its first HEARTBEAT
+    refused: str = ""  # why this vehicle is never commanded (its HEARTBEAT's type)
+    attitude: bool = False  # an ATTITUDE has arrived
+    geo: Any = None  # (latitude, longitude) of the newest position
+    stream_since: float | None = None  # PX4: wall time the setpoint stream began
     heartbeat: Any = None
     mode: str = ""
     armed: bool = False
     pos: Any = None  # (t_vehicle, position, velocity, wall) of the newest GLOBAL_POSITION_INT
-    raw: Any = None  # the newest GLOBAL_POSITION_INT not yet used, as numbers
+    raw: list = field(default_factory=list)  # GLOBAL_POSITION_INTs not yet used, as numbers
     wind_t: float | None = None
     roll: float = 0.0
     pitch: float = 0.0
@@ -166,23 +181,31 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     o = options
     system = scenario.build_system()
     n = system.n_agents
-    if system.dim != 3:
-        raise CoopGVFError(f"fly guides fixed-wing aircraft in 3-D; {scenario.name!r} is "
-                           f"{system.dim}-D")
+    dim = system.dim
     control = scenario.control or ControlSpec()
     origin = scenario.origin or OriginSpec()
     frame = LocalFrame(origin.latitude, origin.longitude, origin.altitude)
     rate = float(control.rate)
     mine = tuple(range(1, n + 1)) if o.agents is None else o.agents
+    kinds = {}
     for a in mine:
         if not 1 <= a <= n:
             raise CoopGVFError(f"--agent must be 1..{n} (the scenario's agents), got {a}")
         model = scenario.agents[a - 1].model
-        if model not in ("jsbsim", "fixed-wing"):
+        if model not in FIXED_WING_MODELS + KINEMATIC_MODELS:
             raise CoopGVFError(
                 f"agents.{a - 1}.model: fly guides fixed-wing aircraft (model = \"jsbsim\" or "
-                f"\"fixed-wing\"), got {model!r}; velocity setpoints for rovers and "
-                "multirotors are not implemented")
+                "\"fixed-wing\"), multirotors (\"integrator\") and rovers (\"unicycle\"), got "
+                f"{model!r}")
+        kinds[a] = "fixed-wing" if model in FIXED_WING_MODELS else model
+    if len({k == "fixed-wing" for k in kinds.values()}) > 1:
+        raise CoopGVFError("agents.model: one fly guides either fixed-wing aircraft or kinematic "
+                           "vehicles (integrator, unicycle), not both: run one fly for each "
+                           "(--agent N)")
+    fixed = "fixed-wing" in kinds.values()
+    if fixed and dim != 3:
+        raise CoopGVFError(f"fly guides fixed-wing aircraft in 3-D; {scenario.name!r} is "
+                           f"{dim}-D")
     t_end = float(scenario.t_end if o.duration is None else o.duration)
     if not (math.isfinite(t_end) and t_end > 0):
         raise CoopGVFError(f"--duration must be > 0 s, got {o.duration!r}")
@@ -198,14 +221,15 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     if len(set(sysids.values())) != len(sysids):
         raise CoopGVFError(f"agents.system_id: two agents share a MAVLink system id ({sysids})")
     vehicles = {a: _Vehicle(a, Controller.from_system(system, a, rate=rate),
-                            WindEstimator(5.0), sysids[a]) for a in mine}
+                            WindEstimator(5.0), sysids[a], kinds[a]) for a in mine}
     by_sysid = {v.sysid: v for v in vehicles.values()}
+    headings = getattr(system, "headings", None)
     for a, v in vehicles.items():  # compile the guidance now, not at the first tick
-        x0 = system.positions[a - 1]
-        v.ctrl.command(0.0, [*x0, float(system.headings[a - 1])],
-                       system.kinematics.initial_state(), {})
+        x0 = [float(c) for c in system.positions[a - 1]]
+        own = x0 if v.kind == "integrator" else [*x0, float(headings[a - 1])]
+        v.ctrl.command(0.0, own, system.kinematics.initial_state(), {})
         v.ctrl.reset()
-    vp = {a: system.vehicles[a - 1] for a in mine}
+    vp = {a: _model(system, a) for a in mine}
     times = np.arange(math.floor(t_end * rate + 1e-9) + 1) / rate
     target = TargetTicks(system, times)
     every_out = max(1, round(scenario.output_interval() * rate))
@@ -246,24 +270,30 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                     if v is not None:
                         v.conn = conn
                         last_heard = time.monotonic()
-                        if v.raw is not None:
+                        if v.raw:
                             fresh[v.agent] = v
             now = time.monotonic()
             for v in fresh.values():
-                if v.raw is None:
+                if not v.raw:
                     continue
-                t_v, lat, lon, alt, vn, ve, vd, wall_rx = v.raw
-                v.raw = None
-                v.pos = (t_v, frame.to_enu(lat, lon, alt),
-                         frame.local_to_enu_vector(lat, lon, ve, vn, -vd), wall_rx)
+                # the positions the next ticks need (each tick runs on its own), the newest last
+                start = float(times[min(v.tick, len(times) - 1)]) - 1e-6
+                pending = [r for r in v.raw[:-1] if r[0] >= start] + [v.raw[-1]]
+                v.raw = []
+                track = _track(frame, pending)
+                t_v, wall_rx = track[-1][0], track[-1][3]
+                v.pos = track[-1]
+                v.geo = pending[-1][1:3]
                 v.last_fresh_wall = wall_rx
                 if v.stale:
                     v.stale = False
                     _say(events, f"agent {v.agent}: telemetry back at t = {t_v:.2f} s")
-                if v.airspeed is not None and v.heartbeat is not None:
-                    _ticks(conns, ml, v, vp[v.agent], times, target, thetas, vehicles,
-                           theta_every, every_out, safety, o, events, latencies)
-            done = [v.tick >= len(times) for v in vehicles.values()]
+                if v.heartbeat is not None and not v.refused and (
+                        v.airspeed is not None if v.kind == "fixed-wing" else
+                        v.attitude or v.kind == "integrator"):
+                    _ticks(conns, ml, v, vp[v.agent], times, target, thetas, theta_every,
+                           every_out, safety, o, events, latencies, frame, dim, track)
+            done = [v.tick >= len(times) or bool(v.refused) for v in vehicles.values()]
             if all(done) or (any(done) and all(d or v.stale for d, v in
                                                zip(done, vehicles.values(), strict=True))):
                 break  # every vehicle still heard has flown the duration
@@ -282,7 +312,7 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
         _say(events, f"{stop.why}: stopped commanding")
     wall = time.monotonic() - wall0
     return _write(scenario, system, vehicles, mine, frame, control, rate, target, times,
-                  every_out, events, latencies, status, wall, o, comm, thetas)
+                  every_out, events, latencies, status, wall, o, comm, thetas, fixed)
 
 
 def _take(msg, by_sysid, vehicles, thetas: _Theta, events, ml) -> _Vehicle | None:
@@ -305,26 +335,75 @@ def _take(msg, by_sysid, vehicles, thetas: _Theta, events, ml) -> _Vehicle | Non
     if v is None or msg.get_srcComponent() != 1:
         return None
     if kind == "HEARTBEAT":
+        if v.modes is None and not v.refused:
+            v.modes = modes_of(int(msg.autopilot), int(msg.type))
+            why = _mismatch(v, msg)
+            if why:
+                v.refused = why
+                _say(events, f"agent {v.agent}: {why}; it is never commanded")
+        if v.refused:
+            return v
         v.heartbeat = msg
-        v.mode = MODE_NAMES.get(int(msg.custom_mode), str(msg.custom_mode))
+        guided = v.modes.guided
+        v.mode = v.modes.name(msg.custom_mode)
         v.armed = bool(msg.base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED)
-        if v.mode == "GUIDED" and v.armed and not v.engaged_once:
+        if v.mode == guided and v.armed and not v.engaged_once:
             v.engaged_once = True
-            _say(events, f"agent {v.agent}: armed and GUIDED, guidance on")
-        elif v.engaged_once and v.mode != "GUIDED" and not v.fenced and v.waiting != "left":
+            _say(events, f"agent {v.agent}: armed and {guided}, guidance on")
+        elif v.engaged_once and v.mode != guided and not v.fenced and v.waiting != "left":
             v.waiting = "left"
-            _say(events, f"agent {v.agent}: left GUIDED for {v.mode}; no more guidance")
+            _say(events, f"agent {v.agent}: left {guided} for {v.mode}; no more guidance")
     elif kind == "ATTITUDE":
         v.roll, v.pitch, v.yaw_ned = msg.roll, msg.pitch, msg.yaw
+        v.attitude = True
     elif kind == "VFR_HUD":
         v.airspeed = float(msg.airspeed)
     elif kind == "GLOBAL_POSITION_INT":
         t_v = msg.time_boot_ms / 1000.0
-        newest = v.raw[0] if v.raw is not None else v.pos[0] if v.pos is not None else -1.0
+        newest = v.raw[-1][0] if v.raw else v.pos[0] if v.pos is not None else -1.0
         if t_v > newest:
-            v.raw = (t_v, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt / 1000.0, msg.vx / 100.0,
-                     msg.vy / 100.0, msg.vz / 100.0, time.monotonic())
+            v.raw.append((t_v, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt / 1000.0,
+                          msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0, time.monotonic()))
     return v
+
+
+def _track(frame: LocalFrame, pending: list) -> list:
+    """``(t, position, velocity, wall)`` in ``{I}`` of received positions (one vectorised
+    conversion for the batch)."""
+    if len(pending) == 1:  # the usual case: scalars cost half as much
+        t, lat, lon, alt, vn, ve, vd, wall = pending[0]
+        return [(t, frame.to_enu(lat, lon, alt), frame.local_to_enu_vector(lat, lon, ve, vn, -vd),
+                 wall)]
+    a = np.array([r[:7] for r in pending], dtype=float)
+    positions = np.asarray(frame.to_enu(a[:, 1], a[:, 2], a[:, 3]), dtype=float).reshape(-1, 3)
+    velocities = np.asarray(frame.local_to_enu_vector(a[:, 1], a[:, 2], a[:, 5], a[:, 4],
+                                                      -a[:, 6]), dtype=float).reshape(3, -1).T
+    return [(r[0], p, u, r[7]) for r, p, u in zip(pending, positions, velocities, strict=True)]
+
+
+def _mismatch(v: _Vehicle, heartbeat) -> str:
+    """Why the vehicle of this ``HEARTBEAT`` cannot be guided as agent ``v`` ("" if it can)."""
+    what = f"MAV_AUTOPILOT {int(heartbeat.autopilot)}, MAV_TYPE {int(heartbeat.type)}"
+    if v.modes is None:
+        return (f"its autopilot and type ({what}) are neither ArduPilot's (Plane, Copter, "
+                "Rover) nor PX4's")
+    if v.kind == "fixed-wing" and v.modes is not ARDUPLANE:
+        return (f"a fixed-wing agent needs an ArduPlane (GUIDED attitude targets); the vehicle "
+                f"is a {v.modes.firmware} ({what})")
+    if v.kind != "fixed-wing" and v.modes is ARDUPLANE:
+        return (f"a {v.kind} agent needs a multirotor or a rover (velocity setpoints); the "
+                f"vehicle is a fixed-wing ({what})")
+    return ""
+
+
+def _model(system, agent: int):
+    """Agent ``agent``'s vehicle model (a plain integrator in a system without models)."""
+    models = getattr(system, "vehicles", None)
+    if models is None:
+        from coopgvf.vehicles import IntegratorModel
+
+        return IntegratorModel()
+    return models[agent - 1]
 
 
 def _system_id(scenario, agent: int) -> int:
@@ -360,25 +439,40 @@ def _check_fresh(vehicles, now: float, o: FlyOptions, events) -> None:
                          "not commanded until it is heard again")
 
 
-def _ticks(conns, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehicles,
-           theta_every, every_out, safety, o: FlyOptions, events, latencies) -> None:
-    """Run the ticks of ``v`` that its newest position has reached; command after the last."""
+def _ticks(conns, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, theta_every,
+           every_out, safety, o: FlyOptions, events, latencies, frame, dim: int,
+           track) -> None:
+    """Run the ticks of ``v`` that its newest position has reached, each on the first
+    position of ``track`` (``(t, position, velocity, wall)``, oldest first) at or after its
+    time; command after the last."""
     t_v, pos, vel, _ = v.pos
     heading = math.pi / 2 - v.yaw_ned
     ctrl = v.ctrl
-    # the wind estimate takes each new measurement once
-    w = v.wind.update(vel, v.airspeed, heading, max(t_v - v.wind_t, 0.0)
-                      if v.wind_t is not None else 1.0 / ctrl.rate)
-    v.wind_t = t_v
-    chi = math.atan2(vel[1], vel[0])
-    own = [*pos, chi]
+    fixed = v.kind == "fixed-wing"
+    w = None
+    if fixed:
+        # the wind estimate takes each new batch of positions once, at the newest
+        w = v.wind.update(vel, v.airspeed, heading, max(t_v - v.wind_t, 0.0)
+                          if v.wind_t is not None else 1.0 / ctrl.rate)
+        v.wind_t = t_v
     ran = None
     tick_wall = time.monotonic()
     last = len(times) - 1
+    j = 0
     while v.tick <= last and times[v.tick] <= t_v + 1e-6:
         tick_wall = time.monotonic()
         n = v.tick
         t = float(times[n])
+        while track[j][0] < t - 1e-6:
+            j += 1
+        t_p, pos, vel, _ = track[j]
+        if fixed:
+            chi = math.atan2(vel[1], vel[0])
+            own = [*pos, chi]
+        elif v.kind == "unicycle":
+            own = [float(pos[0]), float(pos[1]), heading]
+        else:
+            own = [float(c) for c in pos[:dim]]
         state = (target.zeta[n], target.zetadot[n], target.zetaddot[n])
         known = thetas.known(t, ctrl.neighbours)
         theta_before = ctrl.theta
@@ -394,42 +488,88 @@ def _ticks(conns, ml, v: _Vehicle, vehicle, times, target, thetas: _Theta, vehic
                 c.mav.send(packet)
         v.tick += 1
         is_last = v.tick > last or times[v.tick] > t_v + 1e-6
-        if n % every_out == 0 or is_last:
-            air, roll, climb = _air(cmd, vehicle, chi, heading, vel, w)
-            if n % every_out == 0:
-                v.rows[n // every_out] = (t, pos, vel, theta_before, w.copy(), v.airspeed,
-                                          v.roll, v.pitch, heading,
-                                          (cmd.speed, air, roll, cmd.turn_rate, climb))
-            ran = (t, air, roll, climb)
+        record = n % every_out == 0 and t_p - t <= 1.0 / ctrl.rate + 1e-6
+        if record or is_last:
+            if fixed:
+                air, roll, climb = _air(cmd, vehicle, chi, heading, vel, w)
+                out = (air, roll, climb)
+                rec = (cmd.speed, air, roll, cmd.turn_rate, climb)
+            else:
+                out = _setpoint(cmd, vehicle, v.kind, heading, dim)
+                rec = (float(np.linalg.norm(out[0])), out[1])
+            if record:
+                # only with a position of its time (within a tick): a tick whose position
+                # was lost runs on the next one, which is not its own
+                v.rows[n // every_out] = (t, pos, vel, theta_before,
+                                          w.copy() if w is not None else None, v.airspeed,
+                                          v.roll, v.pitch, heading, rec)
+            ran = (t, out)
     if ran is None:
         return
-    t, air, roll, climb = ran
+    t, out = ran
     conn = v.conn
     if safety is not None and not v.fenced:
-        why = safety.breach(pos)
+        why = safety.breach(v.pos[1])
         if why:
             v.fenced = True
-            mode = safety.action.upper()
+            mode = v.modes.rtl if safety.action == "rtl" else v.modes.loiter
             conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_SET_MODE, 0,
-                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODES[mode],
-                                       0, 0, 0, 0, 0)
+                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                       *v.modes.request(mode), 0, 0, 0, 0)
             _say(events, f"agent {v.agent}: {why} at t = {t:.2f} s; {mode} requested, no more "
                          "guidance")
-    ready = v.armed and v.mode == "GUIDED" and not v.stale and not v.fenced
+    ready = v.armed and v.mode == v.modes.guided and not v.stale and not v.fenced
     if not ready:
-        _engage_or_wait(conn, ml, v, o, events)
+        _engage_or_wait(conn, ml, v, o, events, frame, t)
         return
-    gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
-    conn.mav.set_attitude_target_send(round(t * 1000) % 2**32, v.sysid, 1, TYPE_MASK,
-                                      quaternion(-roll, gamma, v.yaw_ned), 0.0, 0.0, 0.0, 0.0)
-    if t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
-        conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, air, -1,
-                                   0, 0, 0, 0)
-        v.last_speed_cmd = t
+    if fixed:
+        air, roll, climb = out
+        gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
+        conn.mav.set_attitude_target_send(round(t * 1000) % 2**32, v.sysid, 1, TYPE_MASK,
+                                          quaternion(-roll, gamma, v.yaw_ned), 0.0, 0.0, 0.0,
+                                          0.0)
+        if t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, air, -1,
+                                       0, 0, 0, 0)
+            v.last_speed_cmd = t
+    else:
+        _send_velocity(conn, ml, v, frame, t, *out)
     done = time.monotonic()
     latencies.append(done - tick_wall)
     v.commands += 1
     v.last_command_wall = done
+
+
+def _setpoint(cmd, vehicle, kind: str, heading: float, dim: int) -> tuple[np.ndarray, float | None]:
+    """``(velocity in {I}, turn rate)`` of a kinematic agent's command, clamped to its limits:
+    an integrator's velocity (its size at most ``v_max``; no turn rate), a unicycle's speed
+    (in ``[v_min, v_max]``) along its heading and its turn rate (at most ``turn_rate_max``)."""
+    u = np.zeros(3)
+    if kind == "integrator":
+        u[:dim] = cmd.velocity
+        size = float(np.linalg.norm(u))
+        v_max = vehicle.v_max if vehicle.v_max is not None else math.inf
+        if size > v_max:
+            u *= v_max / size
+        return u, None
+    v_max = vehicle.v_max if vehicle.v_max is not None else math.inf
+    speed = min(max(cmd.speed, vehicle.v_min), v_max)
+    w_max = vehicle.turn_rate_max if vehicle.turn_rate_max is not None else math.inf
+    u[0], u[1] = speed * math.cos(heading), speed * math.sin(heading)
+    return u, min(max(cmd.turn_rate, -w_max), w_max)
+
+
+def _send_velocity(conn, ml, v: _Vehicle, frame, t: float, velocity, turn_rate) -> None:
+    """``SET_POSITION_TARGET_LOCAL_NED`` of a velocity in ``{I}`` (ENU at the origin): turned
+    into the NED axes at the vehicle, the turn rate (counter-clockwise, about up) into a yaw
+    rate (clockwise, about down)."""
+    lat, lon = v.geo
+    e, n, u = frame.enu_to_local_vector(lat, lon, velocity)
+    mask = VELOCITY_MASK if turn_rate is None else VELOCITY_YAW_RATE_MASK
+    conn.mav.set_position_target_local_ned_send(
+        round(t * 1000) % 2**32, v.sysid, 1, ml.MAV_FRAME_LOCAL_NED, mask, 0.0, 0.0, 0.0,
+        float(n), float(e), float(-u), 0.0, 0.0, 0.0, 0.0,
+        0.0 if turn_rate is None else -float(turn_rate))
 
 
 def _air(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float, float]:
@@ -446,28 +586,38 @@ def _air(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float
     return air, roll, climb
 
 
-def _engage_or_wait(conn, ml, v: _Vehicle, o: FlyOptions, events) -> None:
+def _engage_or_wait(conn, ml, v: _Vehicle, o: FlyOptions, events, frame, t: float) -> None:
     if v.fenced or v.stale or v.waiting == "left":
         return
+    guided = v.modes.guided
     if not v.armed:
         why = "to be armed (fly never arms a vehicle)"
     elif o.engage and not v.engaged_once:
         now = time.monotonic()
-        if now - v.last_request >= 1.0:
+        stream_ok = True
+        if v.modes.px4:  # PX4 takes OFFBOARD only while setpoints stream (> 2 Hz): hold still
+            _send_velocity(conn, ml, v, frame, t, np.zeros(3),
+                           0.0 if v.kind == "unicycle" else None)
+            if v.stream_since is None:
+                v.stream_since = now
+            stream_ok = now - v.stream_since >= _PX4_STREAM_FIRST
+        if stream_ok and now - v.last_request >= 1.0:
             conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_SET_MODE, 0,
-                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODES["GUIDED"],
-                                       0, 0, 0, 0, 0)
+                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                       *v.modes.request(guided), 0, 0, 0, 0)
             v.last_request = now
-        why = "for GUIDED (requested)"
+        why = (f"for {guided} (requested, zero-velocity setpoints streaming)" if v.modes.px4
+               else f"for {guided} (requested)")
     else:
-        why = f"for GUIDED (it is in {v.mode}; --engage requests it)"
+        why = f"for {guided} (it is in {v.mode}; --engage requests it)"
     if why != v.waiting:
         v.waiting = why
         _say(events, f"agent {v.agent}: waiting {why}")
 
 
 def _write(scenario, system, vehicles, mine, frame, control, rate, target, times, every_out,
-           events, latencies, status, wall, o: FlyOptions, comm, thetas) -> dict[str, Any]:
+           events, latencies, status, wall, o: FlyOptions, comm, thetas,
+           fixed: bool) -> dict[str, Any]:
     rows = sorted(set.intersection(*(set(v.rows) for v in vehicles.values())))
     lat = np.asarray(latencies) * 1e3
     summary: dict[str, Any] = {
@@ -486,9 +636,15 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
         "vehicle_time_final_s": {str(a): max(vehicles[a].tick - 1, 0) / rate for a in mine},
     }
     result = None
-    if len(mine) == system.n_agents and len(rows) >= 2:
-        result = _result_of(scenario, system, vehicles, mine, frame, control, rows, target,
-                            times, every_out, status, wall, comm)
+    if len(rows) >= 2:
+        sub = _subsystem(system, mine)
+        build = _result_of if fixed else _kinematic_result_of
+        result = build(scenario, sub, vehicles, mine, frame, control, rows, target, every_out,
+                       status if status != "lost" else "failed", wall)
+        result.attrs.update({"method": f"coopgvf fly over MAVLink 2, guidance {control.rate:g} Hz",
+                             "vehicle_models": ",".join("mavlink" for _ in mine),
+                             "communication_estimator": comm.estimator,
+                             "fly_agents": ",".join(str(a) for a in mine)})
         if result.path is not None and result.path.period is not None:
             from coopgvf.aircraft.measures import flight_metrics
 
@@ -502,18 +658,49 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
         if result is not None:
             from coopgvf.export.rosbag import write_mcap
 
-            write_results(result, out, scenario_text=scenario.source_text, figures=False)
-            write_mcap(result, out / "flight.mcap", force=True, source="coopgvf fly")
-            summary = {**result.summary(), "fly": summary}
+            full = {**result.summary(), "fly": summary}
+            text = json.dumps(full, indent=2, default=float) + "\n"
+            # one commit: results.nc, flight.mcap and the summary with fly's record (listed in
+            # the folder's manifest as written, so a later --force may replace them)
+            write_results(result, out, scenario_text=scenario.source_text, figures=False,
+                          extra={"summary.json": lambda p: p.write_text(text),
+                                 "flight.mcap": lambda p: write_mcap(
+                                     result, p, force=True, source="coopgvf fly")})
+            summary = full
         else:
             summary = {"fly": summary}
-        text = json.dumps(summary, indent=2, default=float) + "\n"
-        atomic_write(out / "summary.json", lambda p: p.write_text(text))
+            text = json.dumps(summary, indent=2, default=float) + "\n"
+            atomic_write(out / "summary.json", lambda p: p.write_text(text))
     return summary
 
 
-def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, times,
-               every_out, status, wall, comm):
+def _subsystem(system, mine):
+    """Agents ``mine`` (the scenario's numbers) as a plain system of their own, numbered 1..k
+    in that order, with the formation's edges between them (no formation when those edges do
+    not connect them); the whole system's agents when ``mine`` is all of them."""
+    from coopgvf.coordination import Formation
+    from coopgvf.errors import GraphError
+    from coopgvf.simulation import CooperativeSystem
+
+    fm = system.formation
+    if len(mine) != system.n_agents and fm is not None:
+        number = {a: k + 1 for k, a in enumerate(mine)}
+        kept = [(number[i], number[j], d, w) for (i, j), d, w in
+                zip(fm.edges, fm.offsets, fm.weights, strict=True)
+                if i in number and j in number]
+        try:
+            fm = Formation(len(mine), [e[:2] for e in kept], [e[2] for e in kept],
+                           [e[3] for e in kept] if kept else None)
+        except GraphError:
+            fm = None
+    idx = [a - 1 for a in mine]
+    return CooperativeSystem(system.field, system.kinematics, positions=system.positions[idx],
+                             thetas=system.thetas[idx], formation=fm, k_c=system.k_c,
+                             transform=system.transform)
+
+
+def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, every_out,
+               status, wall):
     rec: dict[str, list] = {k: [] for k in ("t", "x", "theta", "zeta", "w", *SERIES)}
     for k in rows:
         per = [vehicles[a].rows[k] for a in mine]
@@ -534,11 +721,56 @@ def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, t
             rec[key].append(np.array([p[9][j] for p in per]))
     settings = FlightSettings(["mavlink"] * system.n_agents, [0.0] * system.n_agents, frame,
                               rate=control.rate, physics_rate=control.physics_rate)
-    result = flight_result(system, settings, rec, status if status != "lost" else "failed",
-                     "", wall, scenario.name)
-    result.attrs.update({"method": f"coopgvf fly over MAVLink 2, guidance {control.rate:g} Hz",
-                         "vehicle_models": ",".join("mavlink" for _ in mine),
-                         "communication_estimator": comm.estimator})
+    return flight_result(system, settings, rec, status, "", wall, scenario.name)
+
+
+#: Series of a kinematic flight per agent: name -> (units, long name).
+KINEMATIC_SERIES: dict[str, tuple[str, str]] = {
+    "heading": ("rad", "heading of a rover (from its ATTITUDE yaw), from x (east), "
+                       "counter-clockwise, unwrapped; NaN for a multirotor"),
+    "speed": ("m/s", "ground speed |I Xdot| (GLOBAL_POSITION_INT)"),
+    "speed_command": ("m/s", "speed of the velocity setpoint sent"),
+    "turn_rate_command": ("rad/s", "turn rate sent (minus the setpoint's yaw rate); NaN for a "
+                                   "multirotor"),
+    "latitude": ("degrees_north", "WGS84 geodetic latitude"),
+    "longitude": ("degrees_east", "WGS84 longitude"),
+    "altitude": ("m", "height above the WGS84 ellipsoid"),
+}
+
+
+def _kinematic_result_of(scenario, system, vehicles, mine, frame, control, rows, target,
+                         every_out, status, wall):
+    """The result of a flight of multirotors and rovers, as :func:`flight_result` for aircraft:
+    the run's arrays from the positions received, and :data:`KINEMATIC_SERIES`."""
+    from coopgvf.result import build_result
+
+    dim, k_agents = system.dim, system.n_agents
+    per_row = [[vehicles[a].rows[k] for a in mine] for k in rows]
+    t = np.array([per[0][0] for per in per_row])
+    pos3 = np.array([[p[1] for p in per] for per in per_row]).reshape(len(t), k_agents, 3)
+    theta = np.array([[p[3] for p in per] for per in per_row]).reshape(len(t), k_agents)
+    zeta = np.array([target.zeta[k * every_out] for k in rows]).reshape(len(t), -1)
+    y = np.concatenate([zeta, pos3[:, :, :dim].reshape(len(t), -1), theta], axis=1)
+    result = build_result(system, t, y, status=status, message="", nfev=0, wall_time=wall,
+                          method="mavlink", name=scenario.name)
+    rover = np.array([vehicles[a].kind == "unicycle" for a in mine])
+    heading = np.array([[p[8] for p in per] for per in per_row]).reshape(len(t), k_agents)
+    heading = np.where(rover, np.unwrap(heading, axis=0), np.nan)
+    lat, lon, alt = frame.to_geodetic(pos3)
+    series = {
+        "heading": heading,
+        "speed": np.linalg.norm([[p[2] for p in per] for per in per_row], axis=-1),
+        "speed_command": np.array([[p[9][0] for p in per] for per in per_row]),
+        "turn_rate_command": np.array([[np.nan if p[9][1] is None else p[9][1] for p in per]
+                                       for per in per_row]),
+        "latitude": np.asarray(lat), "longitude": np.asarray(lon), "altitude": np.asarray(alt)}
+    for key, (units, long_name) in KINEMATIC_SERIES.items():
+        result.extra[key] = (("time", "agent"), np.asarray(series[key], dtype=float),
+                             {"units": units, "long_name": long_name})
+    result.attrs.update({"guidance_rate_hz": control.rate,
+                         "origin": [frame.latitude, frame.longitude, frame.altitude],
+                         "altitude_reference": "WGS84 ellipsoid",
+                         "real_time_factor": float(t[-1]) / wall if wall > 0 else math.inf})
     return result
 
 

@@ -1,8 +1,11 @@
 """What ``coopgvf fly`` and ``coopgvf sitl`` share: pymavlink in MAVLink 2, links, modes.
 
-Modes are ArduPlane's ``custom_mode`` numbers (``HEARTBEAT.custom_mode`` with
-``MAV_MODE_FLAG_CUSTOM_MODE_ENABLED``), which the test vehicle of :mod:`coopgvf.mavlink.sitl`
-uses too, so that ``fly`` faces it and an ArduPlane the same way.
+Modes are the firmwares' own ``custom_mode`` numbers (``HEARTBEAT.custom_mode`` with
+``MAV_MODE_FLAG_CUSTOM_MODE_ENABLED``), one :class:`Modes` table per firmware: ArduPlane,
+ArduCopter, ArduRover (each its own numbers) and PX4 (``main_mode << 16 | sub_mode << 24``).
+A vehicle's table follows from its ``HEARTBEAT`` (:func:`modes_of`: the ``autopilot`` and
+``type`` fields). The test vehicles of :mod:`coopgvf.mavlink.sitl` use the same tables, so
+that ``fly`` faces them and a real autopilot the same way.
 """
 
 from __future__ import annotations
@@ -11,16 +14,118 @@ import os
 import re
 import select
 import socket
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from coopgvf.errors import CoopGVFError
 
-__all__ = ["MODES", "MODE_NAMES", "LinkError", "Receiver", "check_url", "mavutil", "open_link",
-           "quaternion", "roll_pitch"]
+__all__ = ["ARDUCOPTER", "ARDUPLANE", "ARDUROVER", "PX4", "LinkError", "Modes", "Receiver",
+           "check_url", "mavutil", "modes_of", "open_link", "quaternion", "roll_pitch"]
 
-#: ArduPlane's ``custom_mode`` numbers of the modes used here.
-MODES = {"CRUISE": 7, "RTL": 11, "LOITER": 12, "GUIDED": 15}
-MODE_NAMES = {v: k for k, v in MODES.items()}
+
+@dataclass(frozen=True)
+class Modes:
+    """The ``custom_mode`` numbers of one autopilot firmware, and which mode does what.
+
+    Parameters
+    ----------
+    firmware : str
+        ``"ArduPlane"``, ``"ArduCopter"``, ``"ArduRover"`` or ``"PX4"``.
+    numbers : mapping
+        Mode name -> ``HEARTBEAT.custom_mode``.
+    guided, hold, rtl, loiter : str
+        The mode that takes guidance (``GUIDED``; PX4 ``OFFBOARD``), the test vehicle's start
+        mode, and the modes a geofence breach requests (``[safety] action``).
+    px4 : bool
+        PX4's encoding: ``custom_mode = main_mode << 16 | sub_mode << 24``, and
+        ``MAV_CMD_DO_SET_MODE`` takes the main mode in ``param2``, the sub mode in ``param3``
+        (ArduPilot: the mode number in ``param2``).
+
+    Examples
+    --------
+    >>> PX4.name(6 << 16), PX4.request("AUTO.LOITER"), ARDUCOPTER.request("GUIDED")
+    ('OFFBOARD', (4.0, 3.0), (4.0, 0.0))
+    >>> PX4.from_request(6, 0), ARDUROVER.name(99)
+    ('OFFBOARD', '99')
+    """
+
+    firmware: str
+    numbers: Mapping[str, int]
+    guided: str
+    hold: str
+    rtl: str
+    loiter: str
+    px4: bool = False
+
+    def name(self, custom_mode: int) -> str:
+        """The name of a ``custom_mode`` (its number as text when not in the table)."""
+        for k, v in self.numbers.items():
+            if v == int(custom_mode):
+                return k
+        return str(int(custom_mode))
+
+    def request(self, mode: str) -> tuple[float, float]:
+        """``(param2, param3)`` of ``MAV_CMD_DO_SET_MODE`` for ``mode``."""
+        number = self.numbers[mode]
+        if self.px4:
+            return float((number >> 16) & 0xFF), float((number >> 24) & 0xFF)
+        return float(number), 0.0
+
+    def from_request(self, param2: float, param3: float) -> str | None:
+        """The mode a ``MAV_CMD_DO_SET_MODE`` asks for, None if not in the table."""
+        number = (int(param2) << 16 | int(param3) << 24) if self.px4 else int(param2)
+        names = [k for k, v in self.numbers.items() if v == number]
+        return names[0] if names else None
+
+
+#: ArduPlane's modes used here.
+ARDUPLANE = Modes("ArduPlane", {"CRUISE": 7, "RTL": 11, "LOITER": 12, "GUIDED": 15},
+                  guided="GUIDED", hold="CRUISE", rtl="RTL", loiter="LOITER")
+#: ArduCopter's: LOITER holds the position, GUIDED takes velocity setpoints.
+ARDUCOPTER = Modes("ArduCopter", {"GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9},
+                   guided="GUIDED", hold="LOITER", rtl="RTL", loiter="LOITER")
+#: ArduRover's: HOLD stops, LOITER holds around a point, GUIDED takes velocity setpoints.
+ARDUROVER = Modes("ArduRover", {"MANUAL": 0, "HOLD": 4, "LOITER": 5, "RTL": 11, "GUIDED": 15},
+                  guided="GUIDED", hold="HOLD", rtl="RTL", loiter="LOITER")
+#: PX4's (multicopter and rover): main modes POSCTL 3, AUTO 4 (sub LOITER 3, RTL 5, LAND 6),
+#: OFFBOARD 6.
+PX4 = Modes("PX4", {"POSCTL": 3 << 16, "AUTO.LOITER": 4 << 16 | 3 << 24,
+                    "AUTO.RTL": 4 << 16 | 5 << 24, "AUTO.LAND": 4 << 16 | 6 << 24,
+                    "OFFBOARD": 6 << 16},
+            guided="OFFBOARD", hold="AUTO.LOITER", rtl="AUTO.RTL", loiter="AUTO.LOITER", px4=True)
+
+#: ``MAV_TYPE`` numbers: fixed wing, ground rover and surface boat, and the multirotors
+#: (quadrotor, coaxial, helicopter, hexa-, octo-, tricopter, dodeca-, decarotor).
+_FIXED_WING, _ROVERS = 1, (10, 11)
+_MULTIROTORS = (2, 3, 4, 13, 14, 15, 29, 35)
+
+
+def modes_of(autopilot: int, mav_type: int) -> Modes | None:
+    """The mode table of a vehicle from its ``HEARTBEAT``'s ``autopilot`` and ``type``.
+
+    ``MAV_AUTOPILOT_PX4`` (12) gives :data:`PX4`; ``MAV_AUTOPILOT_ARDUPILOTMEGA`` (3), and
+    ``MAV_AUTOPILOT_GENERIC`` (0) as the JSBSim test vehicles report, give ArduPlane,
+    ArduRover or ArduCopter by the vehicle type; anything else None.
+
+    Examples
+    --------
+    >>> modes_of(3, 10).firmware, modes_of(0, 1).firmware, modes_of(12, 2).firmware
+    ('ArduRover', 'ArduPlane', 'PX4')
+    >>> modes_of(8, 2) is None
+    True
+    """
+    if autopilot == 12:
+        return PX4
+    if autopilot not in (0, 3):
+        return None
+    if mav_type == _FIXED_WING:
+        return ARDUPLANE
+    if mav_type in _ROVERS:
+        return ARDUROVER
+    if mav_type in _MULTIROTORS:
+        return ARDUCOPTER
+    return None
 
 _RCVBUF = 4 << 20
 _URL = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([^:]+):(\d+)$")
