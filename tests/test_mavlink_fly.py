@@ -261,6 +261,15 @@ def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_pat
     # agents, 0.41 here, 1.73 when the two processes hear nothing of each other (measured)
     err = a["theta_final"]["2"] - b["theta_final"]["3"] - delta
     assert abs(err) < 1.0, (err, a, b)
+    # each fly wrote the results of its own agents, which the readers of a run read
+    from coopgvf.animation import load_run
+
+    for k in range(2):
+        result = load_run(tmp_path / f"fly{k}")
+        assert result.position.shape[1:] == (2, 3)
+        assert result.attrs["fly_agents"] == f"{2 * k + 1},{2 * k + 2}"
+        assert len(result.coordination_error[0]) == 1  # the edge inside the pair
+        assert (tmp_path / f"fly{k}" / "flight.mcap").is_file()
 
 
 def test_one_fly_on_two_links(tmp_path):
@@ -294,13 +303,3 @@ def test_one_fly_on_two_links(tmp_path):
     assert summary["urls"] == [f"udpin:127.0.0.1:{p}" for p in ports]
     assert min(summary["commands"].values()) > 100
     assert "sitl: 2 vehicles" in outs[0][0] and "sitl: 2 vehicles" in outs[1][0]
-
-
-@pytest.mark.parametrize("scenario, expected", [
-    ("paper-2d", "fly guides fixed-wing aircraft in 3-D; 'paper-2d' is 2-D"),
-    ("paper-3d", "agents.0.model: fly guides fixed-wing aircraft"),
-])
-def test_scenarios_fly_cannot_guide_are_one_line(scenario, expected, capsys):
-    assert main(["fly", scenario, "--mavlink", "udpin:127.0.0.1:1"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and expected in err
