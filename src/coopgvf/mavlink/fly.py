@@ -26,20 +26,31 @@ cannot carry without an extra lag; the roll attitude target is what ArduPlane GU
 directly (for ``GUIDED_TIMEOUT`` seconds, so it is streamed), and the airspeed stays with the
 autopilot's own speed loop through the standard change-speed command instead of a raw thrust.
 
+Multirotors (``integrator`` agents) and rovers (``unicycle`` agents), in ArduPilot's GUIDED or
+PX4's OFFBOARD (the firmware from the ``HEARTBEAT``: :func:`~coopgvf.mavlink.link.modes_of`),
+get one ``SET_POSITION_TARGET_LOCAL_NED`` velocity setpoint per command
+(``MAV_FRAME_LOCAL_NED``): the integrator's velocity (clamped to ``v_max``), or the unicycle's
+speed along its heading with the yaw rate ``-omega`` (the turn rate, counter-clockwise about
+up, is a clockwise yaw rate about down), turned from ``{I}`` (east-north-up) into the NED axes
+at the vehicle. PX4 takes OFFBOARD only while setpoints stream: with ``--engage``,
+zero-velocity setpoints are streamed before the request. A 2-D scenario flies in the
+horizontal plane (the altitude is not guided; the vertical setpoint is 0).
+
 Each agent's ``theta`` is broadcast as a ``CGVF_THETA`` message (:mod:`coopgvf.mavlink.
 theta`) at the ``[communication] rate`` (the control rate without the section); what arrives,
 from this process's other agents or from the link, is kept per neighbour and estimated by the
 communication model's settings (:class:`~coopgvf.communication.Communication`: extrapolate or
 hold, the rate sent ``"guidance"`` or ``"total"``, the timeout).
 
-Safety: nothing is commanded to a vehicle that is not armed and in ``GUIDED``; ``--engage``
-requests ``GUIDED`` (once a second until the vehicle reports it, and never again after it has
-left it); without it ``fly`` waits and says for what. A vehicle whose position is older than
+Safety: nothing is commanded to a vehicle that is not armed and in its guided mode
+(``GUIDED``, PX4 ``OFFBOARD``); ``--engage`` requests it (once a second until the vehicle
+reports it, and never again after it has left it); without it ``fly`` waits and says for
+what. A vehicle whose position is older than
 ``--telemetry-timeout`` (1 s, wall clock) is not commanded until fresh telemetry arrives again,
 and that is logged. With ``[safety]`` a vehicle leaving the radius around the origin or the
 altitude band is sent a ``RTL`` (or ``LOITER``) mode request and no more guidance. SIGINT and
 SIGTERM stop commanding and close the logs: DIR/results.nc, DIR/summary.json and
-DIR/flight.mcap (:func:`coopgvf.export.rosbag.write_mcap`).
+DIR/flight.mcap (:func:`coopgvf.export.rosbag.write_mcap`), of this process's agents.
 """
 
 from __future__ import annotations

@@ -1,17 +1,21 @@
-"""``coopgvf sitl``: the JSBSim aircraft of a scenario as MAVLink 2 *test vehicles*.
+"""``coopgvf sitl``: the aircraft and kinematic agents of a scenario as MAVLink 2 *test
+vehicles*.
 
 This is a test vehicle for ``coopgvf fly``, not an autopilot: every ``model = "jsbsim"``
 agent of a scenario is one JSBSim aircraft (:class:`~coopgvf.aircraft.jsbsim_model.
 JSBSimAircraft`) flown by the PID inner loops of :mod:`coopgvf.aircraft.autopilot`, and is
 seen on the link as system id = its agent number, component 1, ``MAV_TYPE_FIXED_WING``,
-``MAV_AUTOPILOT_GENERIC``, with ArduPlane's mode numbers (:data:`~.link.MODES`).
+``MAV_AUTOPILOT_GENERIC``, with ArduPlane's mode numbers (:data:`~.link.ARDUPLANE`). Every
+``integrator`` and ``unicycle`` agent is a :class:`KinematicVehicle` (a multirotor, a rover)
+that takes velocity setpoints, with ArduCopter's or ArduRover's modes, or PX4's
+(``--autopilot px4``); see that class.
 
 Sent, in the vehicles' simulated time (``time_boot_ms`` = JSBSim's time since the trim):
 ``HEARTBEAT`` at 1 Hz (mode, armed), ``GLOBAL_POSITION_INT`` and ``ATTITUDE`` at ``--rate``
 (50 Hz by default), ``VFR_HUD`` at 10 Hz (altitudes are heights above the WGS84 ellipsoid,
 JSBSim's sea level), ``COMMAND_ACK`` for every command.
 
-Modes (``custom_mode``):
+Modes of the aircraft (``custom_mode``):
 
 - ``CRUISE`` (7), the mode at start: hold the course and the altitude of the moment the mode
   is entered, at the trim airspeed.
