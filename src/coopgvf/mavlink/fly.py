@@ -663,7 +663,7 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
             summary["metrics_last_s"] = window
             summary["metrics"] = flight_metrics(result, window=window)
     if o.out is not None:
-        from coopgvf.io import atomic_write, write_results
+        from coopgvf.io import write_results
 
         out = Path(o.out)
         if result is not None:
@@ -678,10 +678,17 @@ def _write(scenario, system, vehicles, mine, frame, control, rate, target, times
                                  "flight.mcap": lambda p: write_mcap(
                                      result, p, force=True, source="coopgvf fly")})
             summary = full
-        else:
+        else:  # nothing to record (fewer than two ticks): the summary alone, as the run
+            from coopgvf.rundir import Commit, FolderLock, release
+
             summary = {"fly": summary}
             text = json.dumps(summary, indent=2, default=float) + "\n"
-            atomic_write(out / "summary.json", lambda p: p.write_text(text))
+            try:
+                with FolderLock(out), Commit(out, kind="run") as commit:
+                    commit.write("summary.json", lambda p: p.write_text(text))
+                    commit.commit()
+            finally:
+                release(out)
     return summary
 
 
