@@ -435,6 +435,21 @@ def test_export_is_in_the_manifest_and_run_force_removes_it(tmp_path, dir2d):
     assert "run.mcap" not in read_manifest(run).files
 
 
+def test_an_unlisted_export_of_coopgvf_is_replaced_and_listed(tmp_path, dir2d):
+    """A run.mcap coopgvf exported before exports were recorded (not in the manifest)."""
+    import shutil
+
+    from coopgvf.rundir import read_manifest
+
+    run = tmp_path / "run"
+    shutil.copytree(dir2d, run)
+    assert export(dir2d, tmp_path / "old.mcap") == 0  # outside a run folder: not recorded
+    shutil.copy(tmp_path / "old.mcap", run / "run.mcap")
+    assert "run.mcap" not in read_manifest(run).files
+    assert coopgvf_main(["export", str(run), "--force"]) == 0
+    assert "run.mcap" in read_manifest(run).files and written_by_coopgvf(run / "run.mcap")
+
+
 @pytest.mark.parametrize("kind", ["text", "mcap", "changed"])
 def test_run_force_never_touches_a_foreign_run_mcap(kind, tmp_path, dir2d, capsys):
     import shutil
