@@ -42,8 +42,8 @@ from coopgvf.result import SimulationResult
 from coopgvf.system import CooperativeSystem
 from coopgvf.vehicle_system import VehicleSystem
 
-__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly",
-           "fly_with_log"]
+__all__ = ["FlightSettings", "TargetTicks", "flight_result", "fly", "fly_with_log",
+           "make_aircraft"]
 
 #: Series recorded per agent at every output sample: name -> (units, long name).
 SERIES: dict[str, tuple[str, str]] = {
@@ -194,10 +194,7 @@ def fly_with_log(system: VehicleSystem, settings: FlightSettings, t_end: float, 
     planes: list[JSBSimAircraft] = []
     try:
         for i in range(n_agents):
-            planes.append(JSBSimAircraft(
-                s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
-                s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
-                turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}"))
+            planes.append(make_aircraft(system, s, i))
         result = _loop(system, s, ctrls, planes, t_end, output_interval, name,
                        progress, recorder, wall0, exchange)
     finally:
@@ -369,4 +366,13 @@ def flight_result(system, s: FlightSettings, rec, status, message, wall,
         "real_time_factor": flown / wall if wall > 0 else math.inf,
     })
     return result
+
+
+def make_aircraft(system: VehicleSystem, settings: FlightSettings, i: int) -> JSBSimAircraft:
+    """Agent ``i + 1``'s JSBSim aircraft, trimmed at its start (shared by the flight loop and
+    ``coopgvf sitl``); the caller closes it."""
+    s = settings
+    return JSBSimAircraft(s.aircraft[i], s.origin, system.positions[i], float(system.headings[i]),
+                          s.initial_speeds[i], rate=s.physics_rate, wind=s.wind,
+                          turbulence=s.turbulence, seed=s.seed + i, label=f"agent {i + 1}")
 

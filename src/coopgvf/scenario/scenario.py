@@ -277,9 +277,9 @@ class Scenario(_Model):
     def flight_settings(self) -> FlightSettings:
         """What a JSBSim flight needs besides the system (:class:`coopgvf.aircraft.FlightSettings`):
         each agent's aircraft and initial airspeed (``initial_speed``, else the middle of
-        ``[v_min, v_max]``), the ``[origin]``, the ``[control]`` rates and the
-        ``[environment]`` (their defaults when a section is absent), and the
-        ``[communication]`` model if any.
+        ``[v_min, v_max]``; NaN for an agent that is not ``model = "jsbsim"``), the
+        ``[origin]``, the ``[control]`` rates and the ``[environment]`` (their defaults when
+        a section is absent), and the ``[communication]`` model if any.
 
         Examples
         --------
@@ -296,7 +296,11 @@ class Scenario(_Model):
         env = self.environment or EnvironmentSpec()
         origin = self.origin or OriginSpec()
         speeds = []
-        for a, v in zip(self.agents, system.vehicles, strict=True):  # type: ignore[attr-defined]
+        for i, a in enumerate(self.agents):
+            if a.model != "jsbsim":  # coopgvf sitl's kinematic test vehicles: no airspeed
+                speeds.append(math.nan)
+                continue
+            v = system.vehicles[i]  # type: ignore[attr-defined]
             speeds.append(a.initial_speed if a.initial_speed is not None
                           else 0.5 * (v.v_min + v.v_max))
         return FlightSettings(
