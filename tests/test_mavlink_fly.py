@@ -262,7 +262,7 @@ def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_pat
     err = a["theta_final"]["2"] - b["theta_final"]["3"] - delta
     assert abs(err) < 1.0, (err, a, b)
     # each fly wrote the results of its own agents, which the readers of a run read
-    from coopgvf.animation import load_run
+    from coopgvf.runner import load_run
 
     for k in range(2):
         result = load_run(tmp_path / f"fly{k}")

@@ -335,7 +335,7 @@ def test_multirotors_ardupilot_guided_end_to_end(tmp_path):
     assert "SET_POSITION_TARGET_LOCAL_NED" in sitl and "SET_ATTITUDE_TARGET" not in sitl
     lat = fly["tick_to_send_ms"]
     assert 0 < lat["median"] <= lat["p99"] < 50.0
-    from coopgvf.animation import load_run
+    from coopgvf.runner import load_run
 
     result = load_run(tmp_path / "fly")
     assert result.position.shape[1:] == (4, 3)
@@ -357,7 +357,7 @@ def test_rovers_px4_offboard_end_to_end_in_2d(tmp_path):
     assert "waiting for OFFBOARD (requested, zero-velocity setpoints streaming)" in err
     assert "agent 2: armed and OFFBOARD, guidance on" in err
     assert "vehicle 2 OFFBOARD (requested)" in sitl
-    from coopgvf.animation import load_run
+    from coopgvf.runner import load_run
 
     result = load_run(tmp_path / "fly")
     assert result.position.shape[1:] == (2, 2)
@@ -384,7 +384,7 @@ def test_one_fly_per_rover_writes_its_own_results(tmp_path):
           for k, p in enumerate(ports)],
          ["sitl", scenario, "--speedup", "5", "--duration", "62",
           *(a for p in ports for a in ("--mavlink", f"udpout:127.0.0.1:{p}"))], timeout=200)
-    from coopgvf.animation import load_run
+    from coopgvf.runner import load_run
 
     finals = []
     for k in (1, 2):

@@ -481,7 +481,8 @@ def test_a_run_that_blows_up_writes_strict_json(tmp_path, capsys):
 def test_a_batch_computes_its_derived_quantities_together_with_the_same_numbers():
     from coopgvf import Ellipse, Static, Unicycle
     from coopgvf.assemble import build_result, build_results
-    from coopgvf.simulation import CooperativeSystem, simulate
+    from coopgvf.simulation import simulate
+    from coopgvf.system import CooperativeSystem
 
     rng = np.random.default_rng(3)
     field = GuidingField(Ellipse(2.0, 1.0))

@@ -698,7 +698,7 @@ def _subsystem(system, mine):
     not connect them); the whole system's agents when ``mine`` is all of them."""
     from coopgvf.coordination import Formation
     from coopgvf.errors import GraphError
-    from coopgvf.simulation import CooperativeSystem
+    from coopgvf.system import CooperativeSystem
 
     fm = system.formation
     if len(mine) != system.n_agents and fm is not None:
@@ -760,7 +760,7 @@ def _kinematic_result_of(scenario, system, vehicles, mine, frame, control, rows,
                          every_out, status, wall):
     """The result of a flight of multirotors and rovers, as :func:`flight_result` for aircraft:
     the run's arrays from the positions received, and :data:`KINEMATIC_SERIES`."""
-    from coopgvf.result import build_result
+    from coopgvf.assemble import build_result
 
     dim, k_agents = system.dim, system.n_agents
     per_row = [[vehicles[a].rows[k] for a in mine] for k in rows]
