@@ -446,8 +446,8 @@ def test_scenario_with_communication_round_trips():
 VEHICLE_TOL = 1e-10
 
 
-@pytest.mark.parametrize("name", ["paper-2d-unicycle",
-                                  pytest.param("paper-3d-fixed-wing", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper-2d-unicycle", "paper-3d-fixed-wing"])
 def test_vehicles_with_continuous_communication_equal_the_run_without(name):
     """The vehicle laws run on the communication engine: with ideal links the run (states,
     headings and commands) is the one without [communication]."""
@@ -464,6 +464,7 @@ def test_vehicles_with_continuous_communication_equal_the_run_without(name):
     assert comm.attrs["feasible"] == plain.attrs["feasible"]
 
 
+@pytest.mark.slow
 def test_unicycles_with_delays_and_loss_still_converge():
     """5 Hz, 100 ms delay, 20 % loss: paper-2d-unicycle still reaches its path and formation,
     and its recorded turn-rate commands are those the messages gave (not the ideal ones)."""

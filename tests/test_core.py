@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from coopgvf import (
@@ -44,8 +44,10 @@ from coopgvf.vehicles import (
 #: The one tolerance between the numpy reference, the compiled RK4 and the controller:
 #: ``|a - b| <= TOL (1 + |b|)``. The field and the RK4 agree to about 1e-14; the vehicle laws
 #: read the field's rate in time, a central difference with h = 1e-5 whose round-off is about
-#: 1e-16 / 1e-5 of the field, and the turn rate a few times that.
-TOL = 1e-10
+#: 1e-16 / 1e-5 of the field, and the heading law divides it by the horizontal field's squared
+#: norm (>= 0.09 in these tests): measured over 166 resolved random vehicle runs, 1.4e-10 at
+#: worst (a unicycle's demanded turn rate), 1e-13 for the states.
+TOL = 1e-9
 
 
 def assert_close(actual, desired) -> None:
@@ -247,10 +249,16 @@ VEHICLE_SERIES = ("heading", "speed", "speed_command", "turn_rate_command", "rol
 
 
 @pytest.mark.parametrize("dim, models, wind", [
-    (2, integrators, False), (3, integrators, False), (2, unicycles, False),
-    (3, fixed_wings, False), (3, fixed_wings, True)],
+    (2, integrators, False),
+    pytest.param(3, integrators, False, marks=pytest.mark.slow),  # 2 s each: make test only
+    (2, unicycles, False),
+    pytest.param(3, fixed_wings, False, marks=pytest.mark.slow),
+    pytest.param(3, fixed_wings, True, marks=pytest.mark.slow)],
     ids=["integrator-2d", "integrator-3d", "unicycle", "fixed-wing", "fixed-wing-wind"])
-@settings(max_examples=15, deadline=None, database=None)
+# about half the random systems are unresolved by the 0.01 s step or start with a nearly
+# vertical field (both filtered out below): expected, not a strategy gone wrong
+@settings(max_examples=15, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.filter_too_much])
 @given(data=st.data())
 def test_compiled_rk4_of_vehicles_is_the_numpy_engine(dim, models, wind, data):
     """From a random state (positions, thetas, headings, and a wind), a compiled RK4 run of a
@@ -276,6 +284,15 @@ def test_compiled_rk4_of_vehicles_is_the_numpy_engine(dim, models, wind, data):
         warnings.simplefilter("ignore", UserWarning)  # a random start may be infeasible
         fast = simulate(system, 0.3, engine="compiled", **kw)
         slow = simulate(system, 0.3, engine="numpy", **kw)
+        half = simulate(system, 0.3, engine="numpy", **{**kw, "step": 0.005})
+    # Random gains can make the heading law stiff (its rate divides by the horizontal field's
+    # squared norm): where the 0.01 s RK4 step does not resolve the run, it amplifies round-off
+    # tenfold per step and no two evaluation orders agree (theta 5.8 apart after 0.3 s in one
+    # draw, from 1e-16 at 0.04 s). The engines are compared where the step resolves the run:
+    # halving it changes the states by less than 1e-6.
+    assume(slow.success and half.success)
+    assume(np.allclose(half.theta, slow.theta, rtol=0, atol=1e-6)
+           and np.allclose(half.position, slow.position, rtol=0, atol=1e-6))
     assert fast.status == slow.status
     assert_close(fast.t, slow.t)
     for name in ("position", "theta", "target_state", "path_error", "coordination_error"):

@@ -32,6 +32,7 @@ def test_io_writes_the_data_only(result, tmp_path):
     assert not (tmp_path / "r" / "figures").exists()
 
 
+@pytest.mark.slow  # draws the figures
 def test_write_run_commits_data_and_figures_together(result, tmp_path):
     out = prepare_run(tmp_path / "r")
     write_run(result, out)

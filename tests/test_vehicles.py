@@ -557,9 +557,9 @@ def test_aircraft_target_with_vehicles_runs_on_both_engines():
 STATE_TOL, COMMAND_TOL = 1e-10, 1e-9
 
 
-@pytest.mark.parametrize("name, t_end", [
-    ("paper-2d-unicycle", None),
-    pytest.param("paper-3d-fixed-wing", 10.0, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("name, t_end", [("paper-2d-unicycle", None),
+                                         ("paper-3d-fixed-wing", 10.0)])
 def test_vehicle_builtins_agree_on_the_two_rk4_engines(name, t_end):
     """The built-in vehicle scenarios (run with RK4): the compiled engine's run is the numpy
     engine's, states, commands and the feasibility report."""
