@@ -58,7 +58,7 @@ def _check_length(vector: list | None, n: int, key: str, dim: int) -> None:
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 class _Variant(_Model):
