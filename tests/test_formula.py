@@ -795,6 +795,42 @@ def test_fuzz_numeric_form_agrees_with_sympy(text):
     np.testing.assert_allclose(got[both], want[both], rtol=1e-9, atol=1e-12)
 
 
+@FUZZ
+@given(st.lists(st.sampled_from(TOKENS), max_size=40).map("".join),
+       st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=2, max_size=2))
+def test_fuzz_scalar_form_equals_numpy(text, point):
+    """The math evaluator of one point (the on-board controller's) gives numpy's value at
+    random points, nan and inf included (where math refuses, numpy's value is returned)."""
+    from coopgvf.formula.evaluation import _numeric
+
+    try:
+        numeric = _numeric(text, VARIABLES)
+    except FormulaError:
+        return
+    if numeric is None:
+        return
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        want = float(numeric.evaluate(*(np.float64(v) for v in point)))
+        got = numeric.scalar(*point)
+    assert type(got) is float
+    if math.isnan(want):
+        assert math.isnan(got)
+    else:
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-300)
+
+
+def test_scalar_form_falls_back_to_numpy_where_math_refuses():
+    with np.errstate(all="ignore"):
+        assert math.isnan(Formula("log(t - 2)", ["t"]).scalar()(1.0))  # math: domain error
+        assert Formula("exp(t)", ["t"]).scalar()(1e4) == math.inf  # math: overflow
+        assert Formula("1/(t - 1)", ["t"]).scalar()(1.0) == math.inf  # math: zero division
+        assert math.isnan(Formula("(t - 2)**0.5", ["t"]).scalar()(1.0))  # complex in Python
+        assert math.isnan(Formula("sin(t)", ["t"]).scalar()(math.inf))
+    g = Formula("floor(t)", ["t"]).scalar()  # no numeric form: sympy's function
+    assert g(2.5) == 2.0 and type(g(2.5)) is float
+
+
 @pytest.mark.parametrize("text", ["0.5*sin(t)", "1 + 0.2*t", "pi/4", "-2*cos(t)**2",
                                   "exp(-t/10)*sqrt(2)", "3"])
 def test_simple_formulas_take_the_numeric_form(text):

@@ -115,8 +115,7 @@ def _scalar(fn: TimeFunction) -> Callable[[float], float]:
         value = fn(0.0)
         return lambda t: value
     if fn.formula is not None:
-        compiled = fn.formula._compiled()
-        return lambda t: float(compiled(t))
+        return fn.formula.scalar()
     return lambda t: float(fn(t))
 
 
@@ -164,8 +163,8 @@ def target_rate(kinematics: AbstractKinematics) -> Callable[[float, ArrayLike], 
 
         return aircraft
     if isinstance(kinematics, Prescribed):
-        rates = [f._compiled() for f in kinematics._rates]
-        return lambda t, zeta: np.array([float(f(t)) for f in rates])
+        rates = [f.scalar() for f in kinematics._rates]
+        return lambda t, zeta: np.array([f(t) for f in rates])
     return kinematics.derivative
 
 

@@ -232,9 +232,9 @@ class Formula:
                 f"formula {_quote(self.text)} takes {len(self.variables)} argument(s) "
                 f"({', '.join(self.variables)}), got {len(args)}"
             )
-        function = self._compiled()
         if self._numeric is not None and all(type(a) is float for a in args):
-            return float(function(*args))  # scalar in, scalar out (no complex values here)
+            return self._numeric.scalar(*args)  # scalar in, scalar out (no complex values here)
+        function = self._compiled()
         arrays = [np.asarray(arg, dtype=float) for arg in args]
         shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else ()
         try:
@@ -252,6 +252,23 @@ class Formula:
         if shape == ():
             return float(out)
         return out
+
+    def scalar(self) -> Callable[..., float]:
+        """The fastest evaluator of one point: floats in (one per variable), a float out.
+
+        For the formulas with a numeric form this evaluates the tree with :mod:`math`
+        (about three times cheaper per call than numpy's scalars: what a controller's inner
+        loop wants); for the others, the sympy-built function.
+
+        Examples
+        --------
+        >>> f = Formula("0.5*sin(t)", ["t"]).scalar()
+        >>> f(math.pi / 2)
+        0.5
+        """
+        if self._numeric is not None:
+            return self._numeric.scalar
+        return lambda *args: self(*map(float, args))  # a float: all its arguments are
 
     def derivative(self, variable: str, order: int = 1) -> Formula:
         """The exact derivative with respect to ``variable``, as a new formula.

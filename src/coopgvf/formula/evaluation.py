@@ -88,4 +88,4 @@ def _numeric(text: str, names: tuple[str, ...]) -> NumericFormula | None:
 
 
 def _number_form(number: float) -> NumericFormula:
-    return NumericFormula(lambda *values: number, (), number)
+    return NumericFormula(lambda *values: number, (), number, lambda *values: number)

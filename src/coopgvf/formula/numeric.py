@@ -35,18 +35,20 @@ import numpy as np
 
 __all__ = ["NumericFormula", "compile_numeric"]
 
-_FUNCTIONS: dict[str, Callable[[Any], Any]] = {
-    "sin": np.sin,
-    "cos": np.cos,
-    "tan": np.tan,
-    "exp": np.exp,
-    "log": np.log,
-    "sqrt": np.sqrt,
-    "abs": np.abs,
-    "sinh": np.sinh,
-    "cosh": np.cosh,
-    "tanh": np.tanh,
-    "atan": np.arctan,
+# each function as a numpy ufunc (arrays) and as its math twin (one float: about 3x cheaper
+# per call, which matters in the on-board controller's inner loop)
+_FUNCTIONS: dict[str, tuple[Callable[[Any], Any], Callable[[float], float]]] = {
+    "sin": (np.sin, math.sin),
+    "cos": (np.cos, math.cos),
+    "tan": (np.tan, math.tan),
+    "exp": (np.exp, math.exp),
+    "log": (np.log, math.log),
+    "sqrt": (np.sqrt, math.sqrt),
+    "abs": (np.abs, abs),
+    "sinh": (np.sinh, math.sinh),
+    "cosh": (np.cosh, math.cosh),
+    "tanh": (np.tanh, math.tanh),
+    "atan": (np.arctan, math.atan),
 }
 _CONSTANTS = {"pi": math.pi, "e": math.e}
 _OPERATORS: dict[type, Callable[[Any, Any], Any]] = {
@@ -71,9 +73,10 @@ class _Decline(Exception):
 
 @dataclass(frozen=True)
 class _Node:
-    fn: Evaluator  # values from the variables' values
+    fn: Evaluator  # values from the variables' values (numpy: scalars or arrays)
     const: float | None  # the value, for a part with no variable
     samples: np.ndarray | None  # values at the sample points, for a part with variables
+    scalar: Evaluator  # the same from floats with math (raises where numpy gives nan/inf)
 
 
 @dataclass(frozen=True)
@@ -88,11 +91,18 @@ class NumericFormula:
         The variables the formula depends on.
     value : float or None
         The value of a constant formula.
+    scalar : callable
+        ``scalar(*floats)``: the value at one point as a float, the same tree evaluated with
+        :mod:`math` (one float each way: about three times cheaper per call than numpy's
+        scalars); where :mod:`math` refuses (a domain or overflow error, a division by zero,
+        a complex power) it gives numpy's value. Equal to ``float(evaluate(*floats))`` to
+        rounding (``tests/test_formula.py``).
     """
 
     evaluate: Callable[..., Any]
     used: tuple[str, ...]
     value: float | None
+    scalar: Callable[..., float]
 
     @property
     def is_constant(self) -> bool:
@@ -103,14 +113,14 @@ def _constant(value: float) -> _Node:
     value = float(value)
     if not math.isfinite(value) or (value != 0 and not _SMALL <= abs(value) <= _BIG):
         raise _Decline
-    return _Node(lambda env: value, value, None)
+    return _Node(lambda env: value, value, None, lambda env: value)
 
 
-def _varying(fn: Evaluator, samples: np.ndarray) -> _Node:
+def _varying(fn: Evaluator, samples: np.ndarray, scalar: Evaluator) -> _Node:
     finite = samples[np.isfinite(samples)]
     if finite.size < 2 or np.all(finite == finite[0]):
         raise _Decline  # constant (or undefined) wherever it is sampled: sympy decides
-    return _Node(fn, None, samples)
+    return _Node(fn, None, samples, scalar)
 
 
 def _build(node: ast.AST, names: tuple[str, ...], points: np.ndarray) -> _Node:
@@ -123,15 +133,15 @@ def _build(node: ast.AST, names: tuple[str, ...], points: np.ndarray) -> _Node:
         if node.id in _CONSTANTS:
             return _constant(_CONSTANTS[node.id])
         j = names.index(node.id)
-        return _varying(lambda env: env[j], points[j])
+        return _varying(lambda env: env[j], points[j], lambda env: env[j])
     if isinstance(node, ast.UnaryOp):
         inner = _build(node.operand, names, points)
         if isinstance(node.op, ast.UAdd):
             return inner
         if inner.const is not None:
             return _constant(-inner.const)
-        f = inner.fn
-        return _varying(lambda env: -f(env), -inner.samples)
+        f, sf = inner.fn, inner.scalar
+        return _varying(lambda env: -f(env), -inner.samples, lambda env: -sf(env))
     if isinstance(node, ast.BinOp):
         left = _build(node.left, names, points)
         right = _build(node.right, names, points)
@@ -145,17 +155,32 @@ def _build(node: ast.AST, names: tuple[str, ...], points: np.ndarray) -> _Node:
         lf, rf = left.fn, right.fn
         ls = left.samples if left.samples is not None else left.const
         rs = right.samples if right.samples is not None else right.const
-        return _varying(lambda env: op(lf(env), rf(env)), op(ls, rs))
+        return _varying(lambda env: op(lf(env), rf(env)), op(ls, rs),
+                        _scalar_binop(op, left, right))
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-        fn = _FUNCTIONS.get(node.func.id)
-        if fn is None or len(node.args) != 1:
+        fns = _FUNCTIONS.get(node.func.id)
+        if fns is None or len(node.args) != 1:
             raise _Decline
+        fn, mfn = fns
         arg = _build(node.args[0], names, points)
         if arg.const is not None:
             return _constant(fn(np.float64(arg.const)))
-        af = arg.fn
-        return _varying(lambda env: fn(af(env)), fn(arg.samples))
+        af, asf = arg.fn, arg.scalar
+        return _varying(lambda env: fn(af(env)), fn(arg.samples), lambda env: mfn(asf(env)))
     raise _Decline  # pragma: no cover - the whitelist admits nothing else
+
+
+def _scalar_binop(op: Callable[[Any, Any], Any], left: _Node, right: _Node) -> Evaluator:
+    """The float evaluator of ``left op right``, a constant side folded in (one call less)."""
+    if left.const is not None:
+        c, rf = left.const, right.scalar
+        return lambda env: op(c, rf(env))
+    lf = left.scalar
+    if right.const is not None:
+        c = right.const
+        return lambda env: op(lf(env), c)
+    rf = right.scalar
+    return lambda env: op(lf(env), rf(env))
 
 
 def _power(base: _Node, exponent: _Node) -> _Node:
@@ -168,8 +193,8 @@ def _power(base: _Node, exponent: _Node) -> _Node:
         if base.const == 0 and p < 0:
             raise _Decline
         return _constant(math.pow(base.const, p))
-    bf = base.fn
-    return _varying(lambda env: bf(env) ** p, base.samples**p)
+    bf, sbf, pow_ = base.fn, base.scalar, math.pow  # math.pow refuses a complex result
+    return _varying(lambda env: bf(env) ** p, base.samples**p, lambda env: pow_(sbf(env), p))
 
 
 def compile_numeric(tree: ast.Expression, names: Sequence[str]) -> NumericFormula | None:
@@ -204,7 +229,15 @@ def compile_numeric(tree: ast.Expression, names: Sequence[str]) -> NumericFormul
     used = tuple(sorted({node.id for node in ast.walk(tree)
                          if isinstance(node, ast.Name) and node.id in names},
                         key=names.index))
-    fn = root.fn
-    if root.const is not None:
-        return NumericFormula(lambda *values: fn(values), used, root.const)
-    return NumericFormula(lambda *values: fn(values), used, None)
+    fn, sfn = root.fn, root.scalar
+
+    def evaluate(*values: Any) -> Any:
+        return fn(values)
+
+    def scalar(*values: float) -> float:
+        try:
+            return float(sfn(values))
+        except (ValueError, OverflowError, ZeroDivisionError):  # numpy's nan, inf or warning
+            return float(fn(tuple(map(np.float64, values))))
+
+    return NumericFormula(evaluate, used, root.const, scalar)
