@@ -217,7 +217,7 @@ def test_short_calm_escort_converges(tmp_path, monkeypatch, capfd):
     assert np.max(pe[-1]) < 60.0
     assert np.max(ce[-1]) < 0.2 * np.max(ce[0])   # 7-9 (s of theta) at the start
     ex = r.extra
-    assert r.attrs["theta_period"] == pytest.approx(2 * math.pi / 0.06)
+    assert r.attrs["theta_period"] == pytest.approx(2 * math.pi / 0.065)
     for key in ("latitude", "longitude", "altitude", "roll", "pitch", "yaw", "airspeed",
                 "roll_command", "airspeed_command", "climb_rate_command", "wind_estimate"):
         assert np.all(np.isfinite(ex[key][1])), key
@@ -234,7 +234,7 @@ def test_short_calm_escort_converges(tmp_path, monkeypatch, capfd):
     assert m["size_m"] == pytest.approx(1400.0, rel=1e-3)  # the loop's long axis
     assert m["path_error_max_m"] == pytest.approx(np.max(pe[r.t >= 30.0]))
     assert m["coordination_max_pct_lap"] == pytest.approx(
-        100 * np.max(ce[r.t >= 30.0]) / (2 * math.pi / 0.06))
+        100 * np.max(ce[r.t >= 30.0]) / (2 * math.pi / 0.065))
     assert m["reach_s"] is None  # 40 s is too short to reach 2 % (28 m)
     assert 0.1 < m["roll_rms_rad"] < 0.3
 

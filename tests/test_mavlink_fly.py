@@ -256,7 +256,7 @@ def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_pat
     assert a["theta_messages_received_from_link"] > 500, a  # 2 agents at 10 Hz for 60 s
     assert b["theta_messages_received_from_link"] > 500, b
     assert a["vehicle_time_final_s"]["2"] == b["vehicle_time_final_s"]["3"] == 60.0
-    delta = 2 * np.pi / 0.06 / 4
+    delta = 2 * np.pi / 0.065 / 4
     # theta_2 - theta_3 - delta: -7.0 at the start; at 60 s 0.47 when one fly guides all four
     # agents, 0.41 here, 1.73 when the two processes hear nothing of each other (measured)
     err = a["theta_final"]["2"] - b["theta_final"]["3"] - delta
