@@ -449,3 +449,15 @@ def test_communication_with_jsbsim_writes_the_message_log(tmp_path):
 def test_communication_with_jsbsim_refusals(sets, match):
     with pytest.raises(ScenarioError, match=match):
         _escort(*sets)
+
+
+def test_flight_metrics_of_agents_that_do_not_bank():
+    """A unicycle run has a roll_command of NaN only: its RMS roll is None, without the
+    warning of a mean of nothing."""
+    from coopgvf.runner import run
+
+    r = run(load_scenario("paper-2d-unicycle", ["t_end=5"]))
+    assert np.all(np.isnan(r.extra["roll_command"][1]))
+    m = flight_metrics(r, window=2.0)  # warnings are errors in the tests
+    assert m["roll_rms_rad"] is None
+    assert m["path_error_max_m"] == pytest.approx(np.max(r.path_error[r.t >= 3.0]))

@@ -72,6 +72,8 @@ def flight_metrics(result: SimulationResult, *, window: float = 60.0, threshold:
         reach = float(t[bad[-1] + 1])
     roll_key = next((k for k in ("roll", "roll_command") if k in result.extra), None)
     roll = np.asarray(result.extra[roll_key][1])[last] if roll_key else None
+    if roll is not None and not np.any(np.isfinite(roll)):
+        roll = None  # no roll at all (agents that do not bank): None, not nan and a warning
     out: dict[str, Any] = {
         "size_m": size,
         "path_error_max_m": float(pe[last].max()),
