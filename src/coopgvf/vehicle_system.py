@@ -31,6 +31,7 @@ from coopgvf.vehicles import (
     find_violations,
     vehicle_laws,
 )
+from coopgvf.vehicles.wind import wind_triangle
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.result import SimulationResult
@@ -213,24 +214,15 @@ class VehicleSystem(CooperativeSystem):
         fw = p.fixed_wing
         w = np.asarray(self.wind, dtype=float)
         xdot, climb = out["xdot"], np.where(fw, out["climb"], 0.0)
-        psi = out["psi"]
-        e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
         vh = np.sqrt(np.maximum(np.where(fw, out["speed"], 0.0) ** 2 - climb**2, 0.0))
-        air = vh[:, None] * e - w[:2]
-        va = np.clip(np.sqrt(np.sum(air * air, axis=-1) + climb**2), p.v_lo, p.v_hi)
-        vah = np.sqrt(np.maximum(va * va - climb * climb, 0.0))
-        along = e @ w[:2]
-        cross = e[:, 0] * w[1] - e[:, 1] * w[0]
-        g = along + np.sqrt(np.maximum(vah * vah - cross * cross, 0.0))
-        psi_a = np.arctan2(g * e[:, 1] - w[1], g * e[:, 0] - w[0])
-        with np.errstate(invalid="ignore"):
-            roll = np.arctan(np.where(fw, out["omega"], 0.0) * g / (
-                p.g0 * np.maximum(np.cos(psi - psi_a), 0.5)))
+        tri = wind_triangle(vh, out["psi"], climb, np.where(fw, out["omega"], 0.0), w, p.v_lo,
+                            p.v_hi, p.g0)
+        g, e = tri.ground_speed, tri.e
         xdot[:, 0] = np.where(fw, g * e[:, 0], xdot[:, 0])
         xdot[:, 1] = np.where(fw, g * e[:, 1], xdot[:, 1])
         xdot[:, 2] = np.where(fw, climb + w[2], xdot[:, 2])
-        out["roll"] = np.where(fw, np.clip(roll, -p.bank, p.bank), out["roll"])
-        out["airspeed"] = np.where(fw, va, np.nan)
+        out["roll"] = np.where(fw, np.clip(tri.roll, -p.bank, p.bank), out["roll"])
+        out["airspeed"] = np.where(fw, tri.airspeed, np.nan)
 
     def rhs(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         """``dy/dt``: the target, every agent's motion, theta and the headings."""
