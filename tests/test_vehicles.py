@@ -640,3 +640,127 @@ def test_a_batch_of_vehicle_systems_is_each_run_alone():
                                    rtol=0, atol=1e-10)
         np.testing.assert_allclose(fast.extra["roll_command"][1], slow.extra["roll_command"][1],
                                    rtol=1e-9, atol=1e-9, equal_nan=True)
+
+
+# ----------------------------------------------------------------------------- demand in wind
+
+
+def wind_circle_system(wind, vehicles=None, theta=0.0):
+    """A horizontal circle of radius 400 m, 100 m up, flown clockwise at 40 m/s over the
+    ground (``u* = (40 sin 0.1 theta, -40 cos 0.1 theta, 0)``, course rate -0.1 rad/s)."""
+    path = Lissajous([400.0, 400.0, 0.0], [0.1, 0.1, 0.0], [0.0, -np.pi / 2, 0.0])
+    if vehicles is None:
+        vehicles = FixedWingModel(v_min=30.0, v_max=50.0, bank_max=0.6)
+    start = path.evaluate(np.array([theta]))[0] + [0.0, 0.0, 100.0]
+    return VehicleSystem(GuidingField(path, k=0.05, g=1 / 1600), Static([0.0, 0.0, 100.0]),
+                         positions=[start], thetas=[theta], vehicles=vehicles, wind=wind)
+
+
+@pytest.mark.parametrize("theta", [0.0, 7.0, 20.0, 41.0])
+def test_demand_in_wind_is_the_wind_triangle_of_the_ideal_ground_velocity(theta):
+    w = np.array([6.0, -4.0, 1.5])  # airspeeds 33-48 m/s: within [30, 50], unsaturated
+    system = wind_circle_system(w, theta=theta)
+    d = system.demand(0.0, system.initial_state())
+    u = np.array([40.0 * math.sin(0.1 * theta), -40.0 * math.cos(0.1 * theta), 0.0])
+    air = u - w
+    psi, psi_a = math.atan2(u[1], u[0]), math.atan2(air[1], air[0])
+    assert d["speed"][0] == pytest.approx(np.linalg.norm(air), rel=1e-12)
+    assert d["climb_rate"][0] == pytest.approx(-1.5, rel=1e-12)  # climbing through the air
+    assert d["turn_rate"][0] == pytest.approx(-0.1, rel=1e-9)  # the course's rate
+    bank = math.atan(0.1 * 40.0 / (9.80665 * math.cos(psi - psi_a)))
+    assert d["bank"][0] == pytest.approx(bank, rel=1e-9)
+    calm = wind_circle_system(None, theta=theta).demand(0.0, system.initial_state())
+    assert calm["speed"][0] == pytest.approx(40.0, rel=1e-12)
+    assert calm["bank"][0] == pytest.approx(math.atan(4.0 / 9.80665), rel=1e-9)
+    assert calm["climb_rate"][0] == 0.0
+
+
+def test_ground_speeds_within_the_limits_need_airspeeds_beyond_them_in_wind():
+    # 40 m/s over the ground, within [30, 50]; a 15 m/s tailwind at the start leaves 25 m/s
+    # of airspeed (below 30 for the 6.9 s the course stays within 39.6 degrees of the wind)
+    calm = simulate(wind_circle_system(None), 3.0, rtol=1e-8, atol=1e-10, output_interval=0.05)
+    assert calm.attrs["feasible"] is True
+    assert np.nanmax(np.abs(calm.extra["demand_speed"][1] - 40.0)) < 1e-6
+    with pytest.warns(UserWarning, match="agent 1 from t = 0 s: speed below v_min"):
+        res = simulate(wind_circle_system([0.0, -15.0, 0.0]), 3.0, rtol=1e-8, atol=1e-10,
+                       output_interval=0.05)
+    assert res.attrs["feasible"] is False
+    first = res.attrs["infeasible_first"]
+    assert (first["agent"], first["reason"], first["limit"]) == (1, "speed below v_min", 30.0)
+    assert first["value"] == pytest.approx(25.0, rel=1e-9)
+    assert first["duration"] == pytest.approx(3.0)
+    # what it flies: the airspeed saturates at v_min, so that it runs ahead of the path
+    ground = res.extra["speed"][1][:, 0]
+    assert ground[0] == pytest.approx(45.0, rel=1e-12) and np.min(ground) > 40.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(theta=st.floats(0.0, 2 * np.pi / 0.05), w_h=st.floats(0.5, 10.0),
+       towards=st.floats(-np.pi, np.pi), wz=st.floats(-2.0, 2.0))
+def test_demand_is_what_apply_wind_flies_for_the_converged_motion(theta, w_h, towards, wz):
+    """On the path, heading along the field: the commands of the converged motion (the
+    ground velocity u*, climbing u*_z - w_z through the air) flown by apply_wind have the
+    demand's airspeed, climb rate and bank, and move at u* over the ground."""
+    target = Aircraft([0, 0, 123.0], [0, 0, np.pi / 4], ["18.4", "0", "0"], ["0", "0", "0.01"])
+    field = GuidingField(Lissajous([46.0, 23.0, 23.0], [0.1, 0.1, 0.05], [0, -np.pi / 2, 0]),
+                         k=0.1, g=0.2)
+    models = [FixedWingModel(v_min=1.0, v_max=300.0, bank_max=1.5), IntegratorModel(v_max=20.0),
+              FixedWingModel(v_min=1.0, v_max=300.0, speed=30.0, bank_max=1.5)]
+    wind = np.array([w_h * math.cos(towards), w_h * math.sin(towards), wz])
+
+    def system(w):
+        return VehicleSystem(field, target, positions=[[0.0, 0.0, 0.0]] * 3,
+                             thetas=[theta] * 3, vehicles=models, wind=w)
+
+    calm, windy = system(None), system(wind)
+    zeta = target.initial_state()
+    x_star = calm.transform.inverse(field.path.evaluate(np.full(3, theta)), zeta, 0.0)
+    u = u_of(field, calm.transform, x_star, np.full(3, theta), zeta,
+             target.derivative(0.0, zeta), 0.0)
+    psi = np.arctan2(u[:, 1], u[:, 0])
+    y = np.concatenate([zeta, x_star.ravel(), np.full(3, theta), psi[[0, 2]]])
+    d, d_calm = windy.demand(0.0, y), calm.demand(0.0, y)
+    c = calm.commands(0.0, y)  # the law's commands (no wind yet) at the converged state
+    assert c["speed"][0] == pytest.approx(np.linalg.norm(u[0]), rel=1e-12)
+    c["climb"][0] = u[0, 2] - wz
+    c["speed"][0] = math.hypot(math.hypot(u[0, 0], u[0, 1]), c["climb"][0])
+    windy.apply_wind(c)
+    assert c["airspeed"][0] == pytest.approx(d["speed"][0], rel=1e-12)
+    assert d["speed"][0] == pytest.approx(np.linalg.norm(u[0] - wind), rel=1e-12)
+    assert d["climb_rate"][0] == c["climb"][0]
+    np.testing.assert_allclose(c["xdot"][0], u[0], rtol=0, atol=1e-12 * np.linalg.norm(u[0]))
+    assert abs(c["roll"][0]) == pytest.approx(d["bank"][0], rel=1e-9, abs=1e-12)
+    # with a horizontal wind, the law's own commands at that state are those
+    flat = system(wind * [1.0, 1.0, 0.0])
+    assert flat.commands(0.0, y)["airspeed"][0] == pytest.approx(
+        flat.demand(0.0, y)["speed"][0], rel=1e-12)
+    # the integrator and the constant-speed fixed-wing keep their calm-air demands
+    for key in ("speed", "turn_rate", "climb_rate", "bank"):
+        np.testing.assert_array_equal(d[key][1:], d_calm[key][1:])
+    assert d["turn_rate"][0] == d_calm["turn_rate"][0]
+
+
+@settings(max_examples=30, deadline=None)
+@given(theta=st.floats(0.0, 2 * np.pi / 0.1), dx=st.floats(-50.0, 50.0),
+       v_min=st.floats(10.0, 45.0), span=st.floats(0.0, 20.0))
+def test_demand_in_calm_air_is_the_ground_speed_and_the_calm_bank(theta, dx, v_min, span):
+    """wind None (or zero): speed |u*|, climb u*_z, bank atan(sat(|u*|) |turn| / g0), the
+    agent's own position playing no part."""
+    v_max = v_min + span
+    model = FixedWingModel(v_min=v_min, v_max=v_max, bank_max=0.6)
+    system = wind_circle_system(None, model, theta)
+    y = system.initial_state()
+    y[system.kinematics.state_size] += dx  # off the path: the demand is at theta alone
+    d = system.demand(0.0, y)
+    zeta = system.kinematics.initial_state()
+    x_star = system.transform.inverse(system.field.path.evaluate(np.array([theta])), zeta, 0.0)
+    u = u_of(system.field, system.transform, x_star, [theta], zeta, np.zeros(6), 0.0)[0]
+    speed = math.sqrt(u @ u)
+    assert d["speed"][0] == pytest.approx(speed, rel=1e-14)
+    assert d["climb_rate"][0] == pytest.approx(u[2], abs=1e-12)
+    assert d["bank"][0] == pytest.approx(
+        math.atan(min(max(speed, v_min), v_max) * abs(d["turn_rate"][0]) / 9.80665), rel=1e-14)
+    zero = wind_circle_system([0.0, 0.0, 0.0], model, theta)
+    assert zero.wind is None
+    for key, value in zero.demand(0.0, y).items():
+        np.testing.assert_array_equal(value, d[key])

@@ -208,7 +208,8 @@ class VehicleSystem(CooperativeSystem):
         keeps its course, so that its ground velocity (air velocity plus wind) is
         ``G e + (0, 0, hdot + w_z)``, ``G = w_h.e + sqrt(V_ah^2 - (w_h x e)^2)``: ``V_h``
         itself unless the airspeed saturates. ``out["airspeed"]`` gets ``V_a``, the roll
-        ``atan(omega G / (g0 cos(psi - psi_a)))`` (the coordinated turn in wind).
+        ``atan(omega G / (g0 cos(psi - psi_a)))`` (the coordinated turn in wind), limited to
+        the bank limit. The formulas: :func:`coopgvf.vehicles.wind.wind_triangle`.
         """
         p = self.params
         fw = p.fixed_wing
@@ -246,6 +247,18 @@ class VehicleSystem(CooperativeSystem):
         constant-speed vehicle being scaled to its speed), the climb rate ``u*_z`` and the
         bank ``atan(V psidot* / g0)`` of the coordinated turn.
 
+        In a :attr:`wind`, a fixed-wing agent of commanded airspeed flies the ground velocity
+        ``u*`` through the air at ``u* - w`` (:meth:`apply_wind`, the wind triangle of
+        :func:`coopgvf.vehicles.wind.wind_triangle`): its speed demand is the airspeed
+        ``|u* - w|`` (what ``v_min``/``v_max`` bound), its climb-rate demand the climb
+        through the air ``u*_z - w_z`` and its bank that of the coordinated turn in wind,
+        ``atan(|psidot*| G / (g0 cos(psi* - psi_a)))`` with the horizontal ground speed
+        ``G = |u*_h|`` (at the saturated airspeed, as flown) and the air heading ``psi_a``
+        (``cos`` at least 0.5, as in :meth:`apply_wind`). The turn-rate demand stays the
+        course's rate. Constant-speed agents (a fixed-wing with a constant ``speed``
+        included) keep their calm-air demands: :meth:`apply_wind` flies their constant speed
+        over the ground.
+
         Returns
         -------
         dict of ndarray, shape (N,)
@@ -278,6 +291,14 @@ class VehicleSystem(CooperativeSystem):
         v = np.where(const, p.v_const, np.clip(norm, p.v_lo, p.v_hi))
         climb = u[:, 2] if self.dim == 3 else np.full(len(norm), np.nan)
         bank = np.where(p.fixed_wing, np.arctan(v * np.abs(turn) / p.g0), np.nan)
+        if self.wind is not None:  # the fixed-wing flies u* through the air: u* - w
+            flies = p.fixed_wing & ~const
+            climb_air = u[:, 2] - self.wind[2]
+            tri = wind_triangle(np.sqrt(uh2), np.arctan2(u[:, 1], u[:, 0]), climb_air, turn,
+                                self.wind, p.v_lo, p.v_hi, p.g0)
+            speed = np.where(flies, tri.airspeed_needed, speed)
+            climb = np.where(flies, climb_air, climb)
+            bank = np.where(flies, np.abs(tri.roll), bank)
         return {"speed": speed, "turn_rate": turn, "climb_rate": climb, "bank": bank}
 
     def finish_result(self, result: SimulationResult, y: NDArray[np.float64]) -> None:
