@@ -39,7 +39,8 @@ longer than the model's ``grace`` period (1 s by default) makes the run infeasib
 ``feasible`` and ``infeasible_first`` (written to ``summary.json``).
 
 The package is the model (it runs nothing): :mod:`~coopgvf.vehicles.models`,
-:mod:`~coopgvf.vehicles.laws` and :mod:`~coopgvf.vehicles.feasibility`. The system that
+:mod:`~coopgvf.vehicles.laws`, :mod:`~coopgvf.vehicles.feasibility` and
+:mod:`~coopgvf.vehicles.wind` (the wind triangle of a fixed-wing in a steady wind). The system that
 integrates vehicles is :class:`coopgvf.vehicle_system.VehicleSystem` (the engine), its figure
 :func:`coopgvf.plots_vehicles.plot_vehicle_result` (the outputs).
 """
