@@ -31,6 +31,7 @@ from coopgvf.vehicles import (
     find_violations,
     vehicle_laws,
 )
+from coopgvf.vehicles.wind import wind_triangle
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.result import SimulationResult
@@ -207,30 +208,22 @@ class VehicleSystem(CooperativeSystem):
         keeps its course, so that its ground velocity (air velocity plus wind) is
         ``G e + (0, 0, hdot + w_z)``, ``G = w_h.e + sqrt(V_ah^2 - (w_h x e)^2)``: ``V_h``
         itself unless the airspeed saturates. ``out["airspeed"]`` gets ``V_a``, the roll
-        ``atan(omega G / (g0 cos(psi - psi_a)))`` (the coordinated turn in wind).
+        ``atan(omega G / (g0 cos(psi - psi_a)))`` (the coordinated turn in wind), limited to
+        the bank limit. The formulas: :func:`coopgvf.vehicles.wind.wind_triangle`.
         """
         p = self.params
         fw = p.fixed_wing
         w = np.asarray(self.wind, dtype=float)
         xdot, climb = out["xdot"], np.where(fw, out["climb"], 0.0)
-        psi = out["psi"]
-        e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
         vh = np.sqrt(np.maximum(np.where(fw, out["speed"], 0.0) ** 2 - climb**2, 0.0))
-        air = vh[:, None] * e - w[:2]
-        va = np.clip(np.sqrt(np.sum(air * air, axis=-1) + climb**2), p.v_lo, p.v_hi)
-        vah = np.sqrt(np.maximum(va * va - climb * climb, 0.0))
-        along = e @ w[:2]
-        cross = e[:, 0] * w[1] - e[:, 1] * w[0]
-        g = along + np.sqrt(np.maximum(vah * vah - cross * cross, 0.0))
-        psi_a = np.arctan2(g * e[:, 1] - w[1], g * e[:, 0] - w[0])
-        with np.errstate(invalid="ignore"):
-            roll = np.arctan(np.where(fw, out["omega"], 0.0) * g / (
-                p.g0 * np.maximum(np.cos(psi - psi_a), 0.5)))
+        tri = wind_triangle(vh, out["psi"], climb, np.where(fw, out["omega"], 0.0), w, p.v_lo,
+                            p.v_hi, p.g0)
+        g, e = tri.ground_speed, tri.e
         xdot[:, 0] = np.where(fw, g * e[:, 0], xdot[:, 0])
         xdot[:, 1] = np.where(fw, g * e[:, 1], xdot[:, 1])
         xdot[:, 2] = np.where(fw, climb + w[2], xdot[:, 2])
-        out["roll"] = np.where(fw, np.clip(roll, -p.bank, p.bank), out["roll"])
-        out["airspeed"] = np.where(fw, va, np.nan)
+        out["roll"] = np.where(fw, np.clip(tri.roll, -p.bank, p.bank), out["roll"])
+        out["airspeed"] = np.where(fw, tri.airspeed, np.nan)
 
     def rhs(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         """``dy/dt``: the target, every agent's motion, theta and the headings."""
@@ -253,6 +246,18 @@ class VehicleSystem(CooperativeSystem):
         ``psidot*`` of the field's direction along that motion (the motion of a
         constant-speed vehicle being scaled to its speed), the climb rate ``u*_z`` and the
         bank ``atan(V psidot* / g0)`` of the coordinated turn.
+
+        In a :attr:`wind`, a fixed-wing agent of commanded airspeed flies the ground velocity
+        ``u*`` through the air at ``u* - w`` (:meth:`apply_wind`, the wind triangle of
+        :func:`coopgvf.vehicles.wind.wind_triangle`): its speed demand is the airspeed
+        ``|u* - w|`` (what ``v_min``/``v_max`` bound), its climb-rate demand the climb
+        through the air ``u*_z - w_z`` and its bank that of the coordinated turn in wind,
+        ``atan(|psidot*| G / (g0 cos(psi* - psi_a)))`` with the horizontal ground speed
+        ``G = |u*_h|`` (at the saturated airspeed, as flown) and the air heading ``psi_a``
+        (``cos`` at least 0.5, as in :meth:`apply_wind`). The turn-rate demand stays the
+        course's rate. Constant-speed agents (a fixed-wing with a constant ``speed``
+        included) keep their calm-air demands: :meth:`apply_wind` flies their constant speed
+        over the ground.
 
         Returns
         -------
@@ -286,6 +291,14 @@ class VehicleSystem(CooperativeSystem):
         v = np.where(const, p.v_const, np.clip(norm, p.v_lo, p.v_hi))
         climb = u[:, 2] if self.dim == 3 else np.full(len(norm), np.nan)
         bank = np.where(p.fixed_wing, np.arctan(v * np.abs(turn) / p.g0), np.nan)
+        if self.wind is not None:  # the fixed-wing flies u* through the air: u* - w
+            flies = p.fixed_wing & ~const
+            climb_air = u[:, 2] - self.wind[2]
+            tri = wind_triangle(np.sqrt(uh2), np.arctan2(u[:, 1], u[:, 0]), climb_air, turn,
+                                self.wind, p.v_lo, p.v_hi, p.g0)
+            speed = np.where(flies, tri.airspeed_needed, speed)
+            climb = np.where(flies, climb_air, climb)
+            bank = np.where(flies, np.abs(tri.roll), bank)
         return {"speed": speed, "turn_rate": turn, "climb_rate": climb, "bank": bank}
 
     def finish_result(self, result: SimulationResult, y: NDArray[np.float64]) -> None:
