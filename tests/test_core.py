@@ -251,7 +251,7 @@ VEHICLE_SERIES = ("heading", "speed", "speed_command", "turn_rate_command", "rol
 @pytest.mark.parametrize("dim, models, wind", [
     (2, integrators, False),
     pytest.param(3, integrators, False, marks=pytest.mark.slow),  # 2 s each: make test only
-    (2, unicycles, False),
+    pytest.param(2, unicycles, False, marks=pytest.mark.slow),  # 5 s: make test only
     pytest.param(3, fixed_wings, False, marks=pytest.mark.slow),
     pytest.param(3, fixed_wings, True, marks=pytest.mark.slow)],
     ids=["integrator-2d", "integrator-3d", "unicycle", "fixed-wing", "fixed-wing-wind"])
