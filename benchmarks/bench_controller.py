@@ -8,6 +8,8 @@ Measures, each in fresh subprocesses:
 (b) one ``Controller.command`` call, median over many calls, for the 2-D unicycle
     (``paper-2d-unicycle``; target <= 8 us) and the 3-D fixed-wing (``paper-3d-fixed-wing``;
     target <= 12 us), the inputs of ``tests/test_controller.py`` before it lost its timing;
+(a') the same start-up for a controller built from objects instead of a scenario file (no
+    pydantic imported): a second figure, shown without a target;
 (c) with ``--fresh-install``: a new venv, ``pip install`` of this checkout, and which of numba
     and llvmlite ``pip list`` shows (neither is expected).
 
@@ -39,6 +41,20 @@ t0, c0 = time.perf_counter(), time.process_time()
 from coopgvf.controller import Controller
 from coopgvf.scenario import load_scenario
 ctrl = load_scenario("paper-2d-unicycle").controller(1)
+print(time.perf_counter() - t0, time.process_time() - c0)
+"""
+
+STARTUP_OBJECTS = """
+import time
+t0, c0 = time.perf_counter(), time.process_time()
+from coopgvf.controller import Controller
+from coopgvf.field import GuidingField
+from coopgvf.kinematics import Unicycle
+from coopgvf.paths import Ellipse
+from coopgvf.vehicles import UnicycleModel
+ctrl = Controller(GuidingField(Ellipse(2.0, 1.0), k=1.0),
+                  Unicycle([0.0, 0.0], 0.0, speed=0.2, turn_rate=0.1), UnicycleModel(speed=1.0),
+                  neighbours=[(2, 1.0, 1.0)], k_c=1.0, agent=1)
 print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
@@ -81,8 +97,10 @@ def _run(code: str, src: Path | None) -> str:
 def measure(src: Path | None, calls: int) -> dict[str, list[float]]:
     """One round of (a) and (b) for the tree ``src`` (None: the installed coopgvf)."""
     wall, cpu = (float(v) for v in _run(STARTUP, src).split())
+    objects = float(_run(STARTUP_OBJECTS, src).split()[0])
     cmd = json.loads(_run(COMMAND.format(n=calls), src))
-    return {"startup_s": wall, "startup_cpu_s": cpu, "unicycle_2d_us": cmd["unicycle_2d_us"],
+    return {"startup_s": wall, "startup_cpu_s": cpu, "startup_objects_s": objects,
+            "unicycle_2d_us": cmd["unicycle_2d_us"],
             "fixed_wing_3d_us": cmd["fixed_wing_3d_us"], "compiled": cmd["compiled"]}
 
 
@@ -120,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeats):  # interleaved, so that load on the machine hits both
         for name, src in trees.items():
             rounds[name].append(measure(src, args.calls))
-    medians = {name: {key: _median([r[key] for r in rs]) for key in [*TARGETS, "startup_cpu_s"]}
+    extra = ["startup_cpu_s", "startup_objects_s"]
+    medians = {name: {key: _median([r[key] for r in rs]) for key in [*TARGETS, *extra]}
                for name, rs in rounds.items()}
     labels = {"startup_s": "import coopgvf.controller + build one controller, s",
               "unicycle_2d_us": "one command, 2-D unicycle (paper-2d-unicycle), us",
@@ -144,12 +163,15 @@ def main(argv: list[str] | None = None) -> int:
             base = medians["baseline"][key]
             row += f" {base:.3g} | {mine / base:.2f} |"
         print(row)
-    cpu = medians["this"]["startup_cpu_s"]
-    row = f"| import + build: CPU time of the process, s | | {cpu:.3g} |"
-    if "baseline" in trees:
-        base = medians["baseline"]["startup_cpu_s"]
-        row += f" {base:.3g} | {cpu / base:.2f} |"
-    print(row)
+    for key, label in (("startup_cpu_s", "import + build: CPU time of the process, s"),
+                       ("startup_objects_s", "import + build from objects, no scenario file "
+                                             "(second figure), s")):
+        mine = medians["this"][key]
+        row = f"| {label} | | {mine:.3g} |"
+        if "baseline" in trees:
+            base = medians["baseline"][key]
+            row += f" {base:.3g} | {mine / base:.2f} |"
+        print(row)
     if args.fresh_install:
         found = fresh_install()
         ok &= not found

@@ -215,3 +215,28 @@ def test_a_50_hz_loop_reaches_the_path_and_the_formation():
                              - system.field.path.evaluate(c.theta))
         assert err < 0.02  # 0.5 % of the ellipse's 4 m
     assert abs(ctrls[0].theta - ctrls[1].theta - np.pi / 4) < 0.01
+
+
+def test_a_controller_built_from_objects_imports_no_pydantic_or_sympy():
+    """On board, a controller built from objects (not a scenario file) needs neither the
+    scenario layer's pydantic nor sympy (docs/performance.md quotes its start-up)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from coopgvf.controller import Controller\n"
+        "from coopgvf.field import GuidingField\n"
+        "from coopgvf.kinematics import Unicycle\n"
+        "from coopgvf.paths import Ellipse\n"
+        "from coopgvf.vehicles import UnicycleModel\n"
+        "c = Controller(GuidingField(Ellipse(2.0, 1.0), k=1.0),\n"
+        "               Unicycle([0.0, 0.0], 0.0, speed=0.2, turn_rate='0.1*sin(t)'),\n"
+        "               UnicycleModel(speed=1.0), neighbours=[(2, 1.0, 1.0)], k_c=1.0)\n"
+        "c.command(0.0, [2.0, 1.0, 0.3], [0.0, 0.0, 0.7], {2: 0.1})\n"
+        "print(c.compiled, sorted(m for m in ('pydantic', 'sympy', 'coopgvf.scenario')"
+        " if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split("\n")[0]
+    assert out.endswith("[]"), out
