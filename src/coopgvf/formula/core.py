@@ -31,6 +31,15 @@ def _is_number(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
+def _as_float(number: object) -> float:
+    """``float(number)``, or nan where Python cannot make one (an integer beyond a float's
+    range, say): the callers refuse non-finite values with their own message."""
+    try:
+        return float(number)  # type: ignore[arg-type]
+    except (OverflowError, ValueError, TypeError):
+        return math.nan
+
+
 class Formula:
     """A parsed formula ``f(variables)`` with exact derivatives and a fast numpy evaluator.
 
@@ -83,10 +92,7 @@ class Formula:
                 return
             expr = _build_expr(tree, text, names)
         elif _is_number(text):
-            try:
-                number = float(text)  # type: ignore[arg-type]
-            except (OverflowError, ValueError, TypeError):
-                number = math.nan
+            number = _as_float(text)
             if not math.isfinite(number):
                 raise FormulaError(f"formula {_quote(repr(text))} is not a finite number")
             self._setup(repr(number), None, names)
@@ -353,10 +359,7 @@ def constant(text: str | float | int) -> float:
     if isinstance(text, Formula):
         return text.value()
     if _is_number(text):
-        try:
-            value = float(text)  # type: ignore[arg-type]
-        except (OverflowError, ValueError, TypeError):
-            value = math.nan
+        value = _as_float(text)
         if not math.isfinite(value):
             raise FormulaError(f"constant {text!r} is not a finite number")
         return value
