@@ -19,6 +19,7 @@ from coopgvf.aircraft import (
     WindEstimator,
     air_commands,
     available_aircraft,
+    command_in_wind,
 )
 from coopgvf.aircraft.jsbsim_model import FT
 from coopgvf.aircraft.measures import flight_metrics
@@ -165,6 +166,29 @@ def test_air_commands_cancel_a_head_wind():
     v, _ = air_commands(30.0, 0.0, 0.0, 0.0, 0.0, 30.0, np.array([-5.0, 0.0, 0.0]),
                         gravity=9.80665)
     assert v == pytest.approx(35.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(speed=st.floats(20.0, 60.0), climb=st.floats(-4.0, 4.0), turn=st.floats(-0.3, 0.3),
+       course=st.floats(-3.2, 3.2), crab=st.floats(-0.5, 0.5),
+       wind=st.lists(st.floats(-15.0, 15.0), min_size=3, max_size=3))
+def test_command_in_wind_is_the_wind_triangle_within_the_limits(speed, climb, turn, course,
+                                                                crab, wind):
+    """The on-board commands of the JSBSim loop and of coopgvf fly: air_commands of the
+    command's horizontal ground speed and the measured one, then the aircraft's limits."""
+    w = np.array(wind)
+    heading = course + crab
+    ground = [38.0 * math.cos(course) + 1.0, 38.0 * math.sin(course), 0.5]
+    limits = {"v_min": 30.0, "v_max": 55.0, "bank_max": 0.52}
+    air, roll = command_in_wind(speed, climb, turn, course, heading, ground, w, **limits,
+                                gravity=9.80665)
+    want_air, want_roll = air_commands(math.sqrt(max(speed**2 - climb**2, 0.0)), climb, turn,
+                                       course, heading, math.hypot(ground[0], ground[1]), w,
+                                       gravity=9.80665)
+    assert air == min(max(want_air, 30.0), 55.0)
+    assert roll == min(max(want_roll, -0.52), 0.52)
+    if abs(climb) < speed and not np.any(w):  # calm air: the fixed-wing's own commands
+        assert air == pytest.approx(min(max(speed, 30.0), 55.0))
 
 
 def test_wind_estimate_follows_a_steady_wind():

@@ -13,7 +13,7 @@ from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft, Measurement, available_aircraft
 from coopgvf.aircraft.loop import FlightSettings, fly, fly_with_log
-from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.aircraft.wind import WindEstimator, air_commands, command_in_wind
 
 __all__ = [
     "Autopilot",
@@ -25,6 +25,7 @@ __all__ = [
     "WindEstimator",
     "air_commands",
     "available_aircraft",
+    "command_in_wind",
     "fly",
     "fly_with_log",
 ]

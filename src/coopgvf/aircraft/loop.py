@@ -31,7 +31,7 @@ from scipy.integrate import solve_ivp
 from coopgvf.aircraft.autopilot import Autopilot, AutopilotGains
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.jsbsim_model import JSBSimAircraft
-from coopgvf.aircraft.wind import WindEstimator, air_commands, air_velocity
+from coopgvf.aircraft.wind import WindEstimator, air_velocity, command_in_wind
 from coopgvf.assemble import build_result
 from coopgvf.communication.config import Communication
 from coopgvf.communication.log import CommunicationLog
@@ -277,11 +277,9 @@ def _loop(system, s, ctrls, planes, t_end, output_interval, name, progress,
                                                             m.roll, m.pitch, m.heading), tick)
                     w_est[i] = w
                     climb = cmd.climb_rate
-                    vg_h = math.sqrt(max(cmd.speed ** 2 - climb ** 2, 0.0))
-                    air, roll = air_commands(vg_h, climb, cmd.turn_rate, chi, m.heading,
-                                             math.hypot(v[0], v[1]), w, gravity=gravity[i])
-                    air = min(max(air, v_lo[i]), v_hi[i])
-                    roll = min(max(roll, -bank[i]), bank[i])
+                    air, roll = command_in_wind(cmd.speed, climb, cmd.turn_rate, chi,
+                                                m.heading, v, w, v_min=v_lo[i], v_max=v_hi[i],
+                                                bank_max=bank[i], gravity=gravity[i])
                     held[i] = (-roll, climb, air, float(w[2]))
                     cmd_rec[i] = (cmd.speed, air, roll, cmd.turn_rate, climb)
                 thetas = new

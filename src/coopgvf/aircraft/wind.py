@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["WindEstimator", "air_commands", "air_velocity"]
+__all__ = ["WindEstimator", "air_commands", "air_velocity", "command_in_wind"]
 
 
 def air_velocity(airspeed: float, alpha: float, beta: float, roll: float, pitch: float,
@@ -131,3 +131,33 @@ def air_commands(ground_speed_h: float, climb_rate: float, course_rate: float, c
     c = max(math.cos(course - heading), 0.5)
     roll = math.atan(course_rate * measured_ground_speed_h / (gravity * c))
     return airspeed, roll
+
+
+def command_in_wind(speed: float, climb_rate: float, turn_rate: float, course: float,
+                    heading: float, ground_velocity, wind: NDArray[np.float64], *,
+                    v_min: float, v_max: float, bank_max: float,
+                    gravity: float) -> tuple[float, float]:
+    """``(airspeed, roll)`` commands that fly a guidance command in the estimated wind, within
+    the aircraft's limits: what an aircraft's autopilot is given.
+
+    ``speed``, ``climb_rate`` and ``turn_rate`` are a fixed-wing
+    :class:`~coopgvf.controller.Command`'s (its speed over the ground along the ``course``,
+    the climb rate, the course rate); the horizontal ground speed it asks for goes through
+    :func:`air_commands` with the measured ``ground_velocity`` (``{I}``, m/s) and
+    ``heading``; the airspeed is kept within ``[v_min, v_max]`` and the roll (positive into a
+    counter-clockwise turn) within ``bank_max``.
+
+    Examples
+    --------
+    Calm air, level, turning: the fixed-wing's own airspeed and coordinated-turn roll.
+
+    >>> v, phi = command_in_wind(40.0, 0.0, 0.1, 0.0, 0.0, [40.0, 0.0, 0.0], np.zeros(3),
+    ...                          v_min=30.0, v_max=55.0, bank_max=0.52, gravity=9.80665)
+    >>> v, round(phi, 6) == round(math.atan(40.0 * 0.1 / 9.80665), 6)
+    (40.0, True)
+    """
+    vg_h = math.sqrt(max(speed ** 2 - climb_rate ** 2, 0.0))
+    air, roll = air_commands(vg_h, climb_rate, turn_rate, course, heading,
+                             math.hypot(ground_velocity[0], ground_velocity[1]), wind,
+                             gravity=gravity)
+    return min(max(air, v_min), v_max), min(max(roll, -bank_max), bank_max)

@@ -68,7 +68,7 @@ import numpy as np
 
 from coopgvf.aircraft.geodesy import LocalFrame
 from coopgvf.aircraft.loop import SERIES, FlightSettings, TargetTicks, flight_result
-from coopgvf.aircraft.wind import WindEstimator, air_commands
+from coopgvf.aircraft.wind import WindEstimator, command_in_wind
 from coopgvf.communication import Communication
 from coopgvf.controller import Controller
 from coopgvf.errors import CoopGVFError
@@ -588,12 +588,10 @@ def _air(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float
     vehicle's limits (roll positive into a counter-clockwise turn)."""
     c_max = vehicle.climb_rate_max if vehicle.climb_rate_max is not None else math.inf
     climb = min(max(cmd.climb_rate, -c_max), c_max)
-    vg_h = math.sqrt(max(cmd.speed ** 2 - climb ** 2, 0.0))
-    air, roll = air_commands(vg_h, climb, cmd.turn_rate, chi, heading,
-                             math.hypot(vel[0], vel[1]), w, gravity=vehicle.gravity)
     v_hi = vehicle.v_max if vehicle.v_max is not None else math.inf
-    air = min(max(air, vehicle.v_min), v_hi)
-    roll = min(max(roll, -vehicle.bank_max), vehicle.bank_max)
+    air, roll = command_in_wind(cmd.speed, climb, cmd.turn_rate, chi, heading, vel, w,
+                                v_min=vehicle.v_min, v_max=v_hi, bank_max=vehicle.bank_max,
+                                gravity=vehicle.gravity)
     return air, roll, climb
 
 
