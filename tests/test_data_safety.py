@@ -536,9 +536,9 @@ def _identity(out: Path) -> float:
 
 
 def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
-    """id kill-during-writes: SIGKILL at 20 seeded random moments of ``run --force`` into a
-    folder that holds an earlier run (with a user's files in it and in figures/). After each,
-    the folder is accepted (by ``plot`` after the 4 tries that write figures, by
+    """id kill-during-writes: SIGKILL at 20 seeded random moments of ``run --force`` (up to
+    20 more if a loaded machine left one outcome unseen) into a folder that holds an earlier
+    run (with a user's files in it and in figures/). After each, the folder is accepted (by ``plot`` after the 4 tries that write figures, by
     ``read_results``, the reader ``plot`` uses, after the others) and is exactly the earlier
     run or exactly the new one (t_end 1 or 2 in every file, every file as its manifest
     says), and no user file is lost.
@@ -562,13 +562,19 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
         assert coopgvf(*command(t_end, figures), cwd=tmp_path).returncode == 0
         durations[figures] = time.monotonic() - start
     t_old = 1.0
-    for attempt in range(20):
+    attempt = 0
+    # 20 kills; then, if the load on the machine made the timed runs unrepresentative and
+    # one side was never hit, up to 20 more aimed at the missing side
+    while attempt < 20 or (min(outcomes.values()) == 0 and attempt < 40):
         figures = attempt % 5 == 0  # 4 of the 20 write figures (slower)
         t_new = 2.0 if t_old == 1.0 else 1.0
         proc = _start(command(t_new, figures), tmp_path)
         # from the start-up to a little after a whole run: most kills fall before the commit
         # (computing, writing the stage), some in it, some after it
-        delay = rng.uniform(0.3, 1.1) * durations[figures]
+        low, high = (0.3, 1.1) if attempt < 20 else (
+            (0.05, 0.3) if outcomes["old"] == 0 else (1.5, 4.0))
+        delay = rng.uniform(low, high) * durations[figures]
+        attempt += 1
         try:
             proc.wait(timeout=delay)
         except subprocess.TimeoutExpired:
