@@ -538,10 +538,10 @@ def _identity(out: Path) -> float:
 def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
     """id kill-during-writes: SIGKILL at 20 seeded random moments of ``run --force`` (up to
     20 more if a loaded machine left one outcome unseen) into a folder that holds an earlier
-    run (with a user's files in it and in figures/). After each, the folder is accepted (by ``plot`` after the 4 tries that write figures, by
-    ``read_results``, the reader ``plot`` uses, after the others) and is exactly the earlier
-    run or exactly the new one (t_end 1 or 2 in every file, every file as its manifest
-    says), and no user file is lost.
+    run (with a user's files in it and in figures/). After each, the folder is accepted (by
+    ``plot`` after the 4 tries that write figures, by ``read_results``, the reader ``plot``
+    uses, after the others) and is exactly the earlier run or exactly the new one (t_end 1 or
+    2 in every file, every file as its manifest says), and no user file is lost.
     """
     from coopgvf.io import read_results
 
