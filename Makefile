@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
-CSRC   := src/coopgvf/_core.h src/coopgvf/_core.c src/coopgvf/_rk4.c
+CSRC   := src/coopgvf/model/_core.h src/coopgvf/model/_core.c src/coopgvf/model/_rk4.c
 
 .PHONY: run test test-fast lint figures clean
 
@@ -17,7 +17,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# the install also compiles the C core (src/coopgvf/_core.*, _rk4.c, see setup.py) and byte-compiles
+# the install also compiles the C core (src/coopgvf/model/_core.*, _rk4.c, see setup.py) and byte-compiles
 # the sources, so that no command pays for compiling them (PYTHONDONTWRITEBYTECODE may be set)
 $(STAMP): pyproject.toml setup.py $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
@@ -64,4 +64,4 @@ figures: $(STAMP)
 	$(BIN)/coopgvf field lemniscate --theta 0.7 --out docs/figures/field-lemniscate.png
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info src/coopgvf/*.so
+	rm -rf $(VENV) out build src/*.egg-info src/coopgvf/model/*.so

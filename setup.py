@@ -1,10 +1,10 @@
-"""Build of the compiled core (src/coopgvf/_core.h, _core.c, _rk4.c); the rest: pyproject.toml.
+"""Build of the compiled core (src/coopgvf/model/_core.h, _core.c, _rk4.c); the rest: pyproject.toml.
 
-One shared library, coopgvf._core: the per-agent mathematics (_core.h) and its two users, the
+One shared library, coopgvf.model._core: the per-agent mathematics (_core.h) and its two users, the
 RK4 over agents (_rk4.c) and the on-board command of one agent (_core.c). It is built with
 OpenMP (threads over agents) when the compiler supports it, without otherwise, and the install
 goes on without it when no C compiler is found: coopgvf then runs every case on its numpy
-engine and the controller on its numpy code (``coopgvf.compiled.available()`` says which)."""
+engine and the controller on its numpy code (``coopgvf.model.compiled.available()`` says which)."""
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
@@ -31,8 +31,8 @@ class BuildKernel(build_ext):
 
 setup(
     ext_modules=[
-        Extension("coopgvf._core", ["src/coopgvf/_core.c", "src/coopgvf/_rk4.c"],
-                  depends=["src/coopgvf/_core.h"], optional=True)
+        Extension("coopgvf.model._core", ["src/coopgvf/model/_core.c", "src/coopgvf/model/_rk4.c"],
+                  depends=["src/coopgvf/model/_core.h"], optional=True)
     ],
     cmdclass={"build_ext": BuildKernel},
 )

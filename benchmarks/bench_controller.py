@@ -1,8 +1,8 @@
-"""Benchmark of the on-board controller (coopgvf.controller) against its targets.
+"""Benchmark of the on-board controller (coopgvf.model.controller) against its targets.
 
 Measures, each in fresh subprocesses:
 
-(a) importing ``coopgvf.controller`` and building one controller (``paper-2d-unicycle``,
+(a) importing ``coopgvf.model.controller`` and building one controller (``paper-2d-unicycle``,
     agent 1), from the first import to the built controller; target <= 0.25 s (wall clock;
     the process's CPU time is shown too, which a loaded machine inflates less);
 (b) one ``Controller.command`` call, median over many calls, for the 2-D unicycle
@@ -38,7 +38,7 @@ TARGETS = {"startup_s": 0.25, "unicycle_2d_us": 8.0, "fixed_wing_3d_us": 12.0}
 STARTUP = """
 import time
 t0, c0 = time.perf_counter(), time.process_time()
-from coopgvf.controller import Controller
+from coopgvf.model.controller import Controller
 from coopgvf.scenario import load_scenario
 ctrl = load_scenario("paper-2d-unicycle").controller(1)
 print(time.perf_counter() - t0, time.process_time() - c0)
@@ -47,11 +47,11 @@ print(time.perf_counter() - t0, time.process_time() - c0)
 STARTUP_OBJECTS = """
 import time
 t0, c0 = time.perf_counter(), time.process_time()
-from coopgvf.controller import Controller
-from coopgvf.field import GuidingField
-from coopgvf.kinematics import Unicycle
-from coopgvf.paths import Ellipse
-from coopgvf.vehicles import UnicycleModel
+from coopgvf.model.controller import Controller
+from coopgvf.model.field import GuidingField
+from coopgvf.model.targets import Unicycle
+from coopgvf.model.paths import Ellipse
+from coopgvf.model.vehicles import UnicycleModel
 ctrl = Controller(GuidingField(Ellipse(2.0, 1.0), k=1.0),
                   Unicycle([0.0, 0.0], 0.0, speed=0.2, turn_rate=0.1), UnicycleModel(speed=1.0),
                   neighbours=[(2, 1.0, 1.0)], k_c=1.0, agent=1)
@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     extra = ["startup_cpu_s", "startup_objects_s"]
     medians = {name: {key: _median([r[key] for r in rs]) for key in [*TARGETS, *extra]}
                for name, rs in rounds.items()}
-    labels = {"startup_s": "import coopgvf.controller + build one controller, s",
+    labels = {"startup_s": "import coopgvf.model.controller + build one controller, s",
               "unicycle_2d_us": "one command, 2-D unicycle (paper-2d-unicycle), us",
               "fixed_wing_3d_us": "one command, 3-D fixed-wing (paper-3d-fixed-wing), us"}
     head = "| measure | target | this tree |"

@@ -28,9 +28,9 @@ import warnings
 import numpy as np
 
 from coopgvf import Ellipse, Formation, GuidingField, Unicycle
-from coopgvf.simulation import simulate
-from coopgvf.vehicle_system import VehicleSystem
-from coopgvf.vehicles import UnicycleModel
+from coopgvf.engine.simulate import simulate
+from coopgvf.engine.vehicle_system import VehicleSystem
+from coopgvf.model.vehicles import UnicycleModel
 
 
 def swarm(n: int, seed: int = 0) -> VehicleSystem:

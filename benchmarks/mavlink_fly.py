@@ -7,7 +7,7 @@ Run on demand (not part of the test suite; about 2 minutes, loopback UDP only)::
 It runs ``coopgvf run escort-c172 --set t_end=DURATION`` (the JSBSim simulation), then the
 command pair ``coopgvf fly ... --engage`` against ``coopgvf sitl ... --speedup K`` on a free
 127.0.0.1 port, without and with 20 % seeded packet loss both ways, measures each run with
-:func:`coopgvf.aircraft.measures.flight_metrics` over the last 60 s and prints the table, the
+:func:`coopgvf.engine.flight_measures.flight_metrics` over the last 60 s and prints the table, the
 tick-to-send latency (median, 99th percentile) of each MAVLink run and a JSON line.
 """
 
@@ -57,8 +57,8 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=200.0)
     ap.add_argument("--speedup", type=float, default=10.0)
     args = ap.parse_args()
-    from coopgvf.aircraft.measures import flight_metrics
-    from coopgvf.runner import load_run
+    from coopgvf.engine.flight_measures import flight_metrics
+    from coopgvf.scenario.runner import load_run
 
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:

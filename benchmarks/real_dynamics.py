@@ -10,7 +10,7 @@ the wind with moderate turbulence (``escort-c172-wind``), it flies the four c172
 (recording JSBSim's true wind at each aircraft to measure the wind estimate) and the same
 scenario with kinematic fixed-wing agents (:func:`coopgvf.scenario.environment.kinematic_twin`;
 it has no turbulence, so its third row is its steady-wind run), and measures each run with
-:func:`coopgvf.aircraft.measures.flight_metrics` over the last 60 s. Then it times the whole
+:func:`coopgvf.engine.flight_measures.flight_metrics` over the last 60 s. Then it times the whole
 ``coopgvf run escort-c172`` command (start-up, flight, results and figures), ``--repeat``
 times, and reports the median real-time factor.
 """
@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coopgvf.aircraft.measures import flight_metrics
-from coopgvf.runner import fly_scenario, run
+from coopgvf.engine.flight_measures import flight_metrics
+from coopgvf.scenario.runner import run_jsbsim, run
 from coopgvf.scenario import load_scenario
 from coopgvf.scenario.environment import kinematic_twin
 
@@ -45,7 +45,7 @@ CASES = {
 
 def _jsbsim(name, sets):
     winds = []
-    result = fly_scenario(load_scenario(name, sets),
+    result = run_jsbsim(load_scenario(name, sets),
                           recorder=lambda t, planes: winds.append([p.true_wind()
                                                                    for p in planes]))
     return result, flight_metrics(result, true_wind=np.array(winds))
@@ -79,7 +79,7 @@ def _command_rtf(repeat: int) -> list[float]:
 def _figures(result, out: Path) -> None:
     from matplotlib.figure import Figure
 
-    from coopgvf.plots import plot_flight, plot_inertial, plot_path_errors
+    from coopgvf.outputs.figures.panels import plot_flight, plot_inertial, plot_path_errors
 
     out.mkdir(parents=True, exist_ok=True)
     fig = plot_flight(result)

@@ -571,7 +571,7 @@ def _sections(model: type, prefix: str, unknown: list[str], level: int) -> list[
 
 def scenario_reference() -> str:
     """The Markdown of the scenario file reference, generated from the pydantic models."""
-    from coopgvf.limits import MEMORY_BUDGET
+    from coopgvf.base.limits import MEMORY_BUDGET
 
     m = _models()
     unknown: list[str] = []
@@ -590,7 +590,7 @@ def scenario_reference() -> str:
         f"- at most {MEMORY_BUDGET / 1e9:g} GB for the stored results, and separately for the "
         "target's trajectory that the compiled RK4 engine computes first (about 528 bytes "
         "per step in 2-D, 1344 in 3-D), both estimated before the run "
-        "(`coopgvf.limits`);",
+        "(`coopgvf.base.limits`);",
         f"- `solver.method` is one of {', '.join(f'`{x}`' for x in m.METHODS)}.",
     ]
     out += ["## Limits", "", *limits, ""]
@@ -685,7 +685,7 @@ def _sentence(text: str) -> str:
 
 def cli_reference() -> str:
     """The Markdown of the command-line reference, generated from ``build_parser()``."""
-    from coopgvf import cli
+    from coopgvf.cli import app as cli
 
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

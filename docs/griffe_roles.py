@@ -1,7 +1,7 @@
 """A griffe extension: turn the reStructuredText bits of the numpydoc docstrings into Markdown.
 
 The docstrings of coopgvf are numpydoc and use Sphinx roles (``:class:`Formula```,
-``:func:`~coopgvf.formula.constant```, ``:meth:`Scenario.build_system```). mkdocstrings
+``:func:`~coopgvf.model.formula.constant```, ``:meth:`Scenario.build_system```). mkdocstrings
 renders Markdown, where those roles would show as literal text, so this extension rewrites
 each role into an *optional* autorefs cross-reference: a link when the target is rendered
 somewhere on the site (the API page), plain code otherwise (private helpers, other
@@ -16,7 +16,8 @@ so that each shows the type of its own annotation.
 
 Names are resolved as Python would see them from the docstring's object (its members, then
 its parents' scopes, then absolute paths), so ``:class:`Formula``` inside
-:mod:`coopgvf.formula` links to ``coopgvf.formula.Formula``. A leading ``~`` shows only the
+:mod:`coopgvf.model.formula` links to ``coopgvf.model.formula.Formula``. A leading ``~`` shows only
+the
 last component, as in Sphinx. The source files are never modified.
 
 Loaded by mkdocstrings (``extensions: [docs/griffe_roles.py]`` in ``mkdocs.yml``).

@@ -3,13 +3,13 @@
 No ``simulate`` here: the robot runs its own 50 Hz loop. At every tick it reads the target's
 state ``zeta`` and rate ``zetadot`` (a prescribed motion stands in for the measurements: the
 target drives a circle of radius 4 m at 1 m/s), asks
-:func:`coopgvf.field.inertial_command` for the command ``(I Xdot, thetadot)``, holds it for
+:func:`coopgvf.model.field.inertial_command` for the command ``(I Xdot, thetadot)``, holds it for
 20 ms and integrates its own position and virtual coordinate (forward Euler: a
 single-integrator robot, as in the paper, whose velocity is commanded directly). The path
 error then settles at a small floor set by the 20 ms hold.
 
 This is the lowest level: the field itself. A dedicated controller API,
-``coopgvf.controller.Controller``, wraps it for on-board use, with the heading and speed laws
+``coopgvf.model.controller.Controller``, wraps it for on-board use, with the heading and speed laws
 of unicycles, boats and fixed-wing aircraft (see the theory page, section 9).
 
 Run: ``python examples/control_loop.py [OUTDIR]`` (or set ``COOPGVF_OUT``); the log
@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coopgvf.field import GuidingField, inertial_command
-from coopgvf.kinematics import Prescribed
-from coopgvf.paths import Ellipse
+from coopgvf.model.field import GuidingField, inertial_command
+from coopgvf.model.targets import Prescribed
+from coopgvf.model.paths import Ellipse
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
            tempfile.mkdtemp(prefix="coopgvf-example-"))

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import coopgvf as cg
-from coopgvf.plots import plot_summary
+from coopgvf.outputs.figures.panels import plot_summary
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or
            tempfile.mkdtemp(prefix="coopgvf-example-"))

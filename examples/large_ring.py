@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coopgvf.io import prepare_output, write_results
-from coopgvf.runner import run
+from coopgvf.outputs.run_data import prepare_output, write_results
+from coopgvf.scenario.runner import run
 from coopgvf.scenario import load_scenario
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or

@@ -1,6 +1,6 @@
 """Vehicles flying the guiding field on board: one controller per vehicle at 50 Hz.
 
-Each vehicle runs :class:`coopgvf.controller.Controller` in its own fixed-rate loop. At every
+Each vehicle runs :class:`coopgvf.model.controller.Controller` in its own fixed-rate loop. At every
 20 ms tick it knows the time, its own state (position and heading), the target's state and the
 ``theta`` its neighbours broadcast at the previous tick; ``command`` returns its heading-rate
 and speed command (roll, climb rate and airspeed for a fixed-wing aircraft) and its updated
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coopgvf.controller import target_rate
+from coopgvf.model.controller import target_rate
 from coopgvf.scenario import load_scenario
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("COOPGVF_OUT") or

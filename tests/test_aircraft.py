@@ -1,5 +1,5 @@
 """JSBSim aircraft flown by the guidance: autopilot step responses, the loop, geodesy, wind,
-errors (coopgvf.aircraft)."""
+errors (coopgvf.model.flight_dynamics, coopgvf.engine.jsbsim_flight)."""
 
 from __future__ import annotations
 
@@ -13,20 +13,20 @@ import tomli_w
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coopgvf.aircraft import (
+from coopgvf.engine.flight_measures import flight_metrics
+from coopgvf.errors import CoopGVFError, ScenarioError
+from coopgvf.model.flight_dynamics import (
     JSBSimAircraft,
-    LocalFrame,
     WindEstimator,
     air_commands,
     available_aircraft,
     command_in_wind,
 )
-from coopgvf.aircraft.jsbsim_model import FT
-from coopgvf.aircraft.measures import flight_metrics
-from coopgvf.aircraft.steps import step_response
-from coopgvf.errors import CoopGVFError, ScenarioError
-from coopgvf.runner import fly_scenario, run_with_log
+from coopgvf.model.flight_dynamics.airframe import FT
+from coopgvf.model.flight_dynamics.step_responses import step_response
+from coopgvf.model.geodesy import LocalFrame
 from coopgvf.scenario import load_scenario, load_text
+from coopgvf.scenario.runner import run_jsbsim, run_with_log
 
 # JSBSim flights: trims, step responses, escorts
 pytestmark = pytest.mark.slow
@@ -60,7 +60,7 @@ def test_step_responses_on_jsbsim(loop, amplitude, band, max_overshoot, max_sett
 def test_roll_holds_a_coordinated_turn():
     """A held bank with the rudder from sideslip: the sideslip stays small."""
     with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0) as plane:
-        from coopgvf.aircraft import Autopilot
+        from coopgvf.model.flight_dynamics import Autopilot
 
         pilot = Autopilot(plane)
         beta = []
@@ -231,7 +231,7 @@ def test_sections_need_jsbsim_agents():
 def test_short_calm_escort_converges(tmp_path, monkeypatch, capfd):
     """40 s of the built-in: the four aircraft close on the path and on their slots."""
     monkeypatch.chdir(tmp_path)
-    r = fly_scenario(_escort("t_end=40"))
+    r = run_jsbsim(_escort("t_end=40"))
     assert r.success
     assert os.listdir(tmp_path) == []
     out, err = capfd.readouterr()
@@ -288,7 +288,7 @@ def test_wind_estimate_against_jsbsim_true_wind():
     """Flying a steady turn in an 8 m/s wind, the aircraft's own estimate (GNSS velocity
     minus airspeed along the heading, filtered) finds JSBSim's wind within 0.5 m/s."""
     wind = np.array([6.0, -5.29, 0.0])
-    from coopgvf.aircraft import Autopilot
+    from coopgvf.model.flight_dynamics import Autopilot
 
     with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0, wind=wind) as plane:
         pilot, est = Autopilot(plane), WindEstimator(tau=5.0)
@@ -312,8 +312,8 @@ def test_air_data_wind_estimate_against_jsbsim_true_wind(turbulence, bound):
     estimate finds JSBSim's wind in all three axes: the steady wind in a banked turn to
     a few cm/s (the airspeed and heading alone: 0.5 m/s), and the gusts of moderate
     turbulence through the 0.3 s filter to under 1 m/s RMS."""
-    from coopgvf.aircraft import Autopilot
-    from coopgvf.aircraft.wind import air_velocity
+    from coopgvf.model.flight_dynamics import Autopilot
+    from coopgvf.model.flight_dynamics.air_data import air_velocity
 
     wind = np.array([6.0, -5.29, 0.0])
     with JSBSimAircraft("c172x", FRAME, [0.0, 0.0, 600.0], 0.0, 42.0, wind=wind,
@@ -339,7 +339,7 @@ def test_air_data_wind_estimate_against_jsbsim_true_wind(turbulence, bound):
 def test_escort_in_wind_flies_the_wind_triangle():
     """30 s of escort-c172-wind without turbulence: airspeed differs from ground speed by the
     wind, and the estimate is near the true 8 m/s."""
-    r = fly_scenario(load_scenario("escort-c172-wind", ["t_end=30",
+    r = run_jsbsim(load_scenario("escort-c172-wind", ["t_end=30",
                                                         "environment.turbulence=none"]))
     ex = r.extra
     late = r.t > 15
@@ -413,7 +413,7 @@ def test_ideal_communication_is_the_loop_without_it():
     """A broadcast at every guidance tick with no delay or loss, or continuous communication:
     every controller uses its neighbours' theta of the same tick, as without [communication]
     (bit for bit)."""
-    plain = fly_scenario(_escort("t_end=6"))
+    plain = run_jsbsim(_escort("t_end=6"))
     for rate in ("50.0", "continuous"):
         r, log = run_with_log(_escort("t_end=6", f"communication.rate={rate}"))
         np.testing.assert_array_equal(r.position, plain.position)
@@ -441,7 +441,7 @@ def test_lossy_delayed_link_keeps_the_formation():
     pe, ce = r.path_error, np.abs(r.coordination_error)
     assert np.all(pe[-1] < 0.25 * pe[0])
     assert np.max(ce[-1]) < 0.2 * np.max(ce[0])
-    plain = fly_scenario(_escort("t_end=40"))
+    plain = run_jsbsim(_escort("t_end=40"))
     # the link costs little coordination against the ideal run
     assert np.max(ce[-1]) < np.max(np.abs(plain.coordination_error[-1])) + 0.5
 
@@ -478,7 +478,7 @@ def test_communication_with_jsbsim_refusals(sets, match):
 def test_flight_metrics_of_agents_that_do_not_bank():
     """A unicycle run has a roll_command of NaN only: its RMS roll is None, without the
     warning of a mean of nothing."""
-    from coopgvf.runner import run
+    from coopgvf.scenario.runner import run
 
     r = run(load_scenario("paper-2d-unicycle", ["t_end=5"]))
     assert np.all(np.isnan(r.extra["roll_command"][1]))

@@ -15,13 +15,13 @@ import pytest
 from matplotlib.colors import to_rgb
 from PIL import Image
 
-from coopgvf.animation import AnimationError, animate, cli_main, frame_indices
-from coopgvf.animation.scene import Scene
 from coopgvf.cli import main as coopgvf_main
-from coopgvf.display import agent_colors, heading_vectors
 from coopgvf.errors import CoopGVFError
-from coopgvf.io import OutputError
-from coopgvf.runner import load_run
+from coopgvf.outputs.animation import AnimationError, animate, cli_main, frame_indices
+from coopgvf.outputs.animation.scene import Scene
+from coopgvf.outputs.presentation import agent_colors, heading_vectors
+from coopgvf.outputs.run_data import OutputError
+from coopgvf.scenario.runner import load_run
 
 
 @pytest.fixture(scope="module")

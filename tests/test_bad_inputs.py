@@ -173,7 +173,7 @@ def a_run_with_a_foreign_scenario(tmp: Path) -> None:
     refuse the edited file first)."""
     import netCDF4
 
-    from coopgvf.rundir import MANIFEST_NAME
+    from coopgvf.base.output_folder import MANIFEST_NAME
 
     out = tmp / "out"
     subprocess.run([sys.executable, "-m", "coopgvf.cli", "run", "paper-2d", "--set", "t_end=0.5",

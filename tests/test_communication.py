@@ -12,8 +12,9 @@ import pytest
 import xarray as xr
 
 from conftest import paper2d_system, paper3d_system
-from coopgvf import Circle, CooperativeSystem, Formation, GuidingField, Static, solvers
-from coopgvf.communication import (
+from coopgvf import Circle, CooperativeSystem, Formation, GuidingField, Static
+from coopgvf.engine import solvers
+from coopgvf.engine.communication import (
     STATUS_NAMES,
     Communication,
     CommunicationLog,
@@ -22,10 +23,10 @@ from coopgvf.communication import (
     communication_log_to_xarray,
     simulate_with_communication,
 )
+from coopgvf.engine.simulate import simulate
 from coopgvf.errors import CoopGVFError, ScenarioError, SimulationError
-from coopgvf.runner import run, run_with_log
 from coopgvf.scenario import dump_scenario, load_scenario, load_text
-from coopgvf.simulation import simulate
+from coopgvf.scenario.runner import run, run_with_log
 
 STEP = 0.01
 ISSUE = {"rate": 5.0, "delay": 0.1, "loss": 0.2}  # 200 ms broadcast, 100 ms delay, 20 % loss

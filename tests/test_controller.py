@@ -20,11 +20,11 @@ from coopgvf import (
     Unicycle,
     simulate,
 )
-from coopgvf.controller import Command, Controller, target_rate
+from coopgvf.engine.vehicle_system import VehicleSystem
 from coopgvf.errors import CoopGVFError
+from coopgvf.model.controller import Command, Controller, target_rate
+from coopgvf.model.vehicles import FixedWingModel, IntegratorModel, UnicycleModel
 from coopgvf.scenario import load_scenario
-from coopgvf.vehicle_system import VehicleSystem
-from coopgvf.vehicles import FixedWingModel, IntegratorModel, UnicycleModel
 
 
 def mid_run_state(system, t_end=2.0):
@@ -225,11 +225,11 @@ def test_a_controller_built_from_objects_imports_no_pydantic_or_sympy():
 
     code = (
         "import sys\n"
-        "from coopgvf.controller import Controller\n"
-        "from coopgvf.field import GuidingField\n"
-        "from coopgvf.kinematics import Unicycle\n"
-        "from coopgvf.paths import Ellipse\n"
-        "from coopgvf.vehicles import UnicycleModel\n"
+        "from coopgvf.model.controller import Controller\n"
+        "from coopgvf.model.field import GuidingField\n"
+        "from coopgvf.model.targets import Unicycle\n"
+        "from coopgvf.model.paths import Ellipse\n"
+        "from coopgvf.model.vehicles import UnicycleModel\n"
         "c = Controller(GuidingField(Ellipse(2.0, 1.0), k=1.0),\n"
         "               Unicycle([0.0, 0.0], 0.0, speed=0.2, turn_rate='0.1*sin(t)'),\n"
         "               UnicycleModel(speed=1.0), neighbours=[(2, 1.0, 1.0)], k_c=1.0)\n"

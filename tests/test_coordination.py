@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from coopgvf.coordination import Formation
 from coopgvf.errors import CoopGVFError, GraphError
+from coopgvf.model.formation import Formation
 
 SETTINGS = settings(max_examples=60, deadline=None, database=None)
 value = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)

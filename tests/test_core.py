@@ -30,11 +30,11 @@ from coopgvf import (
     Unicycle,
     simulate,
 )
-from coopgvf import compiled as core
-from coopgvf.controller import Controller
-from coopgvf.paths import TrigPath
-from coopgvf.vehicle_system import VehicleSystem
-from coopgvf.vehicles import (
+from coopgvf.engine.vehicle_system import VehicleSystem
+from coopgvf.model import compiled as core
+from coopgvf.model.controller import Controller
+from coopgvf.model.paths import TrigPath
+from coopgvf.model.vehicles import (
     SPEED_EPS,
     FixedWingModel,
     IntegratorModel,
@@ -215,7 +215,8 @@ def fixed_wings(rng, n):
 @settings(max_examples=40, deadline=None, database=None)
 @given(data=st.data())
 def test_controller_commands_are_the_vehicle_laws(dim, models, data):
-    """The controller's commands equal VehicleSystem's laws (coopgvf.vehicles) at random states."""
+    """The controller's commands equal VehicleSystem's laws (coopgvf.model.vehicles) at random
+    states."""
     system = data.draw(random_systems(dim=dim, vehicles=models))
     t, y = random_state(system, data.draw(st.integers(0, 2**31)))
     try:
@@ -262,7 +263,8 @@ VEHICLE_SERIES = ("heading", "speed", "speed_command", "turn_rate_command", "rol
 @given(data=st.data())
 def test_compiled_rk4_of_vehicles_is_the_numpy_engine(dim, models, wind, data):
     """From a random state (positions, thetas, headings, and a wind), a compiled RK4 run of a
-    vehicle system (the laws of _core.h) is the numpy engine's (coopgvf.vehicles) to TOL: states,
+    vehicle system (the laws of _core.h) is the numpy engine's (coopgvf.model.vehicles) to TOL:
+    states,
     every vehicle series of result.extra and the feasibility report."""
     system = data.draw(random_systems(dim=dim, vehicles=models))
     if wind:
@@ -370,7 +372,7 @@ def test_measured_target_rates_in_the_compiled_command(name, monkeypatch):
     """``(zeta, zetadot)`` and ``(zeta, zetadot, zetaddot)`` for the targets whose rates the
     compiled command computes itself: the model's zetadot gives the model's command, and a
     measured zetaddot gives the numpy code's command."""
-    from coopgvf.controller import target_rate
+    from coopgvf.model.controller import target_rate
     from coopgvf.scenario import load_scenario
 
     system = load_scenario(name).build_system()

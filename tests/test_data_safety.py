@@ -33,8 +33,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from coopgvf.base.output_folder import MANIFEST_NAME, FolderLock, file_digest, read_manifest
 from coopgvf.cli import main
-from coopgvf.rundir import MANIFEST_NAME, FolderLock, file_digest, read_manifest
 
 # subprocess runs of the command line, signals and the 20-kill test
 pytestmark = pytest.mark.slow
@@ -543,7 +543,7 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
     uses, after the others) and is exactly the earlier run or exactly the new one (t_end 1 or
     2 in every file, every file as its manifest says), and no user file is lost.
     """
-    from coopgvf.io import read_results
+    from coopgvf.outputs.run_data import read_results
 
     rng = random.Random(20251215)
     out = tmp_path / "r"
@@ -602,7 +602,7 @@ def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     """id kill-between-renames: a commit cut after its first rename (the kill test's worst
     moment, made certain):
     reading the folder finishes the moves, and the folder is the new run."""
-    import coopgvf.rundir as rundir
+    import coopgvf.base.output_folder as rundir
 
     out = tmp_path / "r"
     earlier_run(out, t_end=1.0)
@@ -621,7 +621,7 @@ def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
                  "--set", "t_end=2"]) == 130
     monkeypatch.undo()
     assert list(out.glob(".coopgvf-commit-*"))  # the mix exists on disk for a moment
-    from coopgvf.io import read_results
+    from coopgvf.outputs.run_data import read_results
 
     ds = read_results(out)  # finishes the commit first
     assert float(ds["time"][-1]) == 2.0
@@ -639,7 +639,7 @@ def test_sweep_force_discards_only_its_own_records(tmp_path):
     file of the user's makes the sweep refuse (with and without --force) and is kept."""
     import distributed
 
-    from coopgvf.sweep import SweepError, load_sweep_text, read_records, run_sweep
+    from coopgvf.studies.sweep import SweepError, load_sweep_text, read_records, run_sweep
 
     out = tmp_path / "s"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,

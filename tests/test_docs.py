@@ -96,9 +96,9 @@ def test_generated_pages_are_in_the_site(site, gen_pages):
 @pytest.mark.docs
 def test_api_page_renders_docstrings(site):
     api = (site / "api" / "index.html").read_text(encoding="utf-8")
-    for anchor in ("coopgvf.field.GuidingField", "coopgvf.field.inertial_command",
-                   "coopgvf.paths.AbstractPath", "coopgvf.simulation.simulate",
-                   "coopgvf.result.SimulationResult", "coopgvf.scenario.load_scenario"):
+    for anchor in ("coopgvf.model.field.GuidingField", "coopgvf.model.field.inertial_command",
+                   "coopgvf.model.paths.AbstractPath", "coopgvf.engine.simulate.simulate",
+                   "coopgvf.engine.result.SimulationResult", "coopgvf.scenario.load_scenario"):
         assert f'id="{anchor}"' in api, anchor
     text = re.sub(r"<[^>]+>", "", api)
     # the Sphinx roles and reST tables of the docstrings are translated (docs/griffe_roles.py)
@@ -109,10 +109,16 @@ def test_api_page_renders_docstrings(site):
 def test_api_page_covers_every_public_module():
     api = (DOCS / "api.md").read_text(encoding="utf-8")
     package = ROOT / "src" / "coopgvf"
-    modules = {p.stem for p in package.glob("*.py")} | {
-        p.name for p in package.iterdir() if (p / "__init__.py").is_file()
-    }
-    public = sorted(m for m in modules if not m.startswith("_"))
+
+    def children(folder: Path, prefix: str) -> set[str]:
+        return {prefix + p.stem for p in folder.glob("*.py")} | {
+            prefix + p.name for p in folder.iterdir() if (p / "__init__.py").is_file()}
+
+    # the top level (the layer folders, the CLI, the exceptions) and what each layer folder holds
+    modules = children(package, "")
+    for layer in ("base", "model", "engine", "outputs", "studies", "flight"):
+        modules |= children(package / layer, f"{layer}.")
+    public = sorted(m for m in modules if not any(part.startswith("_") for part in m.split(".")))
     missing = [m for m in public if f"::: coopgvf.{m}\n" not in api]
     assert not missing, f"docs/api.md documents no ::: coopgvf.<module> for {missing}"
 
@@ -135,7 +141,7 @@ def test_scenario_reference_covers_every_field(gen_pages):
         defined += [
             obj for name, obj in vars(module).items()
             if isinstance(obj, type) and issubclass(obj, BaseModel) and not name.startswith("_")
-            and obj.__module__ == module.__name__
+            and obj.__module__ == module.__name__ and info.name != "base"  # base: the bases
         ]
     assert len(defined) > 20, "the scenario models were not found"
     assert set(defined) <= set(reachable), "models a scenario file cannot reach"

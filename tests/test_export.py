@@ -21,8 +21,14 @@ from mcap_ros2.decoder import DecoderFactory
 
 from conftest import rot_zyx
 from coopgvf.cli import main as coopgvf_main
-from coopgvf.export import ExportError, export_run, parse_start, write_mcap, written_by_coopgvf
-from coopgvf.export.rosbag import path_indices
+from coopgvf.outputs.export import (
+    ExportError,
+    export_run,
+    parse_start,
+    write_mcap,
+    written_by_coopgvf,
+)
+from coopgvf.outputs.export.mcap import path_indices
 from coopgvf.scenario import load_text
 
 # runs and MCAP round trips of whole runs
@@ -271,7 +277,7 @@ def test_vehicle_run_has_headings_and_commands(vehicle_dir, tmp_path):
 
 
 def test_write_mcap_from_python_and_arrays_of_other_shapes(tmp_path, dir2d):
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(dir2d)
     n_t = len(result.t)
@@ -293,7 +299,7 @@ def test_write_mcap_from_python_and_arrays_of_other_shapes(tmp_path, dir2d):
 
 
 def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(dir2d)
     n_t = len(result.t)
@@ -315,7 +321,7 @@ def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
 
 @pytest.mark.parametrize("name", ["pose", "path", "agent_1", "9lives", "a-b", "x__y"])
 def test_extra_names_that_cannot_be_topics_are_refused(name, tmp_path, dir2d):
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(dir2d)
     result.extra[name] = (("time", "agent"), np.zeros((len(result.t), 2)), {})
@@ -325,7 +331,7 @@ def test_extra_names_that_cannot_be_topics_are_refused(name, tmp_path, dir2d):
 
 
 def test_run_without_path_writes_no_path(tmp_path, dir2d):
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(dir2d)
     result.path = result.transform = None
@@ -345,7 +351,7 @@ def test_parse_start():
 
 
 def test_times_out_of_range_are_refused(tmp_path, dir2d):
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(dir2d)
     result.t = result.t - 10.0  # starts at t = -10 s: before the epoch with --start 0
@@ -370,7 +376,7 @@ def test_default_output_is_run_mcap(tmp_path, dir2d, capsys):
     assert "run.mcap written" in capsys.readouterr().out
     assert written_by_coopgvf(run / "run.mcap")
     # no temporary file is left beside the run's own manifest
-    from coopgvf.rundir import MANIFEST_NAME
+    from coopgvf.base.output_folder import MANIFEST_NAME
 
     hidden = sorted(p.name for p in run.iterdir() if p.name.startswith("."))
     assert hidden == [MANIFEST_NAME]
@@ -418,7 +424,7 @@ def test_force_never_replaces_a_foreign_file(kind, tmp_path, dir2d, capsys):
 def test_export_is_in_the_manifest_and_run_force_removes_it(tmp_path, dir2d):
     import shutil
 
-    from coopgvf.rundir import read_manifest
+    from coopgvf.base.output_folder import read_manifest
 
     run = tmp_path / "run"
     shutil.copytree(dir2d, run)
@@ -426,7 +432,7 @@ def test_export_is_in_the_manifest_and_run_force_removes_it(tmp_path, dir2d):
     assert "run.mcap" in read_manifest(run).files  # recorded with the run's own files
     # export --force again replaces it and keeps it listed, with its new contents
     assert coopgvf_main(["export", str(run), "--force", "--start", "5"]) == 0
-    from coopgvf.rundir import file_digest
+    from coopgvf.base.output_folder import file_digest
 
     assert read_manifest(run).files["run.mcap"]["sha256"] == file_digest(run / "run.mcap")
     assert coopgvf_main(["run", "paper-2d", "--out", str(run), "--force", "--set", "t_end=1",
@@ -439,7 +445,7 @@ def test_an_unlisted_export_of_coopgvf_is_replaced_and_listed(tmp_path, dir2d):
     """A run.mcap coopgvf exported before exports were recorded (not in the manifest)."""
     import shutil
 
-    from coopgvf.rundir import read_manifest
+    from coopgvf.base.output_folder import read_manifest
 
     run = tmp_path / "run"
     shutil.copytree(dir2d, run)

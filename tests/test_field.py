@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coopgvf.errors import CoopGVFError
-from coopgvf.field import GuidingField, inertial_command
-from coopgvf.paths import (
+from coopgvf.model.field import GuidingField, inertial_command
+from coopgvf.model.paths import (
     Circle,
     Ellipse,
     ExpressionPath,
@@ -24,8 +24,8 @@ from coopgvf.paths import (
     SplinePath,
     Trefoil,
 )
-from coopgvf.rotations import euler_rates_zyx
-from coopgvf.transforms import Rigid2D, Rigid3D
+from coopgvf.model.rotations import euler_rates_zyx
+from coopgvf.model.transforms import Rigid2D, Rigid3D
 
 SETTINGS = settings(max_examples=80, deadline=None, database=None)
 coord = st.floats(-5.0, 5.0, allow_nan=False, allow_infinity=False)

@@ -1,4 +1,5 @@
-"""Tests of coopgvf.formula: safe parsing of formula text, evaluation and exact derivatives."""
+"""Tests of coopgvf.model.formula: safe parsing of formula text, evaluation and exact
+derivatives."""
 
 from __future__ import annotations
 
@@ -15,16 +16,16 @@ import sympy
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from coopgvf import formula as formula_module
 from coopgvf.errors import FormulaError
-from coopgvf.formula import (
+from coopgvf.model import formula as formula_module
+from coopgvf.model.formula import (
     ALLOWED_CONSTANTS,
     ALLOWED_FUNCTIONS,
     Formula,
     constant,
     parse,
 )
-from coopgvf.formula.syntax import _bracket_depth
+from coopgvf.model.formula.syntax import _bracket_depth
 
 RNG = np.random.default_rng(20240611)
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -754,7 +755,7 @@ def test_fuzz_valid_formulas_match_numpy(pair):
     np.testing.assert_allclose(f(x, y), expected, rtol=1e-9, atol=1e-6)
 
 
-# --- the sympy-free numeric form (coopgvf.formula.numeric) ----------------------------------
+# --- the sympy-free numeric form (coopgvf.model.formula.numeric) ----------------------------------
 
 
 def _sympy_only(text: str, names) -> Formula:
@@ -767,10 +768,10 @@ def _sympy_only(text: str, names) -> Formula:
 def test_fuzz_numeric_form_agrees_with_sympy(text):
     """Where the numeric form is taken, sympy accepts the formula too, agrees on whether it is
     constant, and gives the same values (to rounding)."""
-    from coopgvf.formula.evaluation import _numeric
+    from coopgvf.model.formula.evaluation import numeric_form_of
 
     try:
-        numeric = _numeric(text, VARIABLES)
+        numeric = numeric_form_of(text, VARIABLES)
     except FormulaError:
         assert _parse_or_refuse(text) is None  # the same checks refuse it
         return
@@ -801,10 +802,10 @@ def test_fuzz_numeric_form_agrees_with_sympy(text):
 def test_fuzz_scalar_form_equals_numpy(text, point):
     """The math evaluator of one point (the on-board controller's) gives numpy's value at
     random points, nan and inf included (where math refuses, numpy's value is returned)."""
-    from coopgvf.formula.evaluation import _numeric
+    from coopgvf.model.formula.evaluation import numeric_form_of
 
     try:
-        numeric = _numeric(text, VARIABLES)
+        numeric = numeric_form_of(text, VARIABLES)
     except FormulaError:
         return
     if numeric is None:
@@ -844,9 +845,9 @@ def test_simple_formulas_take_the_numeric_form(text):
 @pytest.mark.parametrize("text", ["1/(t - t)", "log(t - t)", "floor(t)", "t**t", "min(t, 1)",
                                   "sqrt(-1)", "10**400", "0*t + 1", "(-2)**0.5*t"])
 def test_formulas_needing_sympy_keep_the_sympy_form(text):
-    from coopgvf.formula.evaluation import _numeric
+    from coopgvf.model.formula.evaluation import numeric_form_of
 
-    assert _numeric(text, ("t",)) is None
+    assert numeric_form_of(text, ("t",)) is None
 
 
 def test_numeric_formulas_pickle_and_differentiate():

@@ -1,4 +1,4 @@
-"""The compiled RK4 (coopgvf.kernels) computes what the numpy engine computes."""
+"""The compiled RK4 (coopgvf.engine.compiled_rk4) computes what the numpy engine computes."""
 
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ from coopgvf import (
     simulate,
     simulate_batch,
 )
+from coopgvf.engine.solvers import RK4
 from coopgvf.errors import SimulationError
-from coopgvf.solvers import RK4
 
 KW = {"output_interval": 0.05}
 FIELDS = ["position", "theta", "target_state", "path_error", "coordination_error", "field_norm"]
@@ -122,7 +122,7 @@ def test_compiled_failure_pitch_keeps_partial_results():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_parallel_loop_for_large_swarms_equals_numpy(dim, monkeypatch):
-    from coopgvf.kernels import PARALLEL_THRESHOLD, threads
+    from coopgvf.engine.compiled_rk4 import PARALLEL_THRESHOLD, threads
 
     monkeypatch.setenv("COOPGVF_THREADS", "3")  # threads even on a one-core machine
     n = PARALLEL_THRESHOLD
@@ -142,7 +142,7 @@ def test_parallel_loop_for_large_swarms_equals_numpy(dim, monkeypatch):
 def test_general_trig_path_terms_sharing_and_mixing_frequencies():
     """Terms of one frequency in one coordinate, a frequency shared by coordinates, a zero
     frequency and a slope: the kernel gathers terms by frequency, the numpy engine does not."""
-    from coopgvf.paths import TrigPath
+    from coopgvf.model.paths import TrigPath
 
     path = TrigPath([0.3, -0.2, 0.1], [0.0, 0.0, 0.05],
                     [[1.0, 0.5, 0.2], [0.8, 0.0, 0.3], [0.4, 0.1, 0.0]],
@@ -155,7 +155,7 @@ def test_general_trig_path_terms_sharing_and_mixing_frequencies():
 
 
 def test_frequency_groups_reproduce_the_path():
-    from coopgvf.compiled import frequency_groups
+    from coopgvf.model.compiled import frequency_groups
 
     path = Trefoil(dim=2)
     theta = np.linspace(-3, 7, 41)
@@ -170,8 +170,8 @@ def test_frequency_groups_reproduce_the_path():
 
 
 def test_threads_setting_is_checked(monkeypatch):
+    from coopgvf.engine.compiled_rk4 import PARALLEL_THRESHOLD, threads
     from coopgvf.errors import CoopGVFError
-    from coopgvf.kernels import PARALLEL_THRESHOLD, threads
 
     monkeypatch.setenv("COOPGVF_THREADS", "two")
     with pytest.raises(CoopGVFError, match=r"COOPGVF_THREADS must be a whole number.*'two'"):
@@ -182,7 +182,7 @@ def test_threads_setting_is_checked(monkeypatch):
 
 def test_without_the_compiled_kernel_runs_fall_back_to_numpy(monkeypatch):
     """A machine without a C compiler at install: the same results, from the numpy engine."""
-    from coopgvf import kernels
+    from coopgvf.engine import compiled_rk4 as kernels
 
     system = paper2d_system()
     expected = simulate(system, 1.0, RK4(0.01, "numpy"), **KW)
@@ -197,6 +197,6 @@ def test_without_the_compiled_kernel_runs_fall_back_to_numpy(monkeypatch):
 
 def test_the_compiled_kernel_is_built():
     """The install builds it (CI machines have a C compiler): without it, runs are slow."""
-    from coopgvf import kernels
+    from coopgvf.engine import compiled_rk4 as kernels
 
     assert kernels.available()

@@ -11,9 +11,9 @@ from scipy.linalg import expm
 
 from conftest import hand_skew, rot_zyx
 from coopgvf.errors import AttitudeSingularityError, CoopGVFError, TransformError
-from coopgvf.formula import Formula
-from coopgvf.kinematics import Aircraft, Prescribed, Static, TimeFunction, Unicycle
-from coopgvf.transforms import Rigid2D, Rigid3D
+from coopgvf.model.formula import Formula
+from coopgvf.model.targets import Aircraft, Prescribed, Static, TimeFunction, Unicycle
+from coopgvf.model.transforms import Rigid2D, Rigid3D
 
 SETTINGS = settings(max_examples=50, deadline=None, database=None)
 coord = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)
@@ -257,7 +257,7 @@ def test_formula_in_other_variable_is_refused():
 def test_unicycle_closed_form_rk4_equals_stepping(x, y, psi, v, w, kind, n, h):
     """The unicycle's RK4 over all steps at once equals stepping derivative() (the base
     class's loop), stage by stage."""
-    from coopgvf.trajectory import stepped_rk4, target_rk4
+    from coopgvf.engine.target_trajectory import stepped_rk4, target_rk4
 
     if kind == "formula":
         speed, turn = f"{v!r} + 0.3*sin(t)", f"{w!r}*cos(2*t)"
@@ -277,7 +277,7 @@ def test_unicycle_closed_form_rk4_equals_stepping(x, y, psi, v, w, kind, n, h):
 def test_unicycle_rk4_with_undefined_inputs_gives_nan_states():
     """sqrt(1 - t) is nan after t = 1: the states become nan there, and the run (which
     checks the target's states) stops with "the target's state became non-finite"."""
-    from coopgvf.trajectory import target_rk4
+    from coopgvf.engine.target_trajectory import target_rk4
 
     tgt = Unicycle([0, 0], 0.0, "1", "sqrt(1 - t)")
     with np.errstate(invalid="ignore"):
@@ -290,7 +290,7 @@ def test_unicycle_rk4_with_undefined_inputs_gives_nan_states():
        st.integers(0, 30), st.sampled_from([0.01, 0.1, 0.4]))
 def test_aircraft_rk4_equals_stepping(seed, kind, n, h):
     """The aircraft's RK4 (attitude stepped, position summed) equals stepping derivative()."""
-    from coopgvf.trajectory import stepped_rk4, target_rk4
+    from coopgvf.engine.target_trajectory import stepped_rk4, target_rk4
 
     rng = np.random.default_rng(seed)
     u, p = rng.uniform(-1, 1, 3).tolist(), rng.uniform(-0.5, 0.5, 3).tolist()
@@ -313,7 +313,7 @@ def test_aircraft_rk4_equals_stepping(seed, kind, n, h):
 
 
 def test_aircraft_rk4_stops_at_the_pitch_singularity_like_stepping():
-    from coopgvf.trajectory import stepped_rk4, target_rk4
+    from coopgvf.engine.target_trajectory import stepped_rk4, target_rk4
 
     tgt = Aircraft([0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 1, 0])  # pitches up at 1 rad/s
     fast, slow = target_rk4(tgt, 0.01, 300), stepped_rk4(tgt, 0.01, 300)
@@ -325,7 +325,7 @@ def test_aircraft_rk4_stops_at_the_pitch_singularity_like_stepping():
 def test_a_subclass_with_its_own_derivative_is_stepped_not_given_the_closed_form():
     """The closed forms hold for the unicycle's own ODE only: a subclass that changes the
     derivative is stepped (its trajectory follows its ODE)."""
-    from coopgvf.trajectory import stepped_rk4, target_rk4
+    from coopgvf.engine.target_trajectory import stepped_rk4, target_rk4
 
     class Faster(Unicycle):
         def derivative(self, t, zeta):

@@ -48,12 +48,12 @@ def test_lint_imports_passes():
 
 @pytest.mark.parametrize(("importer", "imported"), [
     ("coopgvf.errors", "coopgvf.cli"),  # the base imports the CLI
-    ("coopgvf.field", "coopgvf.simulation"),  # the model imports the engine
-    ("coopgvf.simulation", "coopgvf.io"),  # the engine imports the outputs
-    ("coopgvf.communication.run", "coopgvf.scenario.scenario"),  # engine -> configuration
-    ("coopgvf.aircraft.loop", "coopgvf.scenario"),  # the flight loop takes a Scenario
-    ("coopgvf.scenario.scenario", "coopgvf.runner"),  # the configuration runs
-    ("coopgvf.sweep.run", "coopgvf.mavlink.fly"),  # independent commands
+    ("coopgvf.model.field", "coopgvf.engine.simulate"),  # the model imports the engine
+    ("coopgvf.engine.simulate", "coopgvf.outputs.run_data"),  # the engine imports the outputs
+    ("coopgvf.engine.communication.run", "coopgvf.scenario.scenario"),  # engine -> configuration
+    ("coopgvf.engine.jsbsim_flight", "coopgvf.scenario"),  # the flight loop takes a Scenario
+    ("coopgvf.scenario.runner", "coopgvf.studies.sweep"),  # the configuration runs a study
+    ("coopgvf.studies.sweep.run", "coopgvf.flight.fly"),  # independent commands
 ])
 def test_an_upward_import_breaks_the_layers(graph, importer, imported):
     contract = _contract("layers")
@@ -64,9 +64,9 @@ def test_an_upward_import_breaks_the_layers(graph, importer, imported):
 
 
 @pytest.mark.parametrize(("importer", "imported"), [
-    ("coopgvf.simulation", "coopgvf.runner"),  # up the layers, hence a cycle
+    ("coopgvf.engine.simulate", "coopgvf.scenario.runner"),  # up the layers, hence a cycle
     ("coopgvf.scenario.base", "coopgvf.scenario.loader"),  # inside a package
-    ("coopgvf.paths", "coopgvf.field"),  # two modules of one layer
+    ("coopgvf.model.paths", "coopgvf.model.field"),  # two modules of one layer
 ])
 def test_an_import_cycle_breaks_the_acyclic_contract(graph, importer, imported):
     contract = _contract("acyclic")
@@ -76,17 +76,19 @@ def test_an_import_cycle_breaks_the_acyclic_contract(graph, importer, imported):
     assert not contract.check(bad, verbose=False).kept
 
 
-def test_every_module_of_the_package_has_a_layer(graph):
-    """``exhaustive``: a new top-level module must be given a layer (aircraft's modules are
-    placed one by one)."""
+def test_every_folder_of_the_package_is_a_layer(graph):
+    """``exhaustive`` with no exceptions: each top-level entry of the package (a layer folder, the
+    CLI, the exceptions) is one layer of the contract, and a new one must be given a layer."""
     contract = _contract("layers")
     bad = copy.deepcopy(graph)
     bad.add_module("coopgvf.newcomer")
     assert not contract.check(bad, verbose=False).kept
-    placed = {m.strip() for layer in _contract("layers").contract_options["layers"]
+    placed = {m.strip() for layer in contract.contract_options["layers"]
               for m in layer.replace("|", ":").split(":")}
-    aircraft = {m.removeprefix("coopgvf.") for m in graph.find_children("coopgvf.aircraft")}
-    assert aircraft <= placed
+    top = {m.removeprefix("coopgvf.") for m in graph.find_children("coopgvf")}
+    assert top == placed
+    layers = next(c for c in CONFIG["contracts"] if c["id"] == "layers")
+    assert "exhaustive_ignores" not in layers and "ignore_imports" not in layers
 
 
 def _cycles(adjacency: dict[str, set[str]]) -> list[list[str]]:
@@ -140,7 +142,7 @@ def _adjacency(graph) -> dict[str, set[str]]:
 
 def test_no_module_imports_itself_through_others(graph):
     """No cycle between any modules, a package and its own modules included (which
-    ``acyclic_siblings`` does not look at: ``coopgvf.portraits`` <-> ``portraits.cli`` was
+    ``acyclic_siblings`` does not look at: ``coopgvf.studies.portraits`` <-> ``portraits.cli`` was
     one)."""
     assert _cycles(_adjacency(graph)) == []
     bad = copy.deepcopy(graph)

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from coopgvf.cli import main
-from coopgvf.mavlink.link import check_url, quaternion, roll_pitch
+from coopgvf.flight.link import check_url, quaternion, roll_pitch
 from coopgvf.scenario import builtin_text, load_scenario
 
 # every test here flies JSBSim aircraft over loopback UDP (seconds to minutes)
@@ -65,7 +65,7 @@ def test_quaternion_and_urls():
 
 
 def test_test_vehicle_falls_back_to_cruise_without_targets():
-    from coopgvf.mavlink.sitl import _vehicles
+    from coopgvf.flight.sitl import _vehicles
 
     (tv, *others) = _vehicles(load_scenario("escort-c172"), guided_timeout=0.5, armed=True)
     try:
@@ -94,7 +94,7 @@ def test_fly_escort_end_to_end(tmp_path):
     assert 0 < lat["median"] <= lat["p99"] < 50.0
     assert "GUIDED (requested)" in sitl
     # results.nc holds the usual variables in vehicle time
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(tmp_path / "fly")
     assert result.t[-1] == pytest.approx(200.0)
@@ -262,7 +262,7 @@ def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_pat
     err = a["theta_final"]["2"] - b["theta_final"]["3"] - delta
     assert abs(err) < 1.0, (err, a, b)
     # each fly wrote the results of its own agents, which the readers of a run read
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     for k in range(2):
         result = load_run(tmp_path / f"fly{k}")

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from coopgvf.cli import main
-from coopgvf.mavlink.link import ARDUCOPTER, ARDUROVER, PX4, modes_of
+from coopgvf.flight.link import ARDUCOPTER, ARDUROVER, PX4, modes_of
 from coopgvf.scenario import load_text
 
 PY = [sys.executable, "-m", "coopgvf.cli"]
@@ -203,7 +203,7 @@ class _Recorder:
 
 
 def _vehicle(kind: str, geo=(47.0, 8.0)):
-    from coopgvf.mavlink.fly import _Vehicle
+    from coopgvf.flight.fly import _Vehicle
 
     v = _Vehicle(1, None, None, 1, kind)
     v.geo = geo
@@ -211,9 +211,9 @@ def _vehicle(kind: str, geo=(47.0, 8.0)):
 
 
 def test_velocity_setpoints_are_ned_with_the_yaw_rate_of_the_turn():
-    from coopgvf.aircraft.geodesy import LocalFrame
-    from coopgvf.mavlink.fly import VELOCITY_MASK, VELOCITY_YAW_RATE_MASK, _send_velocity
-    from coopgvf.mavlink.link import mavutil
+    from coopgvf.flight.fly import VELOCITY_MASK, VELOCITY_YAW_RATE_MASK, _send_velocity
+    from coopgvf.flight.link import mavutil
+    from coopgvf.model.geodesy import LocalFrame
 
     ml = mavutil().mavlink
     frame = LocalFrame(47.0, 8.0, 500.0)
@@ -236,9 +236,9 @@ def test_velocity_setpoints_are_ned_with_the_yaw_rate_of_the_turn():
 
 
 def test_setpoints_are_clamped_to_the_model():
-    from coopgvf.controller import Command
-    from coopgvf.mavlink.fly import _setpoint
-    from coopgvf.vehicles import IntegratorModel, UnicycleModel
+    from coopgvf.flight.fly import _setpoint
+    from coopgvf.model.controller import Command
+    from coopgvf.model.vehicles import IntegratorModel, UnicycleModel
 
     cmd = Command(np.array([6.0, 8.0, 0.0]), 10.0, 9.0, math.nan, math.nan, 0.0, 1.0, 0.0)
     u, rate = _setpoint(cmd, IntegratorModel(v_max=5.0), "integrator", 0.0, 3)
@@ -257,7 +257,7 @@ def test_modes_by_firmware():
 
 
 def _kinematic(text: str, agent: int = 1, autopilot: str = "ardupilot", timeout=None):
-    from coopgvf.mavlink.sitl import _vehicles
+    from coopgvf.flight.sitl import _vehicles
 
     vs = _vehicles(load_text(text), timeout, True, {agent}, autopilot)
     assert len(vs) == 1
@@ -335,7 +335,7 @@ def test_multirotors_ardupilot_guided_end_to_end(tmp_path):
     assert "SET_POSITION_TARGET_LOCAL_NED" in sitl and "SET_ATTITUDE_TARGET" not in sitl
     lat = fly["tick_to_send_ms"]
     assert 0 < lat["median"] <= lat["p99"] < 50.0
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(tmp_path / "fly")
     assert result.position.shape[1:] == (4, 3)
@@ -357,7 +357,7 @@ def test_rovers_px4_offboard_end_to_end_in_2d(tmp_path):
     assert "waiting for OFFBOARD (requested, zero-velocity setpoints streaming)" in err
     assert "agent 2: armed and OFFBOARD, guidance on" in err
     assert "vehicle 2 OFFBOARD (requested)" in sitl
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     result = load_run(tmp_path / "fly")
     assert result.position.shape[1:] == (2, 2)
@@ -384,7 +384,7 @@ def test_one_fly_per_rover_writes_its_own_results(tmp_path):
           for k, p in enumerate(ports)],
          ["sitl", scenario, "--speedup", "5", "--duration", "62",
           *(a for p in ports for a in ("--mavlink", f"udpout:127.0.0.1:{p}"))], timeout=200)
-    from coopgvf.runner import load_run
+    from coopgvf.scenario.runner import load_run
 
     finals = []
     for k in (1, 2):

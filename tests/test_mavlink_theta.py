@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink import mavutil
 
-from coopgvf.mavlink.theta import (
+from coopgvf.flight.theta import (
     NAME,
     ThetaMessage,
     ThetaMessageError,

@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coopgvf.coordination import Formation
-from coopgvf.field import GuidingField
-from coopgvf.metrics import coordination_error, field_norm, lyapunov, path_error
-from coopgvf.paths import Circle, Ellipse, Lissajous, Trefoil
+from coopgvf.model.field import GuidingField
+from coopgvf.model.formation import Formation
+from coopgvf.model.metrics import coordination_error, field_norm, lyapunov, path_error
+from coopgvf.model.paths import Circle, Ellipse, Lissajous, Trefoil
 
 SETTINGS = settings(max_examples=60, deadline=None, database=None)
 coord = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)

@@ -8,12 +8,12 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from coopgvf.coordination import Formation
-from coopgvf.derived import blocks, edge_error_series, field_series
-from coopgvf.field import GuidingField
-from coopgvf.paths import TrigPath
-from coopgvf.rotations import body_to_inertial_zyx
-from coopgvf.transforms import CallableTransform, Rigid2D, Rigid3D
+from coopgvf.engine.derived import blocks, edge_error_series, field_series
+from coopgvf.model.field import GuidingField
+from coopgvf.model.formation import Formation
+from coopgvf.model.paths import TrigPath
+from coopgvf.model.rotations import body_to_inertial_zyx
+from coopgvf.model.transforms import CallableTransform, Rigid2D, Rigid3D
 
 # swarm runs through the command line and hypothesis over derived quantities
 pytestmark = pytest.mark.slow
@@ -164,8 +164,8 @@ def test_blocks_cover_every_entry_once(n_t, n, size):
 
 def test_build_result_uses_the_blocks_and_threads_give_the_same_numbers(monkeypatch):
     """A run large enough for several threads equals the one-thread computation exactly."""
+    from coopgvf.engine.simulate import simulate
     from coopgvf.scenario import load_scenario
-    from coopgvf.simulation import simulate
 
     sc = load_scenario("ring-2d", ["ring.agents=400", "t_end=4", "solver.method=rk4",
                                    "solver.step=0.01", "solver.output_interval=0.01"])
@@ -196,11 +196,11 @@ from pathlib import Path  # noqa: E402
 import netCDF4  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from coopgvf.base.output_folder import MANIFEST_NAME  # noqa: E402
 from coopgvf.cli import main  # noqa: E402
-from coopgvf.encoding import CHUNK_BYTES, COMPRESS_MAX_BYTES, chunk_shape  # noqa: E402
-from coopgvf.io import read_results  # noqa: E402
-from coopgvf.result import SimulationResult  # noqa: E402
-from coopgvf.rundir import MANIFEST_NAME  # noqa: E402
+from coopgvf.engine.result import SimulationResult  # noqa: E402
+from coopgvf.outputs.netcdf_encoding import CHUNK_BYTES, COMPRESS_MAX_BYTES, chunk_shape  # noqa: E402
+from coopgvf.outputs.run_data import read_results  # noqa: E402
 
 #: 300 agents sampled every step for 5 s: positions of 2.4 MB, stored uncompressed
 SWARM = ["--set", "ring.agents=300", "--set", "t_end=5", "--set", "solver.method=rk4",
@@ -480,9 +480,9 @@ def test_a_run_that_blows_up_writes_strict_json(tmp_path, capsys):
 
 def test_a_batch_computes_its_derived_quantities_together_with_the_same_numbers():
     from coopgvf import Ellipse, Static, Unicycle
-    from coopgvf.assemble import build_result, build_results
-    from coopgvf.simulation import simulate
-    from coopgvf.system import CooperativeSystem
+    from coopgvf.engine.assemble import build_result, build_results
+    from coopgvf.engine.simulate import simulate
+    from coopgvf.engine.system import CooperativeSystem
 
     rng = np.random.default_rng(3)
     field = GuidingField(Ellipse(2.0, 1.0))

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import CubicSpline
 
 from coopgvf.errors import CoopGVFError, PathError
-from coopgvf.paths import (
+from coopgvf.model.paths import (
     AbstractPath,
     Circle,
     Ellipse,

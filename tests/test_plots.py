@@ -21,7 +21,7 @@ from mpl_toolkits.mplot3d import Axes3D
 
 from conftest import paper2d_system, paper3d_system
 from coopgvf import Line, simulate
-from coopgvf.plots import (
+from coopgvf.outputs.figures.panels import (
     PANEL_NAMES,
     PATH_ERROR_FLOOR,
     plot_coordination_errors,
@@ -389,7 +389,7 @@ def test_summary_takes_a_figure_size(run2d):
 def test_importing_selects_no_backend_and_no_pyplot():
     code = (
         "import sys\n"
-        "import coopgvf.plots\n"
+        "import coopgvf.outputs.figures.panels\n"
         "assert 'matplotlib.pyplot' not in sys.modules\n"
         "import matplotlib\n"
         "print(getattr(matplotlib.rcParams, '_get_backend_or_none', lambda: None)())\n"
@@ -405,8 +405,8 @@ def test_theta_unit_follows_the_path(tmp_path):
     """theta is arc length (m) on a spline, an angle (rad) on the closed forms: the labels,
     the table and the files say so."""
     from coopgvf import Formation, GuidingField
-    from coopgvf.io import write_results
-    from coopgvf.paths import SplinePath
+    from coopgvf.model.paths import SplinePath
+    from coopgvf.outputs.run_data import write_results
 
     path = SplinePath([[2, 0], [0, 1], [-2, 0], [0, -1]], closed=True)
     system = paper2d_system(field=GuidingField(path), formation=Formation.chain(2, 0.5))

@@ -12,12 +12,13 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D
 from scipy.optimize import minimize
 
-import coopgvf.portraits as portraits
-import coopgvf.portraits.cli as portraits_cli
+import coopgvf.studies.portraits as portraits
+import coopgvf.studies.portraits.cli as portraits_cli
 from coopgvf import Circle, Ellipse, GuidingField, Lemniscate, Lissajous, Trefoil
 from coopgvf.cli import main
 from coopgvf.errors import CoopGVFError
-from coopgvf.portraits import (
+from coopgvf.scenario import builtin_text
+from coopgvf.studies.portraits import (
     DPI,
     PortraitError,
     cli_main,
@@ -33,7 +34,6 @@ from coopgvf.portraits import (
     plot_figure1,
     singular_points_circle,
 )
-from coopgvf.scenario import builtin_text
 
 RED = np.array([0.839, 0.153, 0.157])  # tab:red, the colour of every path
 

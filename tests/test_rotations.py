@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from coopgvf.errors import AttitudeSingularityError, TransformError
-from coopgvf.rotations import (
+from coopgvf.model.rotations import (
     PITCH_MARGIN,
     body_rates_from_euler_rates,
     body_to_inertial_zyx,

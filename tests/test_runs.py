@@ -10,9 +10,9 @@ import pytest
 
 from conftest import paper2d_system
 from coopgvf import simulate
-from coopgvf.io import OutputError, prepare_output, write_results
-from coopgvf.plots import FIGURE_FILES
-from coopgvf.runs import load_run, prepare_run, write_run
+from coopgvf.outputs.figures.panels import FIGURE_FILES
+from coopgvf.outputs.run_data import OutputError, prepare_output, write_results
+from coopgvf.outputs.saved_run import prepare_run, read_run_folder, write_run_folder
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "coopgvf"
 
@@ -35,27 +35,27 @@ def test_io_writes_the_data_only(result, tmp_path):
 @pytest.mark.slow  # draws the figures
 def test_write_run_commits_data_and_figures_together(result, tmp_path):
     out = prepare_run(tmp_path / "r")
-    write_run(result, out)
+    write_run_folder(result, out)
     files = _manifest(out)
     assert set(FIGURE_FILES) <= set(files) and "results.nc" in files
     assert all((out / name).is_file() for name in FIGURE_FILES)
-    assert load_run(out).n_agents == result.n_agents
+    assert read_run_folder(out).n_agents == result.n_agents
     # a run without figures replaces the earlier one whole: coopgvf's figures go
-    write_run(result, prepare_run(out, force=True, figures=False), figures=False)
+    write_run_folder(result, prepare_run(out, force=True, figures=False), figures=False)
     assert not (out / "figures").exists() and not any(n.startswith("figures/")
                                                       for n in _manifest(out))
 
 
 def test_prepare_run_checks_the_figure_files_it_would_replace(result, tmp_path):
     out = tmp_path / "r"
-    write_run(result, prepare_run(out, figures=False), figures=False)
+    write_run_folder(result, prepare_run(out, figures=False), figures=False)
     mine = out / "figures" / "summary.png"
     mine.parent.mkdir()
     mine.write_bytes(b"not coopgvf's")
     with pytest.raises(OutputError, match=r"summary\.png.* was not written by coopgvf"):
         prepare_run(out, force=True)
     prepare_run(out, force=True, figures=False)  # no figure is replaced: accepted
-    write_run(result, out, figures=False)
+    write_run_folder(result, out, figures=False)
     assert mine.read_bytes() == b"not coopgvf's"
 
 
@@ -71,12 +71,17 @@ def _imports(module: Path) -> set[str]:
 
 
 @pytest.mark.parametrize(("module", "forbidden"), [
-    ("io.py", {"coopgvf.plots", "coopgvf.animation", "coopgvf.view", "coopgvf.runs"}),
-    ("plots.py", {"coopgvf.io", "coopgvf.runs", "coopgvf.animation", "coopgvf.view"}),
-    ("display.py", {"coopgvf.io", "coopgvf.plots", "coopgvf.animation", "coopgvf.view"}),
-    ("files.py", {"coopgvf.io", "coopgvf.rundir", "coopgvf.plots"}),
-    ("result.py", {"coopgvf.io", "coopgvf.plots", "coopgvf.animation", "coopgvf.view",
-                   "coopgvf.runs", "coopgvf.display"}),
+    ("outputs/run_data.py", {"coopgvf.outputs.figures.panels", "coopgvf.outputs.animation",
+                             "coopgvf.outputs.view", "coopgvf.outputs.saved_run"}),
+    ("outputs/figures/panels.py", {"coopgvf.outputs.run_data", "coopgvf.outputs.saved_run",
+                                   "coopgvf.outputs.animation", "coopgvf.outputs.view"}),
+    ("outputs/presentation.py", {"coopgvf.outputs.run_data", "coopgvf.outputs.figures.panels",
+                                 "coopgvf.outputs.animation", "coopgvf.outputs.view"}),
+    ("base/atomic.py", {"coopgvf.outputs.run_data", "coopgvf.base.output_folder",
+                        "coopgvf.outputs.figures.panels"}),
+    ("engine/result.py", {"coopgvf.outputs.run_data", "coopgvf.outputs.figures.panels",
+                          "coopgvf.outputs.animation", "coopgvf.outputs.view",
+                          "coopgvf.outputs.saved_run", "coopgvf.outputs.presentation"}),
 ])
 def test_no_import_against_the_layers(module, forbidden):
     assert not _imports(SRC / module) & forbidden

@@ -13,11 +13,12 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from coopgvf.coordination import Formation
+from coopgvf.engine.solvers import RK4, Adaptive
 from coopgvf.errors import CoopGVFError, ScenarioError
-from coopgvf.kinematics import Aircraft, Prescribed, Static, Unicycle
-from coopgvf.paths import Ellipse, ExpressionPath, Helix, Line, Lissajous, SplinePath, Trefoil
-from coopgvf.runner import run
+from coopgvf.model.formation import Formation
+from coopgvf.model.paths import Ellipse, ExpressionPath, Helix, Line, Lissajous, SplinePath, Trefoil
+from coopgvf.model.targets import Aircraft, Prescribed, Static, Unicycle
+from coopgvf.model.transforms import ExpressionTransform
 from coopgvf.scenario import (
     Scenario,
     apply_overrides,
@@ -29,8 +30,7 @@ from coopgvf.scenario import (
     load_text,
     parse_override,
 )
-from coopgvf.solvers import RK4, Adaptive
-from coopgvf.transforms import ExpressionTransform
+from coopgvf.scenario.runner import run
 
 PAPER_2D = """\
 name = "paper-2d"

@@ -19,8 +19,8 @@ from coopgvf import (
     Unicycle,
     simulate,
 )
+from coopgvf.engine.solvers import RK4
 from coopgvf.errors import CoopGVFError, SimulationError
-from coopgvf.solvers import RK4
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The solver objects and the engine contract of coopgvf.solvers, point by point, for every
+"""The solver objects and the engine contract of coopgvf.engine.solvers, point by point, for every
 engine (numpy RK4, compiled RK4, adaptive)."""
 
 from __future__ import annotations
@@ -10,10 +10,8 @@ import pytest
 
 from conftest import paper2d_system
 from coopgvf import Aircraft, Circle, CooperativeSystem, GuidingField, Helix, Static, Unicycle
-from coopgvf.errors import SimulationError
-from coopgvf.scenario import SolverSpec
-from coopgvf.simulation import simulate, with_time_limit
-from coopgvf.solvers import (
+from coopgvf.engine.simulate import simulate, with_time_limit
+from coopgvf.engine.solvers import (
     ADAPTIVE_METHODS,
     METHODS,
     RK4,
@@ -22,6 +20,8 @@ from coopgvf.solvers import (
     make_solver,
     output_times,
 )
+from coopgvf.errors import SimulationError
+from coopgvf.scenario import SolverSpec
 
 ENGINES = {
     "numpy-rk4": RK4(0.01, "numpy"),

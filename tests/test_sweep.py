@@ -17,7 +17,7 @@ import pytest
 import xarray as xr
 
 from coopgvf.cli import main
-from coopgvf.sweep import (
+from coopgvf.studies.sweep import (
     SweepError,
     builtin_sweep_names,
     load_sweep,
@@ -267,8 +267,8 @@ def test_local_cluster_and_scheduler_address_give_the_same_dataset(tmp_path, loo
     assert np.isnan(a["coordination_error"].sel(time=5)).all()  # after t_end = 3
     assert np.isfinite(a["coordination_error"].sel(time=3)).all()
     # the same numbers as a run of the scenario on its own
-    from coopgvf.runner import run
     from coopgvf.scenario import load_scenario
+    from coopgvf.scenario.runner import run
 
     with pytest.warns(UserWarning, match="above the paper's sufficient bound"):
         scenario = load_scenario("paper-2d", ["t_end=3", "field.g=2.0", "field.k_c=5.0"])
@@ -362,7 +362,7 @@ def test_cli_refusals_are_one_line(tmp_path, capsys):
 
 
 def test_local_workers_share_the_cores_for_the_kernel(monkeypatch):
-    from coopgvf.sweep.cluster import _kernel_threads_per_worker
+    from coopgvf.studies.sweep.cluster import _kernel_threads_per_worker
 
     monkeypatch.delenv("COOPGVF_THREADS", raising=False)
     cores = len(os.sched_getaffinity(0))

@@ -18,10 +18,10 @@ from hypothesis import strategies as st
 
 from conftest import hand_skew, rot_zyx
 from coopgvf.errors import CoopGVFError, SingularJacobianError, TransformError
-from coopgvf.field import GuidingField, inertial_command
-from coopgvf.paths import Ellipse, Lissajous
-from coopgvf.rotations import euler_rates_zyx
-from coopgvf.transforms import (
+from coopgvf.model.field import GuidingField, inertial_command
+from coopgvf.model.paths import Ellipse, Lissajous
+from coopgvf.model.rotations import euler_rates_zyx
+from coopgvf.model.transforms import (
     AbstractTransform,
     CallableTransform,
     ExpressionTransform,

@@ -25,14 +25,11 @@ from coopgvf import (
     Unicycle,
     simulate,
 )
+from coopgvf.engine.result import SimulationResult
+from coopgvf.engine.vehicle_system import VehicleSystem
 from coopgvf.errors import CoopGVFError, ScenarioError
-from coopgvf.field import inertial_command
-from coopgvf.plots_vehicles import plot_vehicle_result
-from coopgvf.result import SimulationResult
-from coopgvf.runner import run
-from coopgvf.scenario import dump_scenario, load_scenario, load_text
-from coopgvf.vehicle_system import VehicleSystem
-from coopgvf.vehicles import (
+from coopgvf.model.field import inertial_command
+from coopgvf.model.vehicles import (
     FixedWingModel,
     IntegratorModel,
     UnicycleModel,
@@ -40,6 +37,9 @@ from coopgvf.vehicles import (
     field_time_derivative,
     heading_correction,
 )
+from coopgvf.outputs.figures.vehicles import plot_vehicle_result
+from coopgvf.scenario import dump_scenario, load_scenario, load_text
+from coopgvf.scenario.runner import run
 
 UNICYCLE_1MS = ["agents.0.v_max=1", "agents.1.v_max=1"]
 
@@ -384,7 +384,7 @@ def test_a_vehicle_too_slow_for_the_target_is_flagged(tmp_path):
     assert first["agent"] == 1 and first["t"] == 0.0 and first["reason"] == "speed above v_max"
     assert first["limit"] == 1.0 and first["value"] > 2.0 and first["duration"] > 1.0
     assert {d["agent"] for d in res.attrs["infeasibilities"]} == {1, 2}
-    from coopgvf.io import write_results
+    from coopgvf.outputs.run_data import write_results
 
     write_results(res, tmp_path, scenario_text=sc.source_text)
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -503,7 +503,7 @@ def test_state_layout_keeps_theta_before_the_headings():
 def test_results_keep_the_vehicle_series_through_netcdf(tmp_path, unicycle_run):
     import xarray as xr
 
-    from coopgvf.io import write_results
+    from coopgvf.outputs.run_data import write_results
 
     res = unicycle_run
     for name in ("heading", "speed", "speed_command", "turn_rate_command", "demand_speed"):
@@ -582,7 +582,7 @@ def test_vehicle_builtins_agree_on_the_two_rk4_engines(name, t_end):
 
 
 def test_compiled_rk4_takes_vehicle_systems_but_not_their_subclasses():
-    from coopgvf.kernels import FastRK4, supports
+    from coopgvf.engine.compiled_rk4 import FastRK4, supports
 
     system = VehicleSystem(GuidingField(Circle(1.0)), Static([0.0, 0.0]),
                            positions=[[3.0, 0.0]], thetas=[0.0],
@@ -616,8 +616,8 @@ def test_unicycle_target_kinematics_shared_with_the_paper():
 def test_a_batch_of_vehicle_systems_is_each_run_alone():
     """simulate_batch of vehicle systems (different models, headings, winds, one static and
     one moving target) on the compiled RK4: each run is its numpy run."""
-    from coopgvf.simulation import simulate_batch
-    from coopgvf.solvers import RK4
+    from coopgvf.engine.simulate import simulate_batch
+    from coopgvf.engine.solvers import RK4
 
     def system(k, target, wind):
         return VehicleSystem(

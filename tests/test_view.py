@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from coopgvf.animation import AnimationError
 from coopgvf.cli import main as coopgvf_main
 from coopgvf.errors import CoopGVFError
-from coopgvf.runner import load_run
-from coopgvf.view import MAX_SAMPLES, cli_main, read_view_data, sample_indices, write_view
+from coopgvf.outputs.animation import AnimationError
+from coopgvf.outputs.view import MAX_SAMPLES, cli_main, read_view_data, sample_indices, write_view
+from coopgvf.scenario.runner import load_run
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
@@ -211,7 +211,7 @@ def test_page_in_headless_chromium(pages, dim):
 
 def test_page_is_the_one_the_string_constants_gave(tmp_path):
     """The page (HTML, CSS, JS) moved from string constants in view.py into package data files
-    (coopgvf/view_page/) unchanged: this digest is that of the page the constants wrote for
+    (coopgvf/outputs/view_page/) unchanged: this digest is that of the page the constants wrote for
     this run before the move. A deliberate change of the page updates it."""
     import hashlib
 
@@ -231,9 +231,9 @@ def test_page_is_the_one_the_string_constants_gave(tmp_path):
 def test_page_files_are_package_data():
     from importlib import resources
 
-    from coopgvf.view import page_file
+    from coopgvf.outputs.view import page_file
 
-    folder = resources.files("coopgvf") / "view_page"
+    folder = resources.files("coopgvf.outputs") / "view_page"
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
     assert names == ["index.html", "view.css", "view.js"]
     page = page_file("index.html")

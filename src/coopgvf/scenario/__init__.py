@@ -5,7 +5,7 @@ whose kinematics carry the frame), an optional transformation (``[transform]``),
 gains (``[field]``), the agents (``[[agents]]`` and ``[[edges]]``, or a generated ``[ring]``)
 and the solver (``[solver]``). Numbers may be written as constant formulas (``"pi/4"``);
 functions of time as formulas in ``t`` (``"0.5*sin(t)"``). Formulas are parsed by
-:mod:`coopgvf.formula`, never evaluated as Python.
+:mod:`coopgvf.model.formula`, never evaluated as Python.
 
 Conventions: agents are numbered from 1 in ``edges.between`` (as in plots and results); key
 paths in overrides and in error messages are dotted with 0-based list indices, so

@@ -8,8 +8,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import AfterValidator, Field, model_validator
 
-from coopgvf.limits import MAX_AGENTS
-from coopgvf.scenario.base import _Model
+from coopgvf.base.limits import MAX_AGENTS
+from coopgvf.scenario.base import Model
 from coopgvf.scenario.values import (
     NonNegativeNumber,
     Number,
@@ -19,7 +19,7 @@ from coopgvf.scenario.values import (
     as_pair,
 )
 
-#: The vehicle keys of ``[[agents]]`` each ``model`` accepts (:mod:`coopgvf.vehicles`).
+#: The vehicle keys of ``[[agents]]`` each ``model`` accepts (:mod:`coopgvf.model.vehicles`).
 AGENT_MODEL_KEYS: dict[str, tuple[str, ...]] = {
     "integrator": ("v_max", "grace"),
     "unicycle": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "grace"),
@@ -33,8 +33,9 @@ _VEHICLE_KEYS = ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi",
                  "climb_rate_max", "grace", "aircraft", "initial_speed")
 
 
-class AgentSpec(_Model):
-    """One agent; ``model`` and the keys after it describe a vehicle (:mod:`coopgvf.vehicles`)."""
+class AgentSpec(Model):
+    """One agent; ``model`` and the keys after it describe a vehicle
+    (:mod:`coopgvf.model.vehicles`)."""
 
     position: Vector
     theta: Number = 0.0
@@ -103,8 +104,8 @@ class AgentSpec(_Model):
         return self.model == "integrator" and self.v_max is None
 
     def vehicle(self):
-        """The :class:`coopgvf.vehicles.VehicleModel` of this agent."""
-        from coopgvf.vehicles import MODELS
+        """The :class:`coopgvf.model.vehicles.VehicleModel` of this agent."""
+        from coopgvf.model.vehicles import MODELS
 
         own = ("heading", "aircraft", "initial_speed")  # not keys of the kinematic model
         given = {k: getattr(self, k) for k in AGENT_MODEL_KEYS[self.model]
@@ -114,7 +115,7 @@ class AgentSpec(_Model):
         return MODELS[self.model](**given)
 
 
-class EdgeSpec(_Model):
+class EdgeSpec(Model):
     """A link between agents ``between = [i, j]`` (numbered from 1) with offset ``delta``."""
 
     between: Annotated[list[StrictInt], AfterValidator(as_pair)]
@@ -122,7 +123,7 @@ class EdgeSpec(_Model):
     weight: PositiveNumber = 1.0
 
 
-class RingSpec(_Model):
+class RingSpec(Model):
     """Generate agents at seeded random positions and a ring graph spreading them evenly."""
 
     agents: Annotated[int, Field(strict=True, ge=1, le=MAX_AGENTS)] = 12

@@ -2,7 +2,7 @@
 
 :func:`key_path` and :func:`show_value` write key paths and values in messages; :func:`in_section`
 re-raises the library's errors as :class:`~coopgvf.errors.ScenarioError` naming a section;
-:class:`_Model` forbids unknown keys and :class:`_Variant` is the base of the variants of a
+:class:`Model` forbids unknown keys and :class:`Variant` is the base of the variants of a
 section told apart by ``kind`` (``[path]``, ``[target]``), checked against ``dimension``.
 """
 
@@ -50,18 +50,18 @@ def in_section(key: str) -> Iterator[None]:
         raise ScenarioError(f"{key}: {err}") from err
 
 
-def _check_length(vector: list | None, n: int, key: str, dim: int) -> None:
+def check_length(vector: list | None, n: int, key: str, dim: int) -> None:
     if vector is not None and len(vector) != n:
         raise ScenarioError(
             f"{key}: must have {n} entries in a {dim}-D scenario, got {len(vector)}"
         )
 
 
-class _Model(BaseModel):
+class Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
-class _Variant(_Model):
+class Variant(Model):
     """A variant of a section, told apart by ``kind``; ``dims`` are the dimensions it allows."""
 
     dims: ClassVar[tuple[int, ...]] = (2, 3)
@@ -76,4 +76,4 @@ class _Variant(_Model):
                 f"{dim}-D (dimension = {dim})"
             )
         for name in self.vectors:
-            _check_length(getattr(self, name), dim, f"{section}.{name}", dim)
+            check_length(getattr(self, name), dim, f"{section}.{name}", dim)

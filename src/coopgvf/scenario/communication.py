@@ -1,5 +1,5 @@
 """The optional ``[communication]`` section: sampled, delayed, lossy exchange of theta, with
-dropouts and topology switches (:mod:`coopgvf.communication` runs it)."""
+dropouts and topology switches (:mod:`coopgvf.engine.communication` runs it)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 from pydantic import AfterValidator, BeforeValidator, Field, model_validator
 
 from coopgvf.errors import ScenarioError
-from coopgvf.scenario.base import _Model, in_section, show_value
+from coopgvf.scenario.base import Model, in_section, show_value
 from coopgvf.scenario.environment import guidance_tick
 from coopgvf.scenario.values import (
     NonNegativeNumber,
@@ -42,7 +42,7 @@ def _probability(value: float) -> float:
     return value
 
 
-class DropoutSpec(_Model):
+class DropoutSpec(Model):
     """Agent ``agent`` (numbered from 1) stops moving and broadcasting from ``leave`` (s) on,
     until ``rejoin`` (s; never if absent)."""
 
@@ -59,15 +59,15 @@ class DropoutSpec(_Model):
         return self
 
 
-class TopologySpec(_Model):
+class TopologySpec(Model):
     """From ``time`` (s) on, only ``edges`` (``[[i, j], ...]``, edges of ``[[edges]]``) are on."""
 
     time: NonNegativeNumber
     edges: list[Annotated[list[StrictInt], AfterValidator(as_pair)]]
 
 
-class CommunicationSpec(_Model):
-    """Sampled, delayed, lossy exchange of theta (:mod:`coopgvf.communication`)."""
+class CommunicationSpec(Model):
+    """Sampled, delayed, lossy exchange of theta (:mod:`coopgvf.engine.communication`)."""
 
     rate: Annotated[float | Literal["continuous"], BeforeValidator(_rate)]
     delay: NonNegativeNumber = 0.0
@@ -129,8 +129,8 @@ class CommunicationSpec(_Model):
             self.build().check(system, step or s.step)  # type: ignore[arg-type]
 
     def build(self):
-        """The :class:`coopgvf.communication.Communication` this section describes."""
-        from coopgvf.communication import Communication, Dropout, TopologySwitch
+        """The :class:`coopgvf.engine.communication.Communication` this section describes."""
+        from coopgvf.engine.communication import Communication, Dropout, TopologySwitch
 
         return Communication(
             self.rate,

@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import Field
 
+from coopgvf.base.limits import MAX_STORED_NUMBERS
 from coopgvf.errors import ScenarioError
-from coopgvf.limits import MAX_STORED_NUMBERS
-from coopgvf.scenario.base import _check_length, _Model, key_path
+from coopgvf.scenario.base import Model, check_length, key_path
 from coopgvf.scenario.values import Number, PositiveNumber, Vector
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -21,7 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
 MAX_PHYSICS_RATE = 10_000.0
 
 
-class ControlSpec(_Model):
+class ControlSpec(Model):
     """The on-board loop of JSBSim aircraft."""
 
     rate: PositiveNumber = Field(
@@ -32,7 +32,7 @@ class ControlSpec(_Model):
         "least the guidance rate.")
 
 
-class EnvironmentSpec(_Model):
+class EnvironmentSpec(Model):
     """The air the aircraft fly in (JSBSim agents)."""
 
     wind: Vector = Field(
@@ -45,7 +45,7 @@ class EnvironmentSpec(_Model):
         0, description="Seed of the turbulence (agent i uses seed + i).")
 
 
-class OriginSpec(_Model):
+class OriginSpec(Model):
     """The geodetic origin of {I} (x east, y north, z up)."""
 
     latitude: Number = Field(47.0, description="deg, WGS84 geodetic latitude.")
@@ -74,7 +74,7 @@ def check_jsbsim(scenario: Scenario) -> None:
     agents = scenario.agents
     jsb = [a.model == "jsbsim" for a in agents]
     if scenario.environment is not None:
-        _check_length(scenario.environment.wind, 3, "environment.wind", 3)
+        check_length(scenario.environment.wind, 3, "environment.wind", 3)
     if not any(jsb):
         kinematic = bool(agents) and all(a.model == "fixed-wing" for a in agents)
         for section in ("control", "environment", "origin"):
@@ -103,7 +103,7 @@ def check_jsbsim(scenario: Scenario) -> None:
             f"{key_path('agents', k, 'model')}: a scenario flies all its agents on JSBSim or "
             f"none; agent {k + 1} has model {agents[k].model!r}"
         )
-    from coopgvf.aircraft.jsbsim_model import available_aircraft
+    from coopgvf.model.flight_dynamics.airframe import available_aircraft
 
     names = available_aircraft()
     wind = scenario.environment.wind if scenario.environment is not None else [0.0, 0.0, 0.0]
@@ -139,9 +139,9 @@ def check_jsbsim(scenario: Scenario) -> None:
 
 
 def _check_origin(scenario: Scenario) -> None:
-    """The origin's rules are the local frame's (:class:`~coopgvf.aircraft.geodesy.LocalFrame`)."""
-    from coopgvf.aircraft.geodesy import LocalFrame
+    """The origin's rules are the local frame's (:class:`~coopgvf.model.geodesy.LocalFrame`)."""
     from coopgvf.errors import CoopGVFError
+    from coopgvf.model.geodesy import LocalFrame
 
     origin = scenario.origin if scenario.origin is not None else OriginSpec()
     try:

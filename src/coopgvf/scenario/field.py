@@ -7,11 +7,11 @@ from typing import Annotated, Literal
 
 from pydantic import BeforeValidator, field_validator
 
-from coopgvf.scenario.base import _Model
+from coopgvf.scenario.base import Model
 from coopgvf.scenario.values import NonNegativeNumber, PositiveNumber, PositiveScalars, not_bool
 
 
-class FieldSpec(_Model):
+class FieldSpec(Model):
     """Gains of the guiding vector field and the coordination gain ``k_c``."""
 
     k: PositiveScalars = 1.0

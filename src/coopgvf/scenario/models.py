@@ -4,7 +4,7 @@ Every model forbids unknown keys; the variants of ``[path]``, ``[target]`` and `
 are discriminated unions on ``kind``. Validation happens in three layers:
 
 1. field by field: numbers may be numbers or constant formula strings (``"pi/4"``, evaluated
-   with :func:`coopgvf.formula.constant`, never ``eval``); functions of time stay as given
+   with :func:`coopgvf.model.formula.constant`, never ``eval``); functions of time stay as given
    (numbers or formula strings in ``t``, parsed once here to refuse bad text early);
    non-finite numbers and non-positive gains are refused;
 2. across sections (:meth:`Scenario._check`): kinds and vector lengths against

@@ -7,14 +7,14 @@ from typing import TYPE_CHECKING, Annotated, ClassVar, Literal
 from pydantic import Field
 
 from coopgvf.errors import ScenarioError
-from coopgvf.scenario.base import _check_length, _Variant
+from coopgvf.scenario.base import Variant, check_length
 from coopgvf.scenario.values import Number, PositiveNumber, ThetaFormula, Vector
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.paths.base import AbstractPath
+    from coopgvf.model.paths.base import AbstractPath
 
 
-class LinePath(_Variant):
+class LinePath(Variant):
     """``point + theta * direction`` (open)."""
 
     kind: Literal["line"]
@@ -23,12 +23,12 @@ class LinePath(_Variant):
     vectors: ClassVar = ("point", "direction")
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Line
+        from coopgvf.model.paths import Line
 
         return Line(self.point, self.direction)
 
 
-class CirclePath(_Variant):
+class CirclePath(Variant):
     kind: Literal["circle"]
     radius: PositiveNumber
     center: Vector = [0.0, 0.0]  # noqa: RUF012  (pydantic copies it)
@@ -36,12 +36,12 @@ class CirclePath(_Variant):
     vectors: ClassVar = ("center",)
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Circle
+        from coopgvf.model.paths import Circle
 
         return Circle(self.radius, self.center)
 
 
-class EllipsePath(_Variant):
+class EllipsePath(Variant):
     kind: Literal["ellipse"]
     a: PositiveNumber
     b: PositiveNumber
@@ -50,12 +50,12 @@ class EllipsePath(_Variant):
     vectors: ClassVar = ("center",)
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Ellipse
+        from coopgvf.model.paths import Ellipse
 
         return Ellipse(self.a, self.b, self.center)
 
 
-class LissajousPath(_Variant):
+class LissajousPath(Variant):
     kind: Literal["lissajous"]
     amplitude: Vector
     frequency: Vector
@@ -64,46 +64,46 @@ class LissajousPath(_Variant):
     vectors: ClassVar = ("amplitude", "frequency", "phase", "offset")
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Lissajous
+        from coopgvf.model.paths import Lissajous
 
         return Lissajous(self.amplitude, self.frequency, self.phase, self.offset)
 
 
-class TrefoilPath(_Variant):
+class TrefoilPath(Variant):
     kind: Literal["trefoil"]
     scale: PositiveNumber = 1.0
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Trefoil
+        from coopgvf.model.paths import Trefoil
 
         return Trefoil(self.scale, dim)
 
 
-class LemniscatePath(_Variant):
+class LemniscatePath(Variant):
     kind: Literal["lemniscate", "figure-eight"]
     a: PositiveNumber = 1.0
     b: PositiveNumber = 1.0
     dims: ClassVar = (2,)
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Lemniscate
+        from coopgvf.model.paths import Lemniscate
 
         return Lemniscate(self.a, self.b)
 
 
-class HelixPath(_Variant):
+class HelixPath(Variant):
     kind: Literal["helix"]
     radius: PositiveNumber = 1.0
     pitch: Number = 1.0
     dims: ClassVar = (3,)
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import Helix
+        from coopgvf.model.paths import Helix
 
         return Helix(self.radius, self.pitch)
 
 
-class ExpressionPathSpec(_Variant):
+class ExpressionPathSpec(Variant):
     """Components as formulas in ``theta``; ``z`` is required exactly in 3-D."""
 
     kind: Literal["expression"]
@@ -120,13 +120,13 @@ class ExpressionPathSpec(_Variant):
             raise ScenarioError(f"{section}.z: a 2-D scenario has no z component; remove it")
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import ExpressionPath
+        from coopgvf.model.paths import ExpressionPath
 
         parts = [self.x, self.y] + ([self.z] if dim == 3 else [])
         return ExpressionPath(*(str(p) for p in parts), period=self.period)
 
 
-class SplinePathSpec(_Variant):
+class SplinePathSpec(Variant):
     kind: Literal["spline"]
     waypoints: list[Vector]
     closed: Annotated[bool, Field(strict=True)] = False
@@ -134,10 +134,10 @@ class SplinePathSpec(_Variant):
     def check(self, dim: int, section: str) -> None:
         super().check(dim, section)
         for k, point in enumerate(self.waypoints):
-            _check_length(point, dim, f"{section}.waypoints.{k}", dim)
+            check_length(point, dim, f"{section}.waypoints.{k}", dim)
 
     def build(self, dim: int) -> AbstractPath:
-        from coopgvf.paths import SplinePath
+        from coopgvf.model.paths import SplinePath
 
         return SplinePath(self.waypoints, closed=self.closed)
 

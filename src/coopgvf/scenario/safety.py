@@ -7,11 +7,11 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from coopgvf.scenario.base import _Model
+from coopgvf.scenario.base import Model
 from coopgvf.scenario.values import Number, PositiveNumber
 
 
-class SafetySpec(_Model):
+class SafetySpec(Model):
     """A cylinder around the origin of {I}: a vehicle leaving it is sent the ``action`` mode
     and no more guidance (``coopgvf fly``).
 

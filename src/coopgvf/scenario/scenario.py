@@ -1,5 +1,5 @@
 """The whole scenario: the :class:`Scenario` model, its checks across sections, and the
-library objects it builds (it runs nothing: :mod:`coopgvf.runner` runs a scenario)."""
+library objects it builds (it runs nothing: :mod:`coopgvf.scenario.runner` runs a scenario)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, PrivateAttr, model_validator
 
+from coopgvf.base.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
 from coopgvf.errors import ScenarioError
-from coopgvf.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
 from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, ring_positions
-from coopgvf.scenario.base import _check_length, _Model, in_section, key_path
+from coopgvf.scenario.base import Model, check_length, in_section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
@@ -24,12 +24,12 @@ from coopgvf.scenario.transforms import TransformSpec
 from coopgvf.scenario.values import PositiveNumber
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.aircraft.loop import FlightSettings
-    from coopgvf.controller import Controller
-    from coopgvf.system import CooperativeSystem
+    from coopgvf.engine.jsbsim_flight import FlightSettings
+    from coopgvf.engine.system import CooperativeSystem
+    from coopgvf.model.controller import Controller
 
 
-class Scenario(_Model):
+class Scenario(Model):
     """A whole scenario: what a TOML file holds, validated (see :mod:`coopgvf.scenario`).
 
     Examples
@@ -49,7 +49,7 @@ class Scenario(_Model):
             return NotImplemented
         return self.__dict__ == other.__dict__
 
-    __hash__ = _Model.__hash__
+    __hash__ = Model.__hash__
 
     name: Annotated[str, Field(strict=True, min_length=1)]
     description: Annotated[str, Field(strict=True)] = ""
@@ -81,11 +81,11 @@ class Scenario(_Model):
         self.path.check(dim, "path")
         self.target.check(dim, "target")
         if isinstance(self.field.k, list):
-            _check_length(self.field.k, dim, "field.k", dim)
+            check_length(self.field.k, dim, "field.k", dim)
         if isinstance(self.field.g_x, list):
-            _check_length(self.field.g_x, dim, "field.g_x", dim)
+            check_length(self.field.g_x, dim, "field.g_x", dim)
         if self.transform is not None and self.transform.kind == "expression":
-            _check_length(self.transform.components, dim, "transform.components", dim)
+            check_length(self.transform.components, dim, "transform.components", dim)
         self._check_agents()
         self._check_solver()
         # the library's own checks (graph, path, transform); the objects are kept for the run
@@ -121,7 +121,7 @@ class Scenario(_Model):
                 "agents a scenario may have"
             )
         for k, agent in enumerate(self.agents):
-            _check_length(agent.position, dim, key_path("agents", k, "position"), dim)
+            check_length(agent.position, dim, key_path("agents", k, "position"), dim)
             wanted = {"unicycle": 2, "fixed-wing": 3, "jsbsim": 3}.get(agent.model, dim)
             if wanted != dim:
                 raise ScenarioError(
@@ -135,7 +135,7 @@ class Scenario(_Model):
             )
 
     def _check_solver(self) -> None:
-        from coopgvf.solvers import SolverOptionError
+        from coopgvf.engine.solvers import SolverOptionError
 
         s, t_end = self.solver, self.t_end
         try:  # the solver object's own rules, under the scenario's names
@@ -160,9 +160,9 @@ class Scenario(_Model):
 
     def _check_size(self) -> None:
         """Refuse at once a run whose stored results or precomputed target trajectory would
-        exceed the memory budget (:func:`coopgvf.simulation.check_run_size`)."""
+        exceed the memory budget (:func:`coopgvf.engine.simulate.check_run_size`)."""
+        from coopgvf.engine.simulate import check_run_size
         from coopgvf.errors import CoopGVFError
-        from coopgvf.simulation import check_run_size
 
         s = self.solver
         try:
@@ -194,9 +194,9 @@ class Scenario(_Model):
         return self._system
 
     def _build_system(self) -> CooperativeSystem:
-        from coopgvf.coordination import Formation
-        from coopgvf.field import GuidingField
-        from coopgvf.system import CooperativeSystem
+        from coopgvf.engine.system import CooperativeSystem
+        from coopgvf.model.field import GuidingField
+        from coopgvf.model.formation import Formation
 
         dim = self.dimension
         with in_section("path"):
@@ -235,7 +235,7 @@ class Scenario(_Model):
                         weights=[e.weight for e in self.edges],
                     )
         if self.ring is None and not all(a.plain for a in self.agents):
-            from coopgvf.vehicle_system import VehicleSystem
+            from coopgvf.engine.vehicle_system import VehicleSystem
 
             vehicles = []
             for k, agent in enumerate(self.agents):
@@ -263,7 +263,7 @@ class Scenario(_Model):
             )
 
     def simulate_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`coopgvf.simulation.simulate` besides the system (the
+        """Keyword arguments of :func:`coopgvf.engine.simulate.simulate` besides the system (the
         solver object under ``"solver"``)."""
         s = self.solver
         return {
@@ -288,8 +288,8 @@ class Scenario(_Model):
         >>> s.rate, s.physics_rate, s.aircraft[0]
         (50.0, 120.0, 'c172x')
         """
-        from coopgvf.aircraft.geodesy import LocalFrame
-        from coopgvf.aircraft.loop import FlightSettings
+        from coopgvf.engine.jsbsim_flight import FlightSettings
+        from coopgvf.model.geodesy import LocalFrame
 
         system = self.build_system()
         control = self.control or ControlSpec()
@@ -311,7 +311,7 @@ class Scenario(_Model):
             communication=self.communication.build() if self.communication is not None else None)
 
     def controller(self, agent: int, *, rate: float = 50.0) -> Controller:
-        """The on-board :class:`~coopgvf.controller.Controller` of agent ``agent`` (numbered
+        """The on-board :class:`~coopgvf.model.controller.Controller` of agent ``agent`` (numbered
         from 1) at ``rate`` Hz (:meth:`Controller.from_system` of :meth:`build_system`).
 
         Examples
@@ -321,7 +321,7 @@ class Scenario(_Model):
         >>> ctrl.agent, ctrl.rate
         (1, 50.0)
         """
-        from coopgvf.controller import Controller
+        from coopgvf.model.controller import Controller
 
         return Controller.from_system(self.build_system(), agent, rate=rate)
 

@@ -1,7 +1,7 @@
 """The ``[solver]`` section: the integration method, its tolerances or step, and the
 sampling of the results.
 
-It describes a solver object of :mod:`coopgvf.solvers` (:meth:`SolverSpec.build`): the
+It describes a solver object of :mod:`coopgvf.engine.solvers` (:meth:`SolverSpec.build`): the
 method list, the defaults and the rules of the options are the solver objects'.
 """
 
@@ -12,10 +12,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, model_validator
 
-from coopgvf.limits import MAX_OUTPUT_SAMPLES
-from coopgvf.scenario.base import _Model
-from coopgvf.scenario.values import PositiveNumber
-from coopgvf.solvers import (
+from coopgvf.base.limits import MAX_OUTPUT_SAMPLES
+from coopgvf.engine.solvers import (
     DEFAULT_ATOL,
     DEFAULT_METHOD,
     DEFAULT_RTOL,
@@ -24,6 +22,8 @@ from coopgvf.solvers import (
     make_solver,
     method_name,
 )
+from coopgvf.scenario.base import Model
+from coopgvf.scenario.values import PositiveNumber
 
 __all__ = ["MAX_OUTPUT_SAMPLES", "METHODS", "SolverSpec"]
 
@@ -32,7 +32,7 @@ def _method(value: Any) -> Any:
     return method_name(value) if isinstance(value, str) else value
 
 
-class SolverSpec(_Model):
+class SolverSpec(Model):
     method: Annotated[Literal[METHODS], BeforeValidator(_method)] = DEFAULT_METHOD
     rtol: PositiveNumber = DEFAULT_RTOL
     atol: PositiveNumber = DEFAULT_ATOL
@@ -55,11 +55,11 @@ class SolverSpec(_Model):
         return self
 
     def build(self) -> Solver:
-        """The solver object this section describes (:func:`coopgvf.solvers.make_solver`).
+        """The solver object this section describes (:func:`coopgvf.engine.solvers.make_solver`).
 
         Raises
         ------
-        coopgvf.solvers.SolverOptionError
+        coopgvf.engine.solvers.SolverOptionError
             When the solver object refuses an option (``rk4`` without a step); its ``option``
             names the key.
 

@@ -8,14 +8,14 @@ from typing import TYPE_CHECKING, Annotated, ClassVar, Literal
 from pydantic import Field
 
 from coopgvf.errors import ScenarioError
-from coopgvf.scenario.base import _check_length, _Variant
+from coopgvf.scenario.base import Variant, check_length
 from coopgvf.scenario.values import Number, Scalars, TimeValue, Vector
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.kinematics import AbstractKinematics
+    from coopgvf.model.targets import AbstractKinematics
 
 
-class StaticTarget(_Variant):
+class StaticTarget(Variant):
     """At rest; ``attitude`` is a heading in 2-D and ``[roll, pitch, yaw]`` in 3-D."""
 
     kind: Literal["static"]
@@ -30,15 +30,15 @@ class StaticTarget(_Variant):
         if dim == 3 and self.attitude is not None:
             if not isinstance(self.attitude, list):
                 raise ScenarioError(f"{section}.attitude: must be [roll, pitch, yaw] in 3-D")
-            _check_length(self.attitude, 3, f"{section}.attitude", dim)
+            check_length(self.attitude, 3, f"{section}.attitude", dim)
 
     def build(self) -> AbstractKinematics:
-        from coopgvf.kinematics import Static
+        from coopgvf.model.targets import Static
 
         return Static(self.position, self.attitude)
 
 
-class UnicycleTarget(_Variant):
+class UnicycleTarget(Variant):
     kind: Literal["unicycle"]
     position: Vector
     heading: Number = 0.0
@@ -48,12 +48,12 @@ class UnicycleTarget(_Variant):
     vectors: ClassVar = ("position",)
 
     def build(self) -> AbstractKinematics:
-        from coopgvf.kinematics import Unicycle
+        from coopgvf.model.targets import Unicycle
 
         return Unicycle(self.position, self.heading, self.speed, self.turn_rate)
 
 
-class AircraftTarget(_Variant):
+class AircraftTarget(Variant):
     kind: Literal["aircraft"]
     position: Vector
     attitude: Vector = [0.0, 0.0, 0.0]  # noqa: RUF012  (pydantic copies it)
@@ -63,12 +63,12 @@ class AircraftTarget(_Variant):
     vectors: ClassVar = ("position", "attitude", "body_velocity", "body_rates")
 
     def build(self) -> AbstractKinematics:
-        from coopgvf.kinematics import Aircraft
+        from coopgvf.model.targets import Aircraft
 
         return Aircraft(self.position, self.attitude, self.body_velocity, self.body_rates)
 
 
-class PrescribedTarget(_Variant):
+class PrescribedTarget(Variant):
     """``state``: formulas in ``t`` for ``(x_d, y_d, psi)`` or ``(x_d, y_d, z_d, roll, ...)``."""
 
     kind: Literal["prescribed"]
@@ -76,10 +76,10 @@ class PrescribedTarget(_Variant):
 
     def check(self, dim: int, section: str) -> None:
         super().check(dim, section)
-        _check_length(self.state, 3 if dim == 2 else 6, f"{section}.state", dim)
+        check_length(self.state, 3 if dim == 2 else 6, f"{section}.state", dim)
 
     def build(self) -> AbstractKinematics:
-        from coopgvf.kinematics import Prescribed
+        from coopgvf.model.targets import Prescribed
 
         return Prescribed([str(s) if isinstance(s, str) else s for s in self.state])
 

@@ -7,15 +7,15 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Discriminator, Tag
 
-from coopgvf.scenario.base import _Model
+from coopgvf.scenario.base import Model
 from coopgvf.scenario.values import FormulaText, PositiveNumber
 
 if TYPE_CHECKING:  # pragma: no cover
-    from coopgvf.kinematics import AbstractKinematics
-    from coopgvf.transforms import AbstractTransform
+    from coopgvf.model.targets import AbstractKinematics
+    from coopgvf.model.transforms import AbstractTransform
 
 
-class RigidTransform(_Model):
+class RigidTransform(Model):
     """The target's rigid frame (the default)."""
 
     kind: Literal["rigid"] = "rigid"
@@ -24,7 +24,7 @@ class RigidTransform(_Model):
         return None  # CooperativeSystem takes the kinematics' own rigid transform
 
 
-class ExpressionTransformSpec(_Model):
+class ExpressionTransformSpec(Model):
     """``components``: formulas in ``x, y[, z]``, ``t`` and the target's state names."""
 
     kind: Literal["expression"]
@@ -32,7 +32,7 @@ class ExpressionTransformSpec(_Model):
     max_condition: PositiveNumber | None = None
 
     def build(self, kinematics: AbstractKinematics) -> AbstractTransform | None:
-        from coopgvf.transforms import ExpressionTransform
+        from coopgvf.model.transforms import ExpressionTransform
 
         options = {} if self.max_condition is None else {"max_condition": self.max_condition}
         return ExpressionTransform(

@@ -1,7 +1,7 @@
 """The field types of the scenario models: numbers, formulas and their validators.
 
 Numbers may be numbers or constant formula strings (``"pi/4"``, evaluated with
-:func:`coopgvf.formula.constant`, never ``eval``); functions of time or of ``theta`` stay as
+:func:`coopgvf.model.formula.constant`, never ``eval``); functions of time or of ``theta`` stay as
 given (numbers or formula strings, parsed once here to refuse bad text early); non-finite
 numbers and non-positive gains are refused. ``docs/gen_pages.py`` names these annotated
 types in the scenario reference (through :mod:`coopgvf.scenario.models`).
@@ -16,7 +16,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import AfterValidator, BeforeValidator, Field
 
-from coopgvf.formula import Formula, constant
+from coopgvf.model.formula import Formula, constant
 from coopgvf.scenario.base import show_value
 
 
