@@ -16,6 +16,7 @@ nav:
   - Scenario files: scenario-reference.md
   - Command line: cli.md
   - Python API: api.md
+  - Architecture: architecture.md
   - Adding a path or a transformation: extending.md
   - Conventions: conventions.md
   - Bad inputs and their messages: bad-inputs.md

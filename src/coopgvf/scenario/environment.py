@@ -1,5 +1,5 @@
 """The sections of a flight on JSBSim: ``[control]``, ``[environment]`` and ``[origin]``, and
-the checks of ``model = "jsbsim"`` agents (:mod:`coopgvf.aircraft`)."""
+the checks of ``model = "jsbsim"`` agents (:mod:`coopgvf.model.flight_dynamics`)."""
 
 from __future__ import annotations
 

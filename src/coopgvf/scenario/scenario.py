@@ -64,7 +64,7 @@ class Scenario(Model):
     ring: RingSpec | None = None
     solver: SolverSpec = SolverSpec()
     communication: CommunicationSpec | None = None
-    # JSBSim flights (coopgvf.aircraft)
+    # JSBSim flights (coopgvf.engine.jsbsim_flight)
     control: ControlSpec | None = Field(
         None, description="JSBSim agents: the rates of the on-board guidance and of JSBSim.")
     environment: EnvironmentSpec | None = Field(
@@ -275,7 +275,7 @@ class Scenario(Model):
         }
 
     def flight_settings(self) -> FlightSettings:
-        """What a JSBSim flight needs besides the system (:class:`coopgvf.aircraft.FlightSettings`):
+        """What a JSBSim flight needs besides the system (:class:`coopgvf.engine.jsbsim_flight.FlightSettings`):
         each agent's aircraft and initial airspeed (``initial_speed``, else the middle of
         ``[v_min, v_max]``; NaN for an agent that is not ``model = "jsbsim"``), the
         ``[origin]``, the ``[control]`` rates and the ``[environment]`` (their defaults when
