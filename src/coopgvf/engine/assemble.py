@@ -4,7 +4,8 @@ Every engine (:mod:`coopgvf.engine.solvers`, the communication loop, the aircraf
 stores the states ``y`` at the output times; :func:`build_result` computes the derived
 quantities (positions in ``{P}``, path errors, field norms, coordination errors;
 :mod:`coopgvf.engine.derived`) and lets the system add its own series (``finish_result``, e.g. the
-headings and commands of :class:`~coopgvf.engine.vehicle_system.VehicleSystem`). The result module itself
+headings and commands of :class:`~coopgvf.engine.vehicle_system.VehicleSystem`). The result module
+itself
 knows nothing of systems.
 """
 

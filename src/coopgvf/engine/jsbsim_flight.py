@@ -2,16 +2,19 @@
 
 At each guidance tick (``[control] rate``, 50 Hz by default) every aircraft's
 :class:`~coopgvf.model.controller.Controller` — the same code that would run on board — reads what
-the aircraft measures (:class:`~coopgvf.model.flight_dynamics.airframe.Measurement`: GNSS position and ground
+the aircraft measures (:class:`~coopgvf.model.flight_dynamics.airframe.Measurement`: GNSS position
+and ground
 velocity, attitude, airspeed), takes its course from the ground velocity, and computes its
 command from the target's state and its neighbours' ``theta``: without ``[communication]``
 their values at the same tick (each computed at the previous tick: every message arrives,
 at once); with it, what the communication model delivers at the ticks
 (:class:`~coopgvf.engine.communication.onboard.TickExchange`: rate, delay, loss, estimator,
 timeout, topology). The wind triangle
-(:mod:`coopgvf.model.flight_dynamics.air_data`) turns the command into an airspeed and a roll with the aircraft's own wind
+(:mod:`coopgvf.model.flight_dynamics.air_data`) turns the command into an airspeed and a roll with
+the aircraft's own wind
 estimate, and the command is held until the next tick; JSBSim and the autopilot
-(:mod:`coopgvf.model.flight_dynamics.autopilot`) run at ``[control] physics_rate`` (120 Hz). A tick falls on the first
+(:mod:`coopgvf.model.flight_dynamics.autopilot`) run at ``[control] physics_rate`` (120 Hz). A tick
+falls on the first
 JSBSim step at or after its time (at most one JSBSim step late), and ``theta`` advances by
 ``thetadot / rate`` per tick, as the controller does on board.
 

@@ -25,7 +25,8 @@ AGENT_MODEL_KEYS: dict[str, tuple[str, ...]] = {
     "unicycle": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "grace"),
     "fixed-wing": ("heading", "speed", "v_min", "v_max", "turn_rate_max", "k_psi", "bank_max",
                    "climb_rate_max", "grace"),
-    # a JSBSim aircraft: the guidance is the fixed-wing's, the flight JSBSim's (coopgvf.engine.jsbsim_flight)
+    # a JSBSim aircraft: the guidance is the fixed-wing's, the flight JSBSim's
+    # (coopgvf.engine.jsbsim_flight)
     "jsbsim": ("aircraft", "heading", "initial_speed", "v_min", "v_max", "turn_rate_max",
                "k_psi", "bank_max", "climb_rate_max", "grace"),
 }

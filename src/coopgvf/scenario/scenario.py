@@ -275,7 +275,8 @@ class Scenario(Model):
         }
 
     def flight_settings(self) -> FlightSettings:
-        """What a JSBSim flight needs besides the system (:class:`coopgvf.engine.jsbsim_flight.FlightSettings`):
+        """What a JSBSim flight needs besides the system
+        (:class:`coopgvf.engine.jsbsim_flight.FlightSettings`):
         each agent's aircraft and initial airspeed (``initial_speed``, else the middle of
         ``[v_min, v_max]``; NaN for an agent that is not ``model = "jsbsim"``), the
         ``[origin]``, the ``[control]`` rates and the ``[environment]`` (their defaults when

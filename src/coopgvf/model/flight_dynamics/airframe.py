@@ -10,7 +10,8 @@ by :meth:`JSBSimAircraft.close`.
 Conventions. JSBSim's attitude is the aerospace one: ``phi`` positive right wing down,
 ``theta`` positive nose up, ``psi`` the true heading from north, clockwise. The project's
 heading and course are from ``x`` = east, counter-clockwise: ``psi_project = pi/2 - psi``.
-Positions and velocities come in ``{I}``, the ENU frame of :class:`~coopgvf.model.geodesy.LocalFrame`,
+Positions and velocities come in ``{I}``, the ENU frame of
+:class:`~coopgvf.model.geodesy.LocalFrame`,
 from JSBSim's ECEF position and velocity (rotated into ``{I}`` by pymap3d's rotation).
 """
 

@@ -119,7 +119,8 @@ class Autopilot:
                airspeed: float, updraft: float = 0.0) -> tuple[float, float, float, float]:
         """``(aileron, elevator, rudder, throttle)`` for the commanded roll (rad, JSBSim's
         sign: right wing down), climb rate (m/s) and true airspeed (m/s), from the aircraft's
-        :meth:`~coopgvf.model.flight_dynamics.airframe.JSBSimAircraft.attitude` ``state``; ``updraft`` is the
+        :meth:`~coopgvf.model.flight_dynamics.airframe.JSBSimAircraft.attitude` ``state``;
+        ``updraft`` is the
         estimated vertical wind ``w_up`` (m/s, up positive)."""
         # the same loops as the docstring's, written for speed (it runs at every JSBSim step
         # of every aircraft): locals, and the saturations inline

@@ -403,7 +403,8 @@ def plot_summary(
 
 
 def plot_flight(result: SimulationResult) -> Figure:
-    """Attitude, airspeed and altitude of aircraft flown on JSBSim (:mod:`coopgvf.model.flight_dynamics`).
+    """Attitude, airspeed and altitude of aircraft flown on JSBSim
+    (:mod:`coopgvf.model.flight_dynamics`).
 
     Four panels against time, one colour per agent: roll (solid) and its command (dotted),
     pitch, airspeed and its command, altitude above the WGS84 ellipsoid; in wind or
