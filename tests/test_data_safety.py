@@ -602,7 +602,7 @@ def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     """id kill-between-renames: a commit cut after its first rename (the kill test's worst
     moment, made certain):
     reading the folder finishes the moves, and the folder is the new run."""
-    import coopgvf.base.output_folder as rundir
+    import coopgvf.base.output_folder.commit as rundir
 
     out = tmp_path / "r"
     earlier_run(out, t_end=1.0)
