@@ -685,9 +685,10 @@ def _sentence(text: str) -> str:
 
 def cli_reference() -> str:
     """The Markdown of the command-line reference, generated from ``build_parser()``."""
-    from coopgvf.cli import app as cli
+    from coopgvf.cli import build_parser
+    from coopgvf.cli import parser as exits
 
-    parser = cli.build_parser()
+    parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     helps = {a.dest: a.help for a in sub._choices_actions}
     borrowed = _borrowed_help(parser)
@@ -720,9 +721,9 @@ def cli_reference() -> str:
         ]
     codes = [
         ("0", "success"),
-        (str(cli.EXIT_FAILED_RUN), "the run failed (partial results are written, marked failed)"),
-        (str(cli.EXIT_ERROR), "bad input: one line `coopgvf: error: ...` on stderr"),
-        (str(cli.EXIT_INTERRUPTED), "interrupted with Ctrl-C (partial results are written)"),
+        (str(exits.EXIT_FAILED_RUN), "the run failed (partial results are written, marked failed)"),
+        (str(exits.EXIT_ERROR), "bad input: one line `coopgvf: error: ...` on stderr"),
+        (str(exits.EXIT_INTERRUPTED), "interrupted with Ctrl-C (partial results are written)"),
     ]
     out += [
         "## Exit codes",

@@ -15,9 +15,10 @@ import pytest
 from matplotlib.colors import to_rgb
 from PIL import Image
 
+from coopgvf.cli import animate as animate_command
 from coopgvf.cli import main as coopgvf_main
 from coopgvf.errors import CoopGVFError
-from coopgvf.outputs.animation import AnimationError, animate, cli_main, frame_indices
+from coopgvf.outputs.animation import AnimationError, animate, frame_indices
 from coopgvf.outputs.animation.scene import Scene
 from coopgvf.outputs.presentation import agent_colors, heading_vectors
 from coopgvf.outputs.run_data import OutputError
@@ -221,18 +222,18 @@ def test_animate_bad_arguments(run2d, tmp_path):
 
 def test_cli_main_needs_results(tmp_path):
     with pytest.raises(CoopGVFError, match=r"no results\.nc"):
-        cli_main(_args(tmp_path))
+        animate_command.run(_args(tmp_path))
 
 
 @pytest.mark.parametrize("fps", [0, -5])
 def test_cli_main_bad_fps(dir2d, fps):
     with pytest.raises(CoopGVFError, match="--fps"):
-        cli_main(_args(dir2d, fps=fps))
+        animate_command.run(_args(dir2d, fps=fps))
 
 
 def test_cli_main_suffix_mismatch(dir2d, tmp_path):
     with pytest.raises(CoopGVFError, match="--format mp4"):
-        cli_main(_args(dir2d, out=str(tmp_path / "x.mp4")))
+        animate_command.run(_args(dir2d, out=str(tmp_path / "x.mp4")))
 
 
 @pytest.mark.video

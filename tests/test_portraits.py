@@ -13,15 +13,14 @@ from mpl_toolkits.mplot3d import Axes3D
 from scipy.optimize import minimize
 
 import coopgvf.studies.portraits as portraits
-import coopgvf.studies.portraits.cli as portraits_cli
 from coopgvf import Circle, Ellipse, GuidingField, Lemniscate, Lissajous, Trefoil
+from coopgvf.cli import field as field_command
 from coopgvf.cli import main
 from coopgvf.errors import CoopGVFError
 from coopgvf.scenario import builtin_text
 from coopgvf.studies.portraits import (
     DPI,
     PortraitError,
-    cli_main,
     find_singular_points,
     implicit_circle,
     implicit_lemniscate,
@@ -246,7 +245,7 @@ def test_plot_field_slice_refuses_bad_input():
 
 # -- the command line ---------------------------------------------------------------------------
 def _capture(monkeypatch):
-    """Record the figure cli_main saves, so as to map its data coordinates to PNG pixels."""
+    """Record the figure `coopgvf field` saves, so as to map its data coordinates to PNG pixels."""
     made = []
     real = portraits.field_portrait
 
@@ -255,7 +254,7 @@ def _capture(monkeypatch):
         made.append(out[0])
         return out
 
-    monkeypatch.setattr(portraits_cli, "field_portrait", spy)  # the name the command calls
+    monkeypatch.setattr(portraits, "field_portrait", spy)  # the name the command calls
     return made
 
 
@@ -275,7 +274,7 @@ def _near(img, rc, r=3):
 def test_cli_writes_figure1_with_the_circle_drawn(tmp_path, monkeypatch, capsys):
     made = _capture(monkeypatch)
     out = tmp_path / "deep" / "fig1.png"
-    assert cli_main(_args("figure1", out)) == 0
+    assert field_command.run(_args("figure1", out)) == 0
     assert str(out) in capsys.readouterr().out
     img = mpimg.imread(out)
     (fig,) = made
@@ -297,7 +296,7 @@ def test_cli_writes_figure1_with_the_circle_drawn(tmp_path, monkeypatch, capsys)
 def test_cli_writes_a_slice_with_the_path_drawn(tmp_path, monkeypatch):
     made = _capture(monkeypatch)
     out = tmp_path / "lem.png"
-    assert cli_main(_args("lemniscate", out, theta=0.7)) == 0
+    assert field_command.run(_args("lemniscate", out, theta=0.7)) == 0
     img = mpimg.imread(out)
     (fig,) = made
     assert img.shape == (6 * DPI, 14 * DPI, 4)
@@ -331,7 +330,7 @@ def test_cli_default_output_and_scenario_file(tmp_path, monkeypatch):
 
 def test_cli_bad_source_raises_with_the_allowed_names(capsys):
     with pytest.raises(CoopGVFError, match=r"unknown source 'square'.*paper-2d.*lemniscate"):
-        cli_main(_args("square"))
+        field_command.run(_args("square"))
     assert main(["field", "square"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("coopgvf: error: unknown source 'square'") and "\n" not in err
@@ -349,5 +348,6 @@ def test_cli_bad_source_raises_with_the_allowed_names(capsys):
 )
 def test_cli_refuses_bad_values(tmp_path, source, overrides, out, match):
     with pytest.raises(CoopGVFError, match=match):
-        cli_main(_args(source, None if out is None else tmp_path / out, overrides=overrides))
+        field_command.run(_args(source, None if out is None else tmp_path / out,
+                                overrides=overrides))
     assert not list(tmp_path.iterdir())

@@ -13,9 +13,10 @@ import pytest
 from PIL import Image
 
 from coopgvf.cli import main as coopgvf_main
+from coopgvf.cli import view as view_command
 from coopgvf.errors import CoopGVFError
 from coopgvf.outputs.animation import AnimationError
-from coopgvf.outputs.view import MAX_SAMPLES, cli_main, read_view_data, sample_indices, write_view
+from coopgvf.outputs.view import MAX_SAMPLES, read_view_data, sample_indices, write_view
 from coopgvf.scenario.runner import load_run
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -137,10 +138,10 @@ def test_cli_view_default_output(dir2d, capsys):
 def test_cli_view_out_and_errors(dir3d, tmp_path, capsys):
     args = argparse.Namespace(directory=str(dir3d), out=str(tmp_path / "a" / "b.html"),
                               debug=False)
-    assert cli_main(args) == 0
+    assert view_command.run(args) == 0
     assert (tmp_path / "a" / "b.html").is_file()
     with pytest.raises(CoopGVFError, match=r"no results\.nc"):
-        cli_main(argparse.Namespace(directory=str(tmp_path), out=None, debug=False))
+        view_command.run(argparse.Namespace(directory=str(tmp_path), out=None, debug=False))
     assert coopgvf_main(["view", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("coopgvf: error:")
 

@@ -2,6 +2,6 @@
 
 import sys
 
-from coopgvf.cli.app import main
+from coopgvf.cli.program import main
 
 sys.exit(main())

@@ -2,17 +2,42 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
-from coopgvf.flight.fly import FlyOptions, fly
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``coopgvf fly`` and its arguments."""
+    fl = subparsers.add_parser("fly", help="guide MAVLink 2 vehicles (ArduPilot GUIDED, PX4 "
+                               "OFFBOARD) by a scenario")
+    fl.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
+    fl.add_argument("--mavlink", metavar="URL", action="append", required=True,
+                    help="pymavlink connection: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT "
+                    "or DEVICE,BAUD")
+    fl.add_argument("--engage", action="store_true",
+                    help="request GUIDED (PX4: OFFBOARD) from armed vehicles")
+    fl.add_argument("--agent", type=int, action="append", metavar="N",
+                    help="guide only agent N (repeatable; default every agent)")
+    fl.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
+    fl.add_argument("--telemetry-timeout", type=float, default=1.0, metavar="S",
+                    help="stop commanding a vehicle whose position is older (wall s)")
+    fl.add_argument("--wait", type=float, default=10.0, metavar="S",
+                    help="give up when no vehicle is heard for this long (wall s)")
+    fl.add_argument("--out", metavar="DIR", help="output directory (default out/<name>-fly)")
+    fl.add_argument("--force", action="store_true", help="replace results already in DIR")
+    fl.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario value")
 
 
 def _agents(items) -> tuple[int, ...] | None:
     return None if not items else tuple(sorted(set(int(a) for a in items)))
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """``coopgvf fly``: guide the vehicles, write DIR/results.nc, summary.json, flight.mcap."""
+    from coopgvf.flight.fly import FlyOptions, fly
     from coopgvf.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)

@@ -2,10 +2,41 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from coopgvf.errors import CoopGVFError
-from coopgvf.flight.sitl import serve
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``coopgvf sitl`` and its arguments."""
+    si = subparsers.add_parser("sitl", help="serve a scenario's JSBSim and kinematic agents as "
+                               "MAVLink test vehicles")
+    si.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
+    si.add_argument("--mavlink", metavar="URL", action="append", required=True,
+                    help="pymavlink connection (repeatable: every link hears every vehicle)")
+    si.add_argument("--speedup", type=float, default=1.0, metavar="K",
+                    help="vehicle time per wall second (0: as fast as possible)")
+    si.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
+    si.add_argument("--rate", type=float, default=50.0, metavar="HZ",
+                    help="telemetry rate in vehicle time")
+    si.add_argument("--guided-timeout", type=float, metavar="S",
+                    help="no guidance for this long: back to CRUISE (aircraft), stop "
+                    "(ArduPilot) or leave OFFBOARD (PX4); default 3 s, PX4 1 s")
+    si.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
+                    help="the modes the kinematic vehicles report (default ardupilot)")
+    si.add_argument("--loss", type=float, default=0.0, metavar="P",
+                    help="test feature: drop each packet, both ways, with probability P")
+    si.add_argument("--seed", type=int, default=0, help="seed of --loss")
+    si.add_argument("--mute", action="append", metavar="AGENT:T",
+                    help="test feature: vehicle AGENT stops sending at vehicle time T")
+    si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
+    si.add_argument("--agent", type=int, action="append", metavar="N",
+                    help="serve only agent N (repeatable; default every agent it can serve)")
+    si.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario value")
 
 
 def _parse_mute(items) -> dict[int, float]:
@@ -19,8 +50,9 @@ def _parse_mute(items) -> dict[int, float]:
     return out
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """``coopgvf sitl``: serve until ``--duration`` of vehicle time is flown."""
+    from coopgvf.flight.sitl import serve
     from coopgvf.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)

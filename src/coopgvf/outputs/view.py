@@ -53,13 +53,12 @@ from numpy.typing import NDArray
 from coopgvf.base.atomic import atomic_write
 from coopgvf.outputs.animation import AnimationError
 from coopgvf.outputs.presentation import agent_colors, heading_vectors, path_inertial, path_points
-from coopgvf.outputs.saved_run import Geometry, read_run_folder
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.engine.result import SimulationResult
     from coopgvf.model.paths.base import AbstractPath
 
-__all__ = ["MAX_SAMPLES", "cli_main", "page_file", "read_view_data", "sample_indices",
+__all__ = ["MAX_SAMPLES", "page_file", "read_view_data", "sample_indices",
            "view_data", "write_view"]
 
 #: The page holds at most this many time samples of the run.
@@ -230,20 +229,3 @@ def write_view(
     target = Path(out)
     target.parent.mkdir(parents=True, exist_ok=True)
     return atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
-
-
-def cli_main(args, *, geometry: Geometry | None = None) -> int:
-    """``coopgvf view DIR [--out FILE]``; ``geometry`` rebuilds the run's path and
-    transformation (:func:`coopgvf.outputs.saved_run.read_run_folder`; the CLI passes
-    :func:`coopgvf.scenario.runner.geometry`)."""
-    directory = Path(args.directory)
-    out = Path(args.out) if getattr(args, "out", None) else directory / "view.html"
-    if out.is_dir():
-        raise AnimationError(f"--out {str(out)!r} is a directory; give a file name")
-    from coopgvf.base.output_folder import check_output_path, write_managed
-
-    result = read_run_folder(directory, geometry)
-    check_output_path(out, kind="file")
-    written = write_managed(out, lambda p: write_view(result, out=p))
-    print(f"view written to {written}")
-    return 0

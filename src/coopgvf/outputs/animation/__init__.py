@@ -39,8 +39,6 @@ array([ 0,  2,  4,  7,  9, 11, 13, 16, 18, 20])
 from __future__ import annotations
 
 import os
-import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -61,8 +59,6 @@ from coopgvf.outputs.animation.frames import (
 )
 from coopgvf.outputs.animation.scene import Scene
 from coopgvf.outputs.animation.writers import GifWriter, Mp4Writer
-from coopgvf.outputs.presentation import progress_bar
-from coopgvf.outputs.saved_run import Geometry, read_run_folder
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.engine.result import SimulationResult
@@ -74,7 +70,6 @@ __all__ = [
     "AnimationError",
     "animate",
     "check_fps",
-    "cli_main",
     "frame_indices",
 ]
 
@@ -154,59 +149,3 @@ def animate(
         return atomic_write(target, write)
     finally:
         scene.fig.clear()
-
-
-# -- the command ---------------------------------------------------------------------------------
-def _progress_bar(enabled: bool, label: str):
-    """A progress bar over frames (:func:`coopgvf.outputs.presentation.progress_bar`) and its
-    callback,
-    or (None, None) when not enabled."""
-    if not enabled:
-        return None, None
-    bar = progress_bar(label, count=True)
-    task = bar.add_task(label, total=None)
-
-    def update(done: int, total: int) -> None:
-        bar.update(task, completed=done, total=total)
-
-    return bar, update
-
-
-def cli_main(args, *, geometry: Geometry | None = None) -> int:
-    """``coopgvf animate DIR [--format gif|mp4] [--fps N] [--out FILE]``.
-
-    ``geometry`` rebuilds the run's path and transformation
-    (:func:`coopgvf.outputs.saved_run.read_run_folder`;
-    the CLI passes :func:`coopgvf.scenario.runner.geometry`)."""
-    fmt = str(getattr(args, "format", None) or "gif").lower()
-    if fmt not in FORMATS:
-        raise AnimationError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    try:
-        fps = check_fps(getattr(args, "fps", 20), fmt)
-    except AnimationError as err:
-        raise AnimationError(f"--{err}") from None
-    from coopgvf.base.output_folder import check_output_path, write_managed
-
-    directory = Path(args.directory)
-    out = Path(args.out) if getattr(args, "out", None) else directory / f"animation.{fmt}"
-    suffix = out.suffix.lower().lstrip(".")
-    if suffix in FORMATS and suffix != fmt:
-        raise AnimationError(
-            f"--out {str(out)!r} has the suffix .{suffix} but the format is {fmt}; "
-            f"pass --format {suffix}"
-        )
-    if out.is_dir():
-        raise AnimationError(f"--out {str(out)!r} is a directory; give a file name")
-    result = read_run_folder(directory, geometry)
-    check_output_path(out, kind="file")  # before any frame is drawn
-    bar, update = _progress_bar(sys.stderr.isatty(), f"animating ({fmt})")
-    start = time.perf_counter()
-    if bar is not None:
-        with bar:
-            write_managed(out, lambda p: animate(result, p, fmt=fmt, fps=fps, progress=update))
-    else:
-        write_managed(out, lambda p: animate(result, p, fmt=fmt, fps=fps))
-    written = out
-    elapsed = time.perf_counter() - start
-    print(f"animation written to {written} ({elapsed:.1f} s)")
-    return 0

@@ -45,13 +45,12 @@ array([0., 2.])
 #   figure1   the paper's Fig. 1 (plot_figure1)
 #   portrait  field_portrait: the figure of a source (Fig. 1, a path kind or a scenario)
 #   output    save_portrait: writing a figure to a file
-#   cli       cli_main: the ``coopgvf field`` command
+# (the ``coopgvf field`` command is coopgvf.cli.field)
 
 from __future__ import annotations
 
 from coopgvf.studies.portraits.bound import min_norm_bound, min_norm_point
 from coopgvf.studies.portraits.checks import PortraitError
-from coopgvf.studies.portraits.cli import cli_main
 from coopgvf.studies.portraits.drawing import plot_field_slice, plot_norm_along_theta
 from coopgvf.studies.portraits.figure1 import plot_figure1
 from coopgvf.studies.portraits.ordinary import (
@@ -72,7 +71,6 @@ __all__ = [
     "PATH_COLOR",
     "PATH_KINDS",
     "PortraitError",
-    "cli_main",
     "field_portrait",
     "find_singular_points",
     "implicit_circle",

@@ -79,11 +79,10 @@ Examples
 #   progress  the progress bar over runs
 #   plot      plot_sweep
 #   run       run_sweep and SweepOutcome
-#   cli       cli_main: the ``coopgvf sweep`` command
+# (the ``coopgvf sweep`` command is coopgvf.cli.sweep)
 
 from __future__ import annotations
 
-from coopgvf.studies.sweep.cli import cli_main
 from coopgvf.studies.sweep.errors import SweepError
 from coopgvf.studies.sweep.load import (
     builtin_sweep_names,
@@ -122,7 +121,6 @@ __all__ = [
     "assemble",
     "builtin_sweep_names",
     "builtin_sweep_text",
-    "cli_main",
     "load_sweep",
     "load_sweep_text",
     "plot_sweep",

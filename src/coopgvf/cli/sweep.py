@@ -1,21 +1,35 @@
-"""The ``coopgvf sweep`` command (:func:`cli_main`)."""
+"""``coopgvf sweep``: run a parameter sweep on Dask, and say what became of its runs."""
 
 from __future__ import annotations
 
+import argparse
 import sys
 
-from coopgvf.studies.sweep.load import load_sweep
-from coopgvf.studies.sweep.results import read_records
-from coopgvf.studies.sweep.run import run_sweep
+__all__ = ["add_parser", "run"]
 
 
-def cli_main(args) -> int:
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``coopgvf sweep`` and its arguments."""
+    sw = subparsers.add_parser("sweep", help="run a parameter sweep on Dask")
+    sw.add_argument("sweep", metavar="SWEEP", help="sweep file or built-in sweep name")
+    sw.add_argument("--workers", type=int, default=None, help="local Dask workers")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="address of an existing scheduler")
+    sw.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
+    sw.add_argument("--force", action="store_true",
+                    help="start again, discarding this sweep's earlier records (only coopgvf's)")
+
+
+def run(args: argparse.Namespace) -> int:
     """``coopgvf sweep SWEEP [--workers N] [--scheduler ADDRESS] [--out DIR] [--force]``.
 
     Exit codes: 0 every run succeeded; 1 the sweep finished but some runs failed (recorded
     in the results); 130 interrupted, 143 terminated by SIGTERM (resume with the same
     command).
     """
+    from coopgvf.studies.sweep.load import load_sweep
+    from coopgvf.studies.sweep.results import read_records
+    from coopgvf.studies.sweep.run import run_sweep
+
     sweep = load_sweep(args.sweep)
     outcome = run_sweep(
         sweep,
