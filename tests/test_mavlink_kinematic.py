@@ -203,15 +203,15 @@ class _Recorder:
 
 
 def _vehicle(kind: str, geo=(47.0, 8.0)):
-    from coopgvf.flight.fly import _Vehicle
+    from coopgvf.flight.fly.vehicle import Vehicle
 
-    v = _Vehicle(1, None, None, 1, kind)
+    v = Vehicle(1, None, None, 1, kind)
     v.geo = geo
     return v
 
 
 def test_velocity_setpoints_are_ned_with_the_yaw_rate_of_the_turn():
-    from coopgvf.flight.fly import VELOCITY_MASK, VELOCITY_YAW_RATE_MASK, _send_velocity
+    from coopgvf.flight.fly.commands import VELOCITY_MASK, VELOCITY_YAW_RATE_MASK, send_velocity
     from coopgvf.flight.link import mavutil
     from coopgvf.model.geodesy import LocalFrame
 
@@ -219,10 +219,10 @@ def test_velocity_setpoints_are_ned_with_the_yaw_rate_of_the_turn():
     frame = LocalFrame(47.0, 8.0, 500.0)
     link = _Recorder()
     # 2 m/s east, 1 m/s up (ENU) at the origin: NED (0, 2, -1)
-    _send_velocity(link, ml, _vehicle("integrator"), frame, 1.5, np.array([2.0, 0.0, 1.0]),
-                   None)
+    send_velocity(link, ml, _vehicle("integrator"), frame, 1.5, np.array([2.0, 0.0, 1.0]),
+                  None)
     # a rover going north, turning counter-clockwise (left) at 0.3 rad/s: yaw rate -0.3
-    _send_velocity(link, ml, _vehicle("unicycle"), frame, 2.0, np.array([0.0, 3.0, 0.0]), 0.3)
+    send_velocity(link, ml, _vehicle("unicycle"), frame, 2.0, np.array([0.0, 3.0, 0.0]), 0.3)
     (ms, sysid, comp, mav_frame, mask, *rest), second = link.sent
     assert (ms, sysid, comp, mav_frame, mask) == (1500, 1, 1, ml.MAV_FRAME_LOCAL_NED,
                                                   VELOCITY_MASK)
@@ -236,15 +236,15 @@ def test_velocity_setpoints_are_ned_with_the_yaw_rate_of_the_turn():
 
 
 def test_setpoints_are_clamped_to_the_model():
-    from coopgvf.flight.fly import _setpoint
+    from coopgvf.flight.fly.commands import setpoint
     from coopgvf.model.controller import Command
     from coopgvf.model.vehicles import IntegratorModel, UnicycleModel
 
     cmd = Command(np.array([6.0, 8.0, 0.0]), 10.0, 9.0, math.nan, math.nan, 0.0, 1.0, 0.0)
-    u, rate = _setpoint(cmd, IntegratorModel(v_max=5.0), "integrator", 0.0, 3)
+    u, rate = setpoint(cmd, IntegratorModel(v_max=5.0), "integrator", 0.0, 3)
     assert rate is None and u == pytest.approx([3.0, 4.0, 0.0])
-    u, rate = _setpoint(cmd, UnicycleModel(v_max=4.0, turn_rate_max=0.8), "unicycle",
-                        math.pi / 2, 2)
+    u, rate = setpoint(cmd, UnicycleModel(v_max=4.0, turn_rate_max=0.8), "unicycle",
+                       math.pi / 2, 2)
     assert u == pytest.approx([0.0, 4.0, 0.0], abs=1e-12) and rate == pytest.approx(0.8)
 
 

@@ -1,0 +1,143 @@
+"""The commands of ``coopgvf fly``: what a tick's guidance becomes for the vehicle (an
+aircraft's attitude target and speed command, a multirotor's or rover's velocity setpoint),
+clamped to its limits; the safety fence; the requests of the guided mode."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from coopgvf.flight.fly.events import say
+from coopgvf.flight.fly.vehicle import Vehicle
+from coopgvf.flight.link import quaternion
+from coopgvf.model.flight_dynamics.air_data import command_in_wind
+
+if TYPE_CHECKING:
+    from coopgvf.flight.fly.options import FlyOptions
+
+#: ``SET_ATTITUDE_TARGET.type_mask``: ignore the body rates (bits 0-2) and the thrust (bit 6).
+TYPE_MASK = 0b1000111
+#: ``SET_POSITION_TARGET_LOCAL_NED.type_mask`` of a velocity setpoint: position (bits 0-2),
+#: acceleration (6-8), yaw (10) and yaw rate (11) ignored (integrators: multirotors).
+VELOCITY_MASK = 0b110111000111
+#: The same with the yaw rate used (unicycles: rovers).
+VELOCITY_YAW_RATE_MASK = 0b010111000111
+#: Vehicle seconds between two ``DO_CHANGE_SPEED`` of an aircraft.
+_SPEED_EVERY = 0.2
+#: PX4: wall seconds of streamed setpoints before OFFBOARD is first requested.
+_PX4_STREAM_FIRST = 0.5
+
+
+def setpoint(cmd, vehicle, kind: str, heading: float, dim: int) -> tuple[np.ndarray, float | None]:
+    """``(velocity in {I}, turn rate)`` of a kinematic agent's command, clamped to its limits:
+    an integrator's velocity (its size at most ``v_max``; no turn rate), a unicycle's speed
+    (in ``[v_min, v_max]``) along its heading and its turn rate (at most ``turn_rate_max``)."""
+    u = np.zeros(3)
+    if kind == "integrator":
+        u[:dim] = cmd.velocity
+        size = float(np.linalg.norm(u))
+        v_max = vehicle.v_max if vehicle.v_max is not None else math.inf
+        if size > v_max:
+            u *= v_max / size
+        return u, None
+    v_max = vehicle.v_max if vehicle.v_max is not None else math.inf
+    speed = min(max(cmd.speed, vehicle.v_min), v_max)
+    w_max = vehicle.turn_rate_max if vehicle.turn_rate_max is not None else math.inf
+    u[0], u[1] = speed * math.cos(heading), speed * math.sin(heading)
+    return u, min(max(cmd.turn_rate, -w_max), w_max)
+
+
+def send_velocity(conn, ml, v: Vehicle, frame, t: float, velocity, turn_rate) -> None:
+    """``SET_POSITION_TARGET_LOCAL_NED`` of a velocity in ``{I}`` (ENU at the origin): turned
+    into the NED axes at the vehicle, the turn rate (counter-clockwise, about up) into a yaw
+    rate (clockwise, about down)."""
+    lat, lon = v.geo
+    e, n, u = frame.enu_to_local_vector(lat, lon, velocity)
+    mask = VELOCITY_MASK if turn_rate is None else VELOCITY_YAW_RATE_MASK
+    conn.mav.set_position_target_local_ned_send(
+        round(t * 1000) % 2**32, v.sysid, 1, ml.MAV_FRAME_LOCAL_NED, mask, 0.0, 0.0, 0.0,
+        float(n), float(e), float(-u), 0.0, 0.0, 0.0, 0.0,
+        0.0 if turn_rate is None else -float(turn_rate))
+
+
+def air_command(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float, float]:
+    """``(airspeed, roll, climb rate)`` of a command through the wind triangle, clamped to the
+    vehicle's limits (roll positive into a counter-clockwise turn)."""
+    c_max = vehicle.climb_rate_max if vehicle.climb_rate_max is not None else math.inf
+    climb = min(max(cmd.climb_rate, -c_max), c_max)
+    v_hi = vehicle.v_max if vehicle.v_max is not None else math.inf
+    air, roll = command_in_wind(cmd.speed, climb, cmd.turn_rate, chi, heading, vel, w,
+                                v_min=vehicle.v_min, v_max=v_hi, bank_max=vehicle.bank_max,
+                                gravity=vehicle.gravity)
+    return air, roll, climb
+
+
+def command(ml, v: Vehicle, t: float, out, safety, o: FlyOptions, events, frame, latencies,
+            tick_wall: float) -> None:
+    """Command ``v`` after its tick at ``t`` (``out``: the ``(airspeed, roll, climb rate)`` of an
+    aircraft, the ``(velocity, turn rate)`` of a kinematic vehicle) if it is armed, in its guided
+    mode, fresh and inside the safety limits; else request a mode or say what it waits for.
+    The time from ``tick_wall`` to the send goes into ``latencies``."""
+    conn = v.conn
+    if safety is not None and not v.fenced:
+        why = safety.breach(v.pos[1])
+        if why:
+            v.fenced = True
+            mode = v.modes.rtl if safety.action == "rtl" else v.modes.loiter
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_SET_MODE, 0,
+                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                       *v.modes.request(mode), 0, 0, 0, 0)
+            say(events, f"agent {v.agent}: {why} at t = {t:.2f} s; {mode} requested, no more "
+                        "guidance")
+    ready = v.armed and v.mode == v.modes.guided and not v.stale and not v.fenced
+    if not ready:
+        _engage_or_wait(conn, ml, v, o, events, frame, t)
+        return
+    if v.kind == "fixed-wing":
+        air, roll, climb = out
+        gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
+        conn.mav.set_attitude_target_send(round(t * 1000) % 2**32, v.sysid, 1, TYPE_MASK,
+                                          quaternion(-roll, gamma, v.yaw_ned), 0.0, 0.0, 0.0,
+                                          0.0)
+        if t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, air, -1,
+                                       0, 0, 0, 0)
+            v.last_speed_cmd = t
+    else:
+        send_velocity(conn, ml, v, frame, t, *out)
+    done = time.monotonic()
+    latencies.append(done - tick_wall)
+    v.commands += 1
+    v.last_command_wall = done
+
+
+def _engage_or_wait(conn, ml, v: Vehicle, o: FlyOptions, events, frame, t: float) -> None:
+    if v.fenced or v.stale or v.waiting == "left":
+        return
+    guided = v.modes.guided
+    if not v.armed:
+        why = "to be armed (fly never arms a vehicle)"
+    elif o.engage and not v.engaged_once:
+        now = time.monotonic()
+        stream_ok = True
+        if v.modes.px4:  # PX4 takes OFFBOARD only while setpoints stream (> 2 Hz): hold still
+            send_velocity(conn, ml, v, frame, t, np.zeros(3),
+                          0.0 if v.kind == "unicycle" else None)
+            if v.stream_since is None:
+                v.stream_since = now
+            stream_ok = now - v.stream_since >= _PX4_STREAM_FIRST
+        if stream_ok and now - v.last_request >= 1.0:
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_SET_MODE, 0,
+                                       ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                       *v.modes.request(guided), 0, 0, 0, 0)
+            v.last_request = now
+        why = (f"for {guided} (requested, zero-velocity setpoints streaming)" if v.modes.px4
+               else f"for {guided} (requested)")
+    else:
+        why = f"for {guided} (it is in {v.mode}; --engage requests it)"
+    if why != v.waiting:
+        v.waiting = why
+        say(events, f"agent {v.agent}: waiting {why}")
