@@ -65,9 +65,9 @@ def test_quaternion_and_urls():
 
 
 def test_test_vehicle_falls_back_to_cruise_without_targets():
-    from coopgvf.flight.sitl import _vehicles
+    from coopgvf.flight.sitl.vehicles import vehicles_of
 
-    (tv, *others) = _vehicles(load_scenario("escort-c172"), guided_timeout=0.5, armed=True)
+    (tv, *others) = vehicles_of(load_scenario("escort-c172"), guided_timeout=0.5, armed=True)
     try:
         tv.set_mode("GUIDED", "test")
         tv.on_attitude_target(quaternion(-0.2, 0.0, 0.0))  # 0.2 rad into a left turn

@@ -257,9 +257,9 @@ def test_modes_by_firmware():
 
 
 def _kinematic(text: str, agent: int = 1, autopilot: str = "ardupilot", timeout=None):
-    from coopgvf.flight.sitl import _vehicles
+    from coopgvf.flight.sitl.vehicles import vehicles_of
 
-    vs = _vehicles(load_text(text), timeout, True, {agent}, autopilot)
+    vs = vehicles_of(load_text(text), timeout, True, {agent}, autopilot)
     assert len(vs) == 1
     return vs[0]
 

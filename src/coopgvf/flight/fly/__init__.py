@@ -53,20 +53,19 @@ altitude band is sent a ``RTL`` (or ``LOITER``) mode request and no more guidanc
 SIGTERM stop commanding and close the logs: DIR/results.nc, DIR/summary.json and
 DIR/flight.mcap (:func:`coopgvf.outputs.export.mcap.write_mcap`), of this process's agents.
 
-The package's modules, from the link to the records:
+The package's modules (``coopgvf.flight.fly.*``), from the link to the records:
 
-- :mod:`.options`: :class:`FlyOptions`, what ``fly`` is asked to do;
-- :mod:`.vehicle`: :class:`~.vehicle.Vehicle`, the state ``fly`` keeps of each vehicle;
-- :mod:`.telemetry`: every received message taken into that state (the vehicles' telemetry;
-  the theta messages go to :mod:`.peers`), the firmware check, waiting to hear the vehicles
-  and the freshness of their positions;
-- :mod:`.peers`: the newest theta of every agent and the communication model's estimate;
-- :mod:`.ticks`: the vehicle clock and the ticks run on it (the guidance, the theta sent);
-- :mod:`.commands`: the commands of a tick (attitude targets, speed commands, velocity
-  setpoints), the safety fence and the guided-mode requests;
-- :mod:`.records`: results.nc, summary.json and flight.mcap of the flight;
-- :mod:`.events`: what ``fly`` tells (stderr and summary.json's ``events``);
-- :mod:`.flight`: :func:`fly`, the link and the loop that joins them.
+- ``options``: :class:`FlyOptions`, what ``fly`` is asked to do;
+- ``vehicle``: :class:`~coopgvf.flight.fly.vehicle.Vehicle`, the state kept of each vehicle;
+- ``telemetry``: every received message taken into that state (a theta message into
+  ``peers``), the firmware check, waiting to hear the vehicles, the freshness of positions;
+- ``peers``: the newest theta of every agent and the communication model's estimate of it;
+- ``ticks``: the vehicle clock and the ticks run on it (the guidance, the theta sent);
+- ``commands``: the commands of a tick (attitude targets, speed commands, velocity
+  setpoints), clamped; the safety fence; the requests of the guided mode;
+- ``records``: DIR/results.nc, DIR/summary.json and DIR/flight.mcap of the flight;
+- ``events``: what ``fly`` tells (on stderr and in summary.json's ``events``);
+- ``flight``: :func:`fly` itself, the links and the loop that joins the others.
 """
 
 from coopgvf.flight.fly.flight import fly

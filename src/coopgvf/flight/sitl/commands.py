@@ -1,0 +1,57 @@
+"""What ``coopgvf sitl`` does with a received message: attitude targets and velocity
+setpoints to their vehicle, ``COMMAND_LONG`` (mode, arming, speed) applied or refused, and
+acknowledged."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from coopgvf.flight.sitl.aircraft import TestVehicle
+from coopgvf.flight.sitl.kinematic import KinematicVehicle
+
+if TYPE_CHECKING:
+    from coopgvf.flight.sitl.transport import Link
+
+
+def handle(mu, link: Link, by_id: dict, msg) -> None:
+    ml = mu.mavlink
+    kind = msg.get_type()
+    tv = by_id.get(getattr(msg, "target_system", -1))
+    if tv is None:
+        return
+    if kind == "SET_ATTITUDE_TARGET":
+        if isinstance(tv, TestVehicle):
+            tv.on_attitude_target(msg.q)
+        return
+    if kind == "SET_POSITION_TARGET_LOCAL_NED":
+        if isinstance(tv, KinematicVehicle):
+            tv.on_position_target(msg)
+        return
+    if kind != "COMMAND_LONG":
+        return
+    result = ml.MAV_RESULT_ACCEPTED
+    if msg.command == ml.MAV_CMD_DO_SET_MODE:
+        mode = tv.modes.from_request(msg.param2, msg.param3)
+        if mode is None or not int(msg.param1) & ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            result = ml.MAV_RESULT_UNSUPPORTED
+        elif mode == tv.modes.guided and not tv.armed:
+            result = ml.MAV_RESULT_DENIED
+        elif mode == tv.modes.guided and isinstance(tv, KinematicVehicle) and not tv.may_guide():
+            result = ml.MAV_RESULT_TEMPORARILY_REJECTED
+            tv.events.append(f"t = {tv.t:.2f} s: vehicle {tv.sysid} refused {mode} (no "
+                             "setpoints streaming)")
+        else:
+            tv.set_mode(mode, "requested")
+    elif msg.command == ml.MAV_CMD_COMPONENT_ARM_DISARM:
+        tv.armed = bool(round(msg.param1))
+        tv.events.append(f"t = {tv.t:.2f} s: vehicle {tv.sysid} "
+                         f"{'armed' if tv.armed else 'disarmed'}")
+    elif msg.command == ml.MAV_CMD_DO_CHANGE_SPEED and isinstance(tv, TestVehicle):
+        if int(msg.param1) in (0, 1) and msg.param2 > 0 and tv.mode == "GUIDED":
+            tv.airspeed_cmd = float(msg.param2)
+        else:
+            result = ml.MAV_RESULT_DENIED
+    else:
+        result = ml.MAV_RESULT_UNSUPPORTED
+    link.send(tv, link.conn.mav.command_ack_encode(msg.command, result))
+    link.flush()
