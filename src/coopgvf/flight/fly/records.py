@@ -21,6 +21,7 @@ if TYPE_CHECKING:
 def write(scenario, system, vehicles, mine, frame, control, rate, target, times, every_out,
           events, latencies, status, wall, o: FlyOptions, comm, thetas,
           fixed: bool) -> dict[str, Any]:
+    """The flight's summary, and with ``o.out`` its records written in DIR."""
     rows = sorted(set.intersection(*(set(v.rows) for v in vehicles.values())))
     lat = np.asarray(latencies) * 1e3
     summary: dict[str, Any] = {

@@ -14,6 +14,8 @@ if TYPE_CHECKING:
 
 
 def handle(mu, link: Link, by_id: dict, msg) -> None:
+    """Apply one received message to the test vehicle it targets (``by_id``: by system id);
+    a ``COMMAND_LONG`` is acknowledged on ``link``."""
     ml = mu.mavlink
     kind = msg.get_type()
     tv = by_id.get(getattr(msg, "target_system", -1))
