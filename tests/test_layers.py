@@ -1,5 +1,5 @@
-"""The import-linter contracts of pyproject.toml (the package's layers, and no import cycles)
-hold, and they refuse an import against them (so the check can fail)."""
+"""The import-linter contracts of pyproject.toml (the package's layers, the engine's layers, and no
+import cycles) hold, and they refuse an import against them (so the check can fail)."""
 
 from __future__ import annotations
 
@@ -43,20 +43,21 @@ def test_lint_imports_passes():
     out = subprocess.run([str(Path(sys.executable).with_name("lint-imports")), "--no-cache"],
                          cwd=ROOT, capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "Contracts: 2 kept, 0 broken." in out.stdout
+    assert "Contracts: 3 kept, 0 broken." in out.stdout
 
 
-@pytest.mark.parametrize(("importer", "imported"), [
-    ("coopgvf.errors", "coopgvf.cli"),  # the base imports the CLI
-    ("coopgvf.model.field", "coopgvf.engine.simulate"),  # the model imports the engine
-    ("coopgvf.engine.simulate", "coopgvf.outputs.run_data"),  # the engine imports the outputs
-    ("coopgvf.engine.communication.run", "coopgvf.scenario.scenario"),  # engine -> configuration
-    ("coopgvf.engine.jsbsim_flight", "coopgvf.scenario"),  # the flight loop takes a Scenario
-    ("coopgvf.scenario.runner", "coopgvf.studies.sweep"),  # the configuration runs a study
-    ("coopgvf.studies.sweep.run", "coopgvf.flight.fly"),  # independent commands
+@pytest.mark.parametrize(("contract_id", "importer", "imported"), [
+    ("layers", "coopgvf.errors", "coopgvf.cli"),  # the base imports the CLI
+    ("layers", "coopgvf.model.field", "coopgvf.engine.simulate"),  # the model imports the engine
+    ("layers", "coopgvf.engine.simulate", "coopgvf.outputs.run_data"),  # engine -> outputs
+    ("layers", "coopgvf.engine.communication.run", "coopgvf.scenario.scenario"),  # -> configuration
+    ("layers", "coopgvf.engine.jsbsim_flight", "coopgvf.scenario"),  # the flight takes a Scenario
+    ("layers", "coopgvf.scenario.runner", "coopgvf.studies.sweep"),  # configuration runs a study
+    ("layers", "coopgvf.studies.sweep.run", "coopgvf.flight.fly"),  # independent commands
+    ("engine", "coopgvf.engine.communication.run", "coopgvf.engine.simulate"),  # two entry points
 ])
-def test_an_upward_import_breaks_the_layers(graph, importer, imported):
-    contract = _contract("layers")
+def test_an_upward_import_breaks_the_layers(graph, contract_id, importer, imported):
+    contract = _contract(contract_id)
     assert contract.check(copy.deepcopy(graph), verbose=False).kept
     bad = copy.deepcopy(graph)
     bad.add_import(importer=importer, imported=imported, line_number=1, line_contents="import")

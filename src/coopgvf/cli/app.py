@@ -200,7 +200,7 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from coopgvf.engine.simulate import check_first_step
+    from coopgvf.engine.checks import check_first_step
     from coopgvf.errors import CoopGVFError, ScenarioError
     from coopgvf.scenario import load_scenario
 

@@ -2,14 +2,15 @@
 
 :func:`simulate` integrates one :class:`~coopgvf.engine.system.CooperativeSystem` with a solver
 object (:class:`~coopgvf.engine.solvers.RK4`, :class:`~coopgvf.engine.solvers.Adaptive`; the
-engines and
-their contract are in :mod:`coopgvf.engine.solvers`) and returns one
+engines are in :mod:`coopgvf.engine.solvers`, their contract in
+:mod:`coopgvf.engine.solvers.base`) and returns one
 :class:`~coopgvf.engine.result.SimulationResult`; :func:`simulate_batch` integrates many systems
-that share an RK4 step together. Both check the run first (:func:`check_run_size`) and build
+that share an RK4 step together. Both check the run first
+(:func:`coopgvf.engine.checks.check_run_size`) and build
 the result from the engine's samples (:func:`coopgvf.engine.assemble.build_result`).
 
 ``CooperativeSystem`` and ``rk4_step`` are importable from here too (their homes are
-:mod:`coopgvf.engine.system` and :mod:`coopgvf.engine.solvers`).
+:mod:`coopgvf.engine.system` and :mod:`coopgvf.engine.solvers.rk4`).
 """
 
 from __future__ import annotations
@@ -19,28 +20,24 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from coopgvf.base.limits import MAX_STORED_NUMBERS, MEMORY_BUDGET
 from coopgvf.engine.assemble import build_result, build_results
+from coopgvf.engine.checks import check_run_size
 from coopgvf.engine.result import SimulationResult
 from coopgvf.engine.solvers import (
     NOT_BUILT,
     RK4,
     Adaptive,
-    Counter,
     Solver,
     check_positive,
-    located,
     make_solver,
     rk4_step,
 )
 from coopgvf.engine.system import CooperativeSystem
-from coopgvf.errors import CoopGVFError, SimulationError
+from coopgvf.errors import SimulationError
 
 __all__ = [
     "CooperativeSystem",
     "TimeLimitExceeded",
-    "check_first_step",
-    "check_run_size",
     "rk4_step",
     "simulate",
     "simulate_batch",
@@ -87,101 +84,6 @@ at t = 2.5 s
             )
 
     return check
-
-
-def check_run_size(
-    system: CooperativeSystem,
-    t_end: float,
-    solver: Solver,
-    *,
-    output_interval: float,
-    n_targets: int = 1,
-) -> None:
-    """Refuse a run whose large allocations would exceed :data:`coopgvf.base.limits.MEMORY_BUDGET`.
-
-    Two allocations grow with the run: the stored results (``t_end / output_interval``
-    samples of the state) and, when the compiled RK4 engine runs it, the target's trajectory
-    (every RK4 stage of every step, computed before the agents are stepped;
-    :func:`coopgvf.engine.compiled_rk4.trajectory_bytes`). Both are estimated from the sizes alone,
-    so
-    this answers at once.
-
-    Raises
-    ------
-    SimulationError
-        Naming the estimate and what to change.
-
-    Examples
-    --------
-    >>> from coopgvf import Circle, GuidingField, Unicycle
-    >>> from coopgvf.engine.solvers import RK4
-    >>> sys_ = CooperativeSystem(GuidingField(Circle(1.0)), Unicycle([0, 0], 0.0, 1.0, 0.1),
-    ...                          positions=[[3.0, 0.0]], thetas=[0.0])
-    >>> check_run_size(sys_, 100.0, RK4(0.01), output_interval=0.1)
-    >>> check_run_size(sys_, 1e6, RK4(0.01), output_interval=1.0)
-    Traceback (most recent call last):
-    ...
-    coopgvf.errors.SimulationError: the compiled RK4 engine computes the target's trajectory \
-before the agents': 1e+08 steps of 0.01 s would take 52.8 GB, more than the budget of 2 GB; \
-use solver.step >= 0.264 s or t_end <= 3.79e+04 s
-    """
-    n_out = int(np.floor(t_end / output_interval)) + 2
-    if n_out * system.state_size > MAX_STORED_NUMBERS:
-        raise SimulationError(
-            f"output_interval = {output_interval:g} s would store {n_out} samples of "
-            f"{system.state_size} numbers ({8 * n_out * system.state_size / 1e9:.1f} GB); "
-            "choose a larger output interval"
-        )
-    if not isinstance(solver, RK4) or not solver.compiled_for(system, t_end):
-        return
-    from coopgvf.engine.compiled_rk4 import trajectory_bytes
-
-    step = solver.step
-    n_steps = round(t_end / step)
-    need = trajectory_bytes(system.dim, n_targets, n_steps)
-    if need > MEMORY_BUDGET:
-        per_step = need / n_steps
-        raise SimulationError(
-            f"the compiled RK4 engine computes the target's trajectory before the agents': "
-            f"{n_steps:.3g} steps of {step:g} s would take {need / 1e9:.3g} GB, more than the "
-            f"budget of {MEMORY_BUDGET / 1e9:g} GB; use solver.step >= "
-            f"{t_end * per_step / MEMORY_BUDGET:.3g} s or t_end <= "
-            f"{MEMORY_BUDGET / per_step * step:.3g} s"
-        )
-
-
-def check_first_step(system: CooperativeSystem) -> None:
-    """Evaluate the right-hand side at ``t = 0`` as a run's first step does, and refuse with
-    the run's own message what would stop it there.
-
-    This finds, without running, a transformation whose Jacobian is singular at ``t = 0``, a
-    target input that is not real there (``sqrt(t - 5)``), or a right-hand side that is not
-    finite.
-
-    Raises
-    ------
-    SimulationError
-        With the message the run would fail with.
-
-    Examples
-    --------
-    >>> from coopgvf import Circle, GuidingField, Unicycle
-    >>> sys_ = CooperativeSystem(GuidingField(Circle(1.0)),
-    ...                          Unicycle([0, 0], 0.0, 1.0, "sqrt(t - 5)"),
-    ...                          positions=[[3.0, 0.0]], thetas=[0.0])
-    >>> check_first_step(sys_)  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    coopgvf.errors.SimulationError: the right-hand side became non-finite at t = 0 s (the \
-target's rate)
-    """
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        try:
-            Counter(system)(0.0, system.initial_state())
-        except SimulationError:
-            raise
-        except CoopGVFError as err:
-            raise SimulationError(located(err, 0.0)) from err
 
 
 def _solver_of(solver: Solver | None, legacy: dict) -> Solver:
@@ -257,7 +159,7 @@ def simulate(
     ------
     SimulationError
         For bad arguments, and for a run too large for :data:`coopgvf.base.limits.MEMORY_BUDGET`
-        (:func:`check_run_size`).
+        (:func:`coopgvf.engine.checks.check_run_size`).
 
     Returns
     -------

@@ -10,12 +10,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coopgvf.engine.assemble import build_result
+from coopgvf.engine.checks import check_run_size
 from coopgvf.engine.communication.config import Communication
 from coopgvf.engine.communication.log import CommunicationLog
 from coopgvf.engine.communication.network import Network
 from coopgvf.engine.communication.rhs import Rhs
 from coopgvf.engine.result import SimulationResult
-from coopgvf.engine.simulate import check_run_size
 from coopgvf.engine.solvers import RK4
 from coopgvf.errors import SimulationError
 
