@@ -43,7 +43,7 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from coopgvf.engine.simulate import check_first_step
+    from coopgvf.engine.checks import check_first_step
     from coopgvf.errors import CoopGVFError, ScenarioError
     from coopgvf.scenario import load_scenario
 

@@ -160,8 +160,8 @@ class Scenario(Model):
 
     def _check_size(self) -> None:
         """Refuse at once a run whose stored results or precomputed target trajectory would
-        exceed the memory budget (:func:`coopgvf.engine.simulate.check_run_size`)."""
-        from coopgvf.engine.simulate import check_run_size
+        exceed the memory budget (:func:`coopgvf.engine.checks.check_run_size`)."""
+        from coopgvf.engine.checks import check_run_size
         from coopgvf.errors import CoopGVFError
 
         s = self.solver
