@@ -392,7 +392,8 @@ def test_existing_output_needs_force_and_is_replaced(tmp_path, dir2d, capsys):
     assert export(dir2d, out, "--start", "100", "--force") == 0
     log = read_mcap(out)
     assert log["messages"]["/coopgvf/agent_1/pose"][0][0] == 100 * 10**9
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mcap"]  # no temporary left
+    # no temporary left; the manifest beside it records that coopgvf wrote a.mcap
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".coopgvf-manifest.json", "a.mcap"]
 
 
 def foreign_mcap(path: Path) -> None:
@@ -441,19 +442,26 @@ def test_export_is_in_the_manifest_and_run_force_removes_it(tmp_path, dir2d):
     assert "run.mcap" not in read_manifest(run).files
 
 
-def test_an_unlisted_export_of_coopgvf_is_replaced_and_listed(tmp_path, dir2d):
-    """A run.mcap coopgvf exported before exports were recorded (not in the manifest)."""
+def test_an_unlisted_mcap_that_says_it_is_coopgvf_s_is_not_replaced(tmp_path, dir2d, capsys):
+    """A run.mcap carrying coopgvf's run record but not listed in the run's manifest (an old
+    export, or a forged one: what a file says of itself is no proof) is not replaced, with or
+    without --force; only the manifest proves that coopgvf wrote a file."""
     import shutil
 
     from coopgvf.base.output_folder import read_manifest
 
     run = tmp_path / "run"
     shutil.copytree(dir2d, run)
-    assert export(dir2d, tmp_path / "old.mcap") == 0  # outside a run folder: not recorded
+    assert export(dir2d, tmp_path / "old.mcap") == 0
     shutil.copy(tmp_path / "old.mcap", run / "run.mcap")
+    before = (run / "run.mcap").read_bytes()
+    assert "run.mcap" not in read_manifest(run).files and written_by_coopgvf(run / "run.mcap")
+    for force in ([], ["--force"]):
+        assert coopgvf_main(["export", str(run), *force]) == 2
+        assert "'run.mcap' was not written by coopgvf" in one_line_error(capsys).replace(
+            str(run) + "/", "")
+    assert (run / "run.mcap").read_bytes() == before
     assert "run.mcap" not in read_manifest(run).files
-    assert coopgvf_main(["export", str(run), "--force"]) == 0
-    assert "run.mcap" in read_manifest(run).files and written_by_coopgvf(run / "run.mcap")
 
 
 @pytest.mark.parametrize("kind", ["text", "mcap", "changed"])

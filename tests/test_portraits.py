@@ -325,7 +325,9 @@ def test_cli_default_output_and_scenario_file(tmp_path, monkeypatch):
     assert "scenario mine (Ellipse path, 2-D)" in fig.get_suptitle()
     assert "g = 0.5" in fig.get_suptitle()  # the override reached the field
     assert r"$\theta$ = 1 rad" in fig.axes[0].get_title()
-    assert [p.name for p in (tmp_path / "out").iterdir()] == ["field-mine.png"]  # no leftovers
+    # no leftovers; the manifest beside the image records that coopgvf wrote it
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".coopgvf-manifest.json",
+                                                                    "field-mine.png"]
 
 
 def test_cli_bad_source_raises_with_the_allowed_names(capsys):

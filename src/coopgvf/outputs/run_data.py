@@ -32,7 +32,6 @@ from coopgvf.base.output_folder import (
     recover,
     release,
     settle,
-    verify,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -41,9 +40,11 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "RESULT_FILES",
     "OutputError",
+    "check_declared",
     "prepare_output",
     "read_results",
     "write_results",
+    "write_run_files",
 ]
 
 #: The files a run writes at the top of its output directory.
@@ -55,8 +56,9 @@ _RUN_VARIABLES = ("time", "position", "position_moving", "theta", "path_error",
 
 
 def _run_files(files: Sequence[str] = ()) -> list[str]:
-    """Every name a run may write in its directory (relative paths), ``files`` included."""
-    return [*RESULT_FILES, "communication.nc", *files]
+    """Every name a run may write in its directory (relative paths), ``files`` included
+    (``flight.mcap`` is ``coopgvf fly``'s)."""
+    return [*RESULT_FILES, "communication.nc", "flight.mcap", *files]
 
 
 def prepare_output(directory: str | os.PathLike, *, force: bool = False,
@@ -90,9 +92,10 @@ def prepare_output(directory: str | os.PathLike, *, force: bool = False,
                 f"output directory {str(out)!r} already holds results ({', '.join(existing)}); "
                 "choose another --out or pass --force to replace them"
             )
-        if force:
-            old = sorted(manifest.files) if manifest is not None else []
-            check_replaceable(out, [*_run_files(files), *old], manifest)
+        # with or without force: a file the run would write is replaced only if coopgvf's
+        # manifest lists it unchanged (and with force every listed file is replaced or removed)
+        old = sorted(manifest.files) if manifest is not None and force else []
+        check_replaceable(out, [*_run_files(files), *old], manifest)
     except BaseException:
         lock.release()
         raise
@@ -130,6 +133,35 @@ def write_results(
     """
     from coopgvf import __version__
 
+    attrs = {"scenario": scenario_text, "coopgvf_version": __version__,
+             "solver_status": result.status}
+    summary = result.summary()
+    summary["coopgvf_version"] = __version__
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"  # strict JSON
+    writers: dict[str, Callable[[Path], Any]] = {
+        "results.nc": lambda p: write_netcdf(result, p, attrs, precision=precision),
+        "summary.json": lambda p: p.write_text(text)}
+    if scenario_text:
+        writers["scenario.toml"] = lambda p: p.write_text(scenario_text)
+    writers.update(extra or {})
+    return write_run_files(directory, writers, files=files)
+
+
+def write_run_files(directory: str | os.PathLike, writers: Mapping[str, Callable[[Path], Any]],
+                    *, files: Sequence[str] = ()) -> list[Path]:
+    """Commit the files ``writers`` write (name to a function writing at the path given) as
+    the run of ``directory``, replacing the earlier run whole (:func:`write_results`).
+
+    When ``directory`` was not prepared (:func:`prepare_output`), it is locked and checked
+    here: a file the run writes, or one it would remove, is replaced only if the folder's
+    manifest lists it unchanged.
+
+    Raises
+    ------
+    OutputError
+        If a file is not coopgvf's to replace, or cannot be written; the directory then
+        holds the earlier run unchanged.
+    """
     out = Path(directory)
     prepared = FolderLock.held(out)
     lock = FolderLock(out)
@@ -138,20 +170,10 @@ def write_results(
         if not prepared:
             recover(out)
             manifest = read_manifest(out)
-            check_replaceable(out, [*_run_files(files), *(manifest.files if manifest else ())],
-                              manifest)
-        attrs = {"scenario": scenario_text, "coopgvf_version": __version__,
-                 "solver_status": result.status}
-        summary = result.summary()
-        summary["coopgvf_version"] = __version__
-        text = json.dumps(summary, indent=2, allow_nan=False) + "\n"  # strict JSON
+            check_replaceable(out, [*_run_files(files), *writers,
+                                    *(manifest.files if manifest else ())], manifest)
         with Commit(out, kind="run") as commit:
-            commit.write("results.nc",
-                         lambda p: write_netcdf(result, p, attrs, precision=precision))
-            commit.write("summary.json", lambda p: p.write_text(text))
-            if scenario_text:
-                commit.write("scenario.toml", lambda p: p.write_text(scenario_text))
-            for name, writer in (extra or {}).items():
+            for name, writer in writers.items():
                 commit.write(name, writer)
             return commit.commit()
     finally:
@@ -215,9 +237,11 @@ def write_netcdf(
 def read_results(directory: str | os.PathLike):
     """Read ``results.nc`` of a run directory back as an :class:`xarray.Dataset`.
 
-    A commit left half done by a killed command is finished first
-    (:func:`coopgvf.base.output_folder.settle`), and the file is checked against the directory's
-    manifest.
+    The folder is read as it is, and nothing in it is written
+    (:func:`coopgvf.base.output_folder.settle`: a commit a killed command left half done is
+    read through, once checked to be coopgvf's), the file is checked against the manifest
+    and its header against the memory budget and a run's time (:func:`check_declared`)
+    before any data is loaded.
     Every chunk is read, so HDF5 verifies the checksum of each (see
     :mod:`coopgvf.outputs.netcdf_encoding`).
 
@@ -230,30 +254,84 @@ def read_results(directory: str | os.PathLike):
     """
     import xarray as xr
 
-    settle(directory)
-    path = Path(directory) / "results.nc"
+    path = settle(directory, "results.nc")  # read as it is: nothing is written or finished
     if not path.is_file():
         raise OutputError(
             f"{str(directory)!r} holds no results.nc (is it a run's --out directory?)"
         )
-    verify(directory, "results.nc")
+    shown = Path(directory) / "results.nc"
+    check_declared(path, shown)
     try:
         ds = xr.open_dataset(path, engine="netcdf4")
     except (OSError, ValueError, RuntimeError) as err:
         reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
-        raise OutputError(f"{str(path)!r} cannot be read as NetCDF: {reason}") from err
+        raise OutputError(f"{str(shown)!r} cannot be read as NetCDF: {reason}") from err
     try:
         with ds:
             ds = ds.load()
     except (OSError, RuntimeError) as err:
         if isinstance(err, OSError) and err.errno is not None and err.errno > 0:
             raise  # a system error (permissions, I/O), reported as such
-        raise OutputError(_damaged(path, err)) from err
-    missing = [v for v in _RUN_VARIABLES if v not in ds.variables]
-    if missing:
-        raise OutputError(f"{str(path)!r} is not the results of a coopgvf run (it has no "
-                          f"variable {', '.join(repr(m) for m in missing[:3])})")
+        raise OutputError(_damaged(shown, err)) from err
     return ds
+
+
+def check_declared(path: Path, shown: Path | None = None) -> None:
+    """Refuse a ``results.nc`` by its header, before any of its data is loaded.
+
+    The file is opened lazily (netCDF4: the dimensions and variables only); refused are a
+    file that is not NetCDF, one without a run's variables, one whose variables would take
+    more than :data:`coopgvf.base.limits.MEMORY_BUDGET` bytes once loaded (a file may
+    declare a million agents and hold no data), and one whose ``time`` is not finite and
+    strictly increasing.
+
+    Raises
+    ------
+    OutputError
+        One line naming the file and the rule.
+    """
+    import netCDF4
+    import numpy as np
+
+    from coopgvf.base.limits import MEMORY_BUDGET
+
+    shown = shown or path
+    try:
+        nc = netCDF4.Dataset(path, "r")
+    except (OSError, ValueError, RuntimeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise OutputError(f"{str(shown)!r} cannot be read as NetCDF: {reason}") from err
+    try:
+        missing = [v for v in _RUN_VARIABLES if v not in nc.variables]
+        if missing:
+            raise OutputError(f"{str(shown)!r} is not the results of a coopgvf run (it has no "
+                              f"variable {', '.join(repr(m) for m in missing[:3])})")
+        declared = 0
+        for var in nc.variables.values():
+            size = 1
+            for n in var.shape:
+                size *= int(n)
+            itemsize = var.dtype.itemsize if isinstance(var.dtype, np.dtype) else 8
+            declared += size * max(int(itemsize), 1)
+        if declared > MEMORY_BUDGET:
+            dims = ", ".join(f"{k} = {len(v)}" for k, v in nc.dimensions.items())
+            raise OutputError(
+                f"{str(shown)!r} declares {declared / 2**30:.3g} GiB of data ({dims}), more "
+                f"than the memory budget of {MEMORY_BUDGET / 2**30:.3g} GiB "
+                "(coopgvf.base.limits.MEMORY_BUDGET); it is not loaded"
+            )
+        time = nc.variables["time"]
+        if time.ndim != 1:
+            raise OutputError(f"{str(shown)!r}: its time is not one-dimensional")
+        try:
+            t = np.ma.filled(np.asarray(time[:], dtype=float), np.nan)
+        except (OSError, RuntimeError, ValueError) as err:
+            raise OutputError(_damaged(shown, err)) from err
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise OutputError(f"{str(shown)!r}: its time is not finite and strictly "
+                              "increasing, so it is not the results of a coopgvf run")
+    finally:
+        nc.close()
 
 
 def _damaged(path: Path, err: BaseException) -> str:

@@ -15,8 +15,13 @@ manages holds, besides the results:
 ``.coopgvf-commit-<id>/``
     The same folder once complete: renaming the stage to this name (one atomic step) commits
     the run. The files are then moved into place and the manifest last; a command killed in
-    between leaves this folder, and the next command (or reader) finishes the moves. So the
-    folder is always exactly the previous run or exactly the new one.
+    between leaves this folder, and the next command that writes there finishes the moves
+    (once it has checked the commit is coopgvf's own); readers read the new run through it and
+    change nothing. So the folder is always exactly the previous run or exactly the new one.
+
+Every name a manifest or commit lists is confined (``NAME`` or ``figures/NAME``), and every
+file below the folder is opened, replaced or removed without following a link (:mod:`.safe`);
+a manifest or commit that breaks a rule makes the folder foreign, and nothing is touched.
 
 Examples
 --------
@@ -38,18 +43,21 @@ coopgvf.base.output_folder.names.OutputError: name: must be a plain file name (.
 
 # The sub-modules, one concept each; everything public is re-exported here, and
 # ``coopgvf.base.output_folder`` stays the one import path of the commands:
-#   names     OutputError, check_name, check_output_path and the names of coopgvf's own files
-#   lock      FolderLock, release and release_all
-#   manifest  Manifest, read_manifest, file_digest, verify, check_replaceable
-#   commit    Commit (stage, commit, roll forward) and recover
-#   claim     claim_folder (a writer's folder) and write_managed (one file)
-#   settle    settle (a reader's folder)
+#   names     OutputError, check_name, check_output_path, check_member (a listed name's rules)
+#             and the names of coopgvf's own files
+#   safe      files below a folder opened, replaced and removed without following a link
+#   lock      FolderLock, busy, release and release_all
+#   manifest  Manifest (checked whole when read), read_manifest, file_digest, verify,
+#             check_replaceable
+#   commit    Commit (stage, commit, roll forward), pending_commit (is it coopgvf's?), recover
+#   claim     claim_folder (a writer's folder) and write_managed (one file, any writer)
+#   settle    settle (a reader's folder: read as it is, never written)
 
 from __future__ import annotations
 
 from coopgvf.base.output_folder.claim import claim_folder, write_managed
-from coopgvf.base.output_folder.commit import Commit, recover
-from coopgvf.base.output_folder.lock import FolderLock, release, release_all
+from coopgvf.base.output_folder.commit import Commit, pending_commit, recover
+from coopgvf.base.output_folder.lock import FolderLock, busy, release, release_all
 from coopgvf.base.output_folder.manifest import (
     Manifest,
     check_replaceable,
@@ -61,6 +69,7 @@ from coopgvf.base.output_folder.manifest import (
 from coopgvf.base.output_folder.names import (
     MANIFEST_NAME,
     OutputError,
+    check_member,
     check_name,
     check_output_path,
     default_output,
@@ -73,6 +82,8 @@ __all__ = [
     "FolderLock",
     "Manifest",
     "OutputError",
+    "busy",
+    "check_member",
     "check_name",
     "check_output_path",
     "check_replaceable",
@@ -80,6 +91,7 @@ __all__ = [
     "default_output",
     "file_digest",
     "is_managed",
+    "pending_commit",
     "read_manifest",
     "recover",
     "release",

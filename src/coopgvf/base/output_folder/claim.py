@@ -2,8 +2,9 @@
 
 :func:`claim_folder` checks, locks and recovers the folder of a run or a sweep before it is
 written (the caller then writes with :class:`~coopgvf.base.output_folder.commit.Commit`);
-:func:`write_managed` writes one file (an animation, a view, an export, a portrait), as a commit
-when the folder is one coopgvf manages.
+:func:`write_managed` writes one file (an animation, a view, an export, a portrait) as a commit
+that lists it in its folder's manifest: the one output policy of every writer is that an
+existing file is replaced only when that manifest lists it unchanged.
 """
 
 from __future__ import annotations
@@ -15,15 +16,11 @@ from typing import Any
 
 from coopgvf.base.output_folder.commit import Commit, recover
 from coopgvf.base.output_folder.lock import FolderLock
-from coopgvf.base.output_folder.manifest import (
-    Manifest,
-    check_replaceable,
-    is_managed,
-    read_manifest,
-)
+from coopgvf.base.output_folder.manifest import Manifest, check_replaceable, read_manifest
 from coopgvf.base.output_folder.names import (
     MANIFEST_NAME,
     OutputError,
+    check_member,
     check_output_path,
     show,
 )
@@ -58,41 +55,47 @@ def claim_folder(out: Path, kind: str) -> tuple[FolderLock, Manifest | None]:
         recover(out)
         manifest = read_manifest(out)
         if manifest is not None and manifest.kind != kind:
-            raise OutputError(f"output directory {str(out)!r} holds a coopgvf {manifest.kind}, "
-                              f"not a {kind}; choose another --out")
+            held = {"run": "a coopgvf run", "sweep": "a coopgvf sweep"}.get(
+                manifest.kind, "files of coopgvf's field, view, animate or export --out")
+            raise OutputError(f"output directory {str(out)!r} holds {held}, not a {kind}; "
+                              "choose another --out")
     except BaseException:
         lock.release()
         raise
     return lock, manifest
 
 
-def write_managed(target: str | os.PathLike, produce: Callable[[Path], Any]) -> Path:
-    """Write one file with ``produce(path)``; into a folder coopgvf manages, as a commit.
+def write_managed(target: str | os.PathLike, produce: Callable[[Path], Any], *,
+                  force: bool = True) -> Path:
+    """Write one file with ``produce(path)`` as a commit that lists it in its folder's manifest.
 
-    In a managed folder (:func:`is_managed`) the folder is locked, an existing file of that
-    name is replaced only if the manifest lists it unchanged (:func:`check_replaceable`), and
-    the new file is added to the manifest. Elsewhere ``produce`` writes ``target`` directly
-    (it is expected to write atomically).
+    The folder is locked and what a killed command left there finished
+    (:func:`recover`). An existing file of that name is replaced only if the folder's
+    manifest lists it unchanged (:func:`check_replaceable`), and, when ``force`` is false,
+    not even then. In a folder coopgvf does not manage yet (a user's folder for
+    ``field --out FILE``) a manifest of kind ``"files"`` is started beside the file, listing
+    it alone: it is how a later command knows that coopgvf wrote that file and may replace
+    it. ``produce`` writes at the path it is given (inside the commit's stage folder).
 
     Raises
     ------
     OutputError
-        If the file cannot be written (the message names ``target``) or, in a managed
-        folder, if another command holds it or ``target`` is not coopgvf's to replace.
+        If the file cannot be written (the message names ``target``), another command holds
+        the folder, its manifest or a commit in it is not coopgvf's, ``target``'s name is
+        not one a manifest may list, or ``target`` exists and is not coopgvf's to replace.
     """
     target = Path(target)
     folder = target.parent
-    if not is_managed(folder):
-        try:
-            produce(target)
-        except OSError as err:  # name the file, not the temporary one beside it
-            raise OutputError(f"cannot write {show(target)}: {err.strerror or err}") from err
-        return target
+    check_member(target.name, f"the file {show(target)} is not one a folder's manifest may "
+                 "list:")
     with FolderLock(folder):
         recover(folder)
         manifest = read_manifest(folder)
         check_replaceable(folder, [target.name], manifest)
-        with Commit(folder, kind=manifest.kind if manifest else "run",
+        if not force and os.path.lexists(target):
+            raise OutputError(f"{show(target)} exists; pass --force to replace a file coopgvf "
+                              "wrote")
+        with Commit(folder, kind=manifest.kind if manifest else "files",
                     run_id=manifest.run_id if manifest else None,
                     keep=lambda name: name != target.name) as commit:
             commit.write(target.name, produce)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from coopgvf.base.output_folder.names import OutputError, show
 
-__all__ = ["FolderLock", "release", "release_all"]
+__all__ = ["FolderLock", "busy", "release", "release_all"]
 
 _HELD: dict[str, FolderLock] = {}
 
@@ -89,6 +89,27 @@ class FolderLock:
     def held(directory: str | os.PathLike) -> bool:
         """Whether this process holds the lock of ``directory``."""
         return os.path.realpath(directory) in _HELD
+
+
+def busy(directory: str | os.PathLike) -> bool:
+    """Whether another process holds the lock of ``directory`` (checked without writing)."""
+    import fcntl
+
+    if FolderLock.held(directory):
+        return False
+    try:
+        fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)  # closing releases the shared lock
+    return False
 
 
 def release(directory: str | os.PathLike) -> None:

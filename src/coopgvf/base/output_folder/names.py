@@ -23,11 +23,15 @@ __all__ = [
     "MANIFEST_NAME",
     "OWN_NAME",
     "PART",
+    "RECORD",
     "STAGE_PREFIX",
+    "SUBFOLDERS",
     "OutputError",
+    "check_member",
     "check_name",
     "check_output_path",
     "default_output",
+    "member_problem",
     "show",
 ]
 
@@ -46,8 +50,57 @@ OWN_NAME = re.compile(
 )
 
 
+#: The folders a managed folder's files may be in (``figures/NAME``); every other listed file
+#: is at the top (``NAME``).
+SUBFOLDERS = ("figures",)
+#: A record of a sweep's ``runs/`` as its records log names it.
+RECORD = re.compile(r"\d{1,9}\.json")
+
+
 class OutputError(CoopGVFError):
     """The output directory cannot be used (exists with results, not writable)."""
+
+
+def member_problem(name: object) -> str | None:
+    """Why ``name`` is not a name a manifest or a commit may list, or None if it may.
+
+    A listed name is relative and inside the folder: ``NAME`` or ``figures/NAME``, where
+    ``NAME`` is not empty, ``.`` or ``..``, holds no ``/``, ``\\``, NUL or other control
+    character, does not start with ``.coopgvf-`` (coopgvf's own files) and has at most 255
+    bytes of UTF-8.
+    """
+    if not isinstance(name, str) or not name:
+        return "not a non-empty text"
+    parts = name.split("/")
+    if name.startswith("/") or len(parts) > 2 or (len(parts) == 2
+                                                   and parts[0] not in SUBFOLDERS):
+        return "not NAME or figures/NAME inside the folder"
+    leaf = parts[-1]
+    if leaf in ("", ".", "..") or "\\" in leaf or any(ord(c) < 32 or ord(c) == 127
+                                                       for c in leaf):
+        return "not a plain file name"
+    if leaf.startswith(".coopgvf-"):
+        return "one of coopgvf's own files"
+    try:
+        if len(leaf.encode("utf-8")) > 255:
+            return "longer than 255 bytes"
+    except UnicodeEncodeError:
+        return "not UTF-8"
+    return None
+
+
+def check_member(name: object, where: str = "a manifest") -> str:
+    """``name`` if :func:`member_problem` finds nothing wrong with it.
+
+    Raises
+    ------
+    OutputError
+        Naming the name and the rule.
+    """
+    problem = member_problem(name)
+    if problem is not None:
+        raise OutputError(f"{where} lists {show(name)}, which is {problem}")
+    return str(name)
 
 
 def check_name(value: object, key: str = "name") -> str:

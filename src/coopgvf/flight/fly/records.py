@@ -69,19 +69,14 @@ def write(scenario, system, vehicles, mine, frame, control, rate, target, times,
             write_results(result, out, scenario_text=scenario.source_text,
                           extra={"summary.json": lambda p: p.write_text(text),
                                  "flight.mcap": lambda p: write_mcap(
-                                     result, p, force=True, source="coopgvf fly")})
+                                     result, p, source="coopgvf fly", managed=False)})
             summary = full
         else:  # nothing to record (fewer than two ticks): the summary alone, as the run
-            from coopgvf.base.output_folder import Commit, FolderLock, release
+            from coopgvf.outputs.run_data import write_run_files
 
             summary = {"fly": summary}
             text = json.dumps(summary, indent=2, default=float) + "\n"
-            try:
-                with FolderLock(out), Commit(out, kind="run") as commit:
-                    commit.write("summary.json", lambda p: p.write_text(text))
-                    commit.commit()
-            finally:
-                release(out)
+            write_run_files(out, {"summary.json": lambda p: p.write_text(text)})
     return summary
 
 

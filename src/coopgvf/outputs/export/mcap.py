@@ -55,8 +55,9 @@ The coordination error is ``theta_i - theta_j - Delta_ij``; the path is publishe
   (``"coopgvf"``), ``coopgvf_version``, ``run`` (the run's name), ``status``, ``message``,
   ``time_origin_ns``, ``frames``, ``theta_unit``, ``path_rate``, ``source`` and
   ``scenario`` (the TOML text, when known). The same fields are in the ``rosbag2`` metadata's
-  ``custom_data``. A file is replaced only when it carries this record (see
-  :func:`written_by_coopgvf`).
+  ``custom_data``. :func:`written_by_coopgvf` reads it; but what a file says of itself is
+  no proof (anyone can write that record), so a file is replaced only when its folder's
+  manifest lists it unchanged (:func:`coopgvf.base.output_folder.write_managed`).
 
 The chunks are compressed with zstd (Foxglove, the ROS 2 MCAP storage plugin and the ``mcap``
 readers all read it).
@@ -454,6 +455,7 @@ def write_mcap(
     path_samples: int = PATH_SAMPLES,
     force: bool = False,
     source: str = "",
+    managed: bool = True,
 ) -> Path:
     """Write ``result`` as an MCAP file of ROS 2 messages at ``path`` (see the module's notes).
 
@@ -474,10 +476,15 @@ def write_mcap(
     path_samples
         Poses in each path message (at least 2).
     force
-        Replace an existing file, only if :func:`write_mcap` wrote it
-        (:func:`written_by_coopgvf`); another file is never replaced.
+        Replace an existing file, only if its folder's manifest lists it unchanged (coopgvf
+        wrote it there, :func:`coopgvf.base.output_folder.write_managed`); another file is
+        never replaced, with or without ``force``.
     source
         Where the run came from (e.g. its results.nc), recorded in the run record.
+    managed
+        True: written as a commit that lists the file in its folder's manifest. False: ``path``
+        is a new name inside a commit another writer makes (``coopgvf fly``'s flight.mcap),
+        and is written there directly.
 
     Returns
     -------
@@ -515,16 +522,8 @@ def write_mcap(
         raise ExportError(f"the output {str(target)!r} is a directory; give a file name")
     if not target.parent.is_dir():
         raise ExportError(f"the output's folder {str(target.parent)!r} does not exist")
-    if target.exists() or target.is_symlink():
-        if not force:
-            raise ExportError(
-                f"{str(target)!r} exists; pass --force to replace a file coopgvf exported"
-            )
-        if not written_by_coopgvf(target):
-            raise ExportError(
-                f"{str(target)!r} exists and was not written by coopgvf export; "
-                "not replacing it (choose another --out)"
-            )
+    if managed:
+        _check_replaceable(target, force)
     if not (isinstance(path_samples, int | np.integer) and path_samples >= 2):
         raise ExportError(f"path_samples must be an integer >= 2, got {path_samples!r}")
     rate = float(path_rate)
@@ -549,28 +548,35 @@ def write_mcap(
         finally:
             shutil.rmtree(folder, ignore_errors=True)
 
-    return _write_into(target, lambda p: atomic_write(p, write))
+    if not managed:
+        return atomic_write(target, write)
+    return _write_into(target, lambda p: atomic_write(p, write), force)
 
 
-def _write_into(target: Path, produce) -> Path:
-    """Write ``target`` with ``produce(path)``; in a folder coopgvf manages (a run's), as a
-    commit that lists the file in the folder's manifest, so that a later ``run --force``
-    replaces or removes it with the run's own files
-    (:func:`coopgvf.base.output_folder.write_managed`).
+def _check_replaceable(target: Path, force: bool) -> None:
+    """Before anything is computed: refuse an existing ``target`` that may not be replaced."""
+    from coopgvf.base.output_folder import OutputError, check_replaceable, read_manifest
 
-    The caller has checked that an existing ``target`` may be replaced (``force`` and
-    :func:`written_by_coopgvf`); one such file that the manifest does not list (an export of
-    a coopgvf that did not record its exports) is removed first.
-    """
-    from coopgvf.base.output_folder import OutputError, is_managed, read_manifest, write_managed
-
-    folder = target.parent
+    if not os.path.lexists(target):
+        return
     try:
-        if not is_managed(folder):
-            return produce(target)
-        manifest = read_manifest(folder)
-        if os.path.lexists(target) and (manifest is None or target.name not in manifest.files):
-            target.unlink()
-        return write_managed(target, produce)
+        check_replaceable(target.parent, [target.name], read_manifest(target.parent))
+    except OutputError as err:
+        raise ExportError(str(err)) from None
+    if not force:
+        raise ExportError(f"{str(target)!r} exists; pass --force to replace a file coopgvf "
+                          "exported")
+
+
+def _write_into(target: Path, produce, force: bool) -> Path:
+    """Write ``target`` with ``produce(path)`` as a commit that lists the file in its folder's
+    manifest (:func:`coopgvf.base.output_folder.write_managed`), so that a later
+    ``run --force`` replaces or removes it with the run's own files and a later export may
+    replace it; an existing file the manifest does not list unchanged is never replaced.
+    """
+    from coopgvf.base.output_folder import OutputError, write_managed
+
+    try:
+        return write_managed(target, produce, force=force)
     except OutputError as err:
         raise ExportError(str(err)) from None
