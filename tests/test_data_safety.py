@@ -33,7 +33,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from coopgvf.base.output_folder import MANIFEST_NAME, FolderLock, file_digest, read_manifest
+from coopgvf.base.output_folder import (
+    MANIFEST_NAME,
+    FolderLock,
+    file_digest,
+    read_manifest,
+    recover,
+)
 from coopgvf.cli import main
 
 # subprocess runs of the command line, signals and the 20-kill test
@@ -540,8 +546,10 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
     20 more if a loaded machine left one outcome unseen) into a folder that holds an earlier
     run (with a user's files in it and in figures/). After each, the folder is accepted (by
     ``plot`` after the 4 tries that write figures, by ``read_results``, the reader ``plot``
-    uses, after the others) and is exactly the earlier run or exactly the new one (t_end 1 or
-    2 in every file, every file as its manifest says), and no user file is lost.
+    uses, after the others: it reads the run through a commit left half done and changes
+    nothing) and is exactly the earlier run or exactly the new one (t_end 1 or 2 in every
+    file, every file as its manifest says, once the next writer has finished a commit; the
+    same run as the reader read), and no user file is lost.
     """
     from coopgvf.outputs.run_data import read_results
 
@@ -580,18 +588,26 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
         except subprocess.TimeoutExpired:
             proc.kill()
         proc.communicate()
-        if figures:
+        if figures:  # plot writes figures: as a writer it finishes a commit left half done
             assert main(["plot", str(out)]) == 0, capsys.readouterr().err
             capsys.readouterr()
-        else:
-            read_results(out)
-        t = _identity(out)
+            t = _identity(out)
+        else:  # a reader reads the committed run, through a commit left half done, and
+            # writes nothing; the next writer's first step (recover) then finishes it
+            before = snapshot(out)
+            with read_results(out) as ds:
+                t_read = float(ds["time"][-1])
+            assert snapshot(out) == before, "the reader changed the folder"
+            with FolderLock(out):
+                recover(out)
+            t = _identity(out)
+            assert t == t_read, (t, t_read)
         assert t in (t_old, t_new)
         outcomes["old" if t == t_old else "new"] += 1
         t_old = t
         for name, data in mine.items():
             assert (out / name).read_bytes() == data, f"{name} was lost"
-        # a reader finishes a commit; an unfinished stage is removed by the next writer
+        # a writer finishes a commit; an unfinished stage is removed by the next writer
         left = ".coopgvf-*-*" if figures else ".coopgvf-commit-*"
         assert not list(out.glob(left)), list(out.glob(left))
     # the seeded moments hit both sides (the count is deterministic only up to timing)
@@ -600,22 +616,23 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
 
 def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     """id kill-between-renames: a commit cut after its first rename (the kill test's worst
-    moment, made certain):
-    reading the folder finishes the moves, and the folder is the new run."""
+    moment, made certain): reading the folder reads the new run and changes nothing; the next
+    writer (plot) finishes the moves, and the folder is the new run."""
     import coopgvf.base.output_folder.commit as rundir
+    from coopgvf.base.output_folder import safe
 
     out = tmp_path / "r"
     earlier_run(out, t_end=1.0)
     moves = []
-    real = os.replace
+    real = safe.move
 
-    def dies_after_one(src, dst):
-        if ".coopgvf-commit-" in str(src) and moves:
+    def dies_after_one(src_root, src, dst_root, dst):
+        if ".coopgvf-commit-" in str(src_root) and moves:
             raise KeyboardInterrupt  # stands for the SIGKILL: no clean-up runs after it
         moves.append(dst)
-        return real(src, dst)
+        return real(src_root, src, dst_root, dst)
 
-    monkeypatch.setattr(rundir.os, "replace", dies_after_one)
+    monkeypatch.setattr(safe, "move", dies_after_one)
     monkeypatch.setattr(rundir.shutil, "rmtree", lambda *a, **k: None)
     assert main(["run", "paper-2d", "--out", str(out), "--force", "--quiet", "--no-figures",
                  "--set", "t_end=2"]) == 130
@@ -623,8 +640,11 @@ def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     assert list(out.glob(".coopgvf-commit-*"))  # the mix exists on disk for a moment
     from coopgvf.outputs.run_data import read_results
 
-    ds = read_results(out)  # finishes the commit first
+    before = snapshot(out)
+    ds = read_results(out)  # reads the new run through the commit, and writes nothing
     assert float(ds["time"][-1]) == 2.0
+    assert snapshot(out) == before and list(out.glob(".coopgvf-commit-*"))
+    assert main(["plot", str(out)]) == 0  # the next writer finishes the commit first
     assert _identity(out) == 2.0
     assert not list(out.glob(".coopgvf-commit-*"))
     assert MANIFEST_NAME in os.listdir(out)

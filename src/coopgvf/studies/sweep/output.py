@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
+import stat
 from pathlib import Path
 
 from coopgvf.studies.sweep.errors import SweepError
@@ -23,20 +23,47 @@ _OWN_FILES = ("sweep.json", "sweep.toml", "sweep.nc", "sweep.csv", "sweep.png")
 _OUTPUTS = ("sweep.nc", "sweep.csv", "sweep.png")
 
 
+def _check_records_folder(out: Path) -> None:
+    """Refuse a sweep folder whose ``runs/`` or records log is a link, a FIFO or a folder, or
+    whose records log names a file other than ``<index>.json`` (nothing is touched)."""
+    from coopgvf.base.output_folder import safe
+    from coopgvf.base.output_folder.names import RECORD
+
+    try:
+        runs = safe.entry_stat(out, "runs")
+        log = safe.entry_stat(out, RECORDS_LOG)
+    except OSError as err:
+        raise SweepError(str(err)) from err
+    if runs is not None and not stat.S_ISDIR(runs.st_mode):
+        raise SweepError(f"{str(out / 'runs')!r} is a link or not a folder, so this is not a "
+                         "sweep folder coopgvf wrote; nothing in it was touched")
+    if log is not None and not (safe.is_plain(log) and log.st_nlink == 1):
+        raise SweepError(f"{str(out / RECORDS_LOG)!r} is not a plain file (a link, a hard "
+                         "link, a FIFO or a folder), so it is not a records log coopgvf wrote; "
+                         "nothing in the folder was touched")
+    bad = [name for name in logged_records(out) if not RECORD.fullmatch(name)]
+    if bad:
+        raise SweepError(f"{str(out / RECORDS_LOG)!r} lists {bad[0]!r}, which is not a record "
+                         "of runs/ (<index>.json), so it is not a records log coopgvf wrote; "
+                         "nothing in the folder was touched")
+
+
 def _foreign_records(out: Path) -> list[str]:
-    """The record-like files in ``runs/`` that the records log does not list as written."""
+    """The record-like files in ``runs/`` that the records log does not list as written (or
+    that are not plain files: links, FIFOs, folders)."""
+    from coopgvf.base.output_folder import safe
+
     folder = out / "runs"
     if not folder.is_dir():
         return []
     logged = logged_records(out)
-    from coopgvf.base.output_folder import file_digest
-
     found = []
     for path in sorted(folder.iterdir()):
         if path.name.startswith("."):
             continue
         if path.suffix == ".json" and path.stem.isdigit():
-            if not path.is_file() or file_digest(path) not in logged.get(path.name, ()):
+            got = safe.digest(out, f"runs/{path.name}")
+            if got is None or got[1] not in logged.get(path.name, ()):
                 found.append(path.name)
     return found
 
@@ -51,6 +78,7 @@ def prepare_directory(sweep: Sweep, out: Path, force: bool) -> None:
     except OutputError as err:
         raise SweepError(str(err)) from err
     try:
+        _check_records_folder(out)
         from coopgvf.outputs.run_data import RESULT_FILES
 
         runs = [f for f in RESULT_FILES if (out / f).exists()]
@@ -108,31 +136,28 @@ def prepare_directory(sweep: Sweep, out: Path, force: bool) -> None:
 
 
 def _discard_records(out: Path) -> None:
-    """Remove the records the log lists (unchanged), then the log: ``--force``."""
-    from coopgvf.base.output_folder import file_digest
+    """Remove the records the log lists (unchanged plain files), then the log: ``--force``."""
+    from coopgvf.base.output_folder import safe
 
-    folder = out / "runs"
     logged = logged_records(out)
     for name, digests in logged.items():
-        path = folder / name
-        if path.is_file() and not path.is_symlink() and file_digest(path) in digests:
-            path.unlink()
-    (out / RECORDS_LOG).unlink(missing_ok=True)
+        got = safe.digest(out, f"runs/{name}")
+        if got is not None and got[1] in digests:
+            safe.unlink(out, f"runs/{name}")
+    safe.unlink(out, RECORDS_LOG)
 
 
 def write_record(out: Path, index: int, text: str) -> None:
     """Write ``runs/<index>.json``, listed in the records log first (so a kill in between
     leaves a listed record or none, never an unlisted one)."""
     from coopgvf.base.atomic import atomic_write
+    from coopgvf.base.output_folder import safe
 
-    folder = out / "runs"
     name = f"{index}.json"
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    with open(out / RECORDS_LOG, "a", encoding="utf-8") as log:
-        log.write(json.dumps({"file": name, "sha256": digest}) + "\n")
-        log.flush()
-        os.fsync(log.fileno())
-    atomic_write(folder / name, lambda f: f.write_text(text, encoding="utf-8"))
+    safe.append_line(out, RECORDS_LOG, json.dumps({"file": name, "sha256": digest}) + "\n")
+    with safe.parent(out, f"runs/{name}"):  # runs/ is a folder, not a link
+        atomic_write(out / "runs" / name, lambda f: f.write_text(text, encoding="utf-8"))
 
 
 def release_directory(out: Path) -> None:
