@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         fps = check_fps(getattr(args, "fps", 20), fmt)
     except AnimationError as err:
         raise AnimationError(f"--{err}") from None
-    from coopgvf.base.output_folder import check_output_path, write_managed
+    from coopgvf.base.output_folder import check_output_path, check_target, write_managed
 
     directory = Path(args.directory)
     out = Path(args.out) if getattr(args, "out", None) else directory / f"animation.{fmt}"
@@ -68,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
         raise AnimationError(f"--out {str(out)!r} is a directory; give a file name")
     from coopgvf.scenario.runner import load_run
 
-    result = load_run(directory)
     check_output_path(out, kind="file")  # before any frame is drawn
+    check_target(out)  # a file coopgvf did not write is refused before the run is read
+    result = load_run(directory)
     bar, update = _progress_bar(sys.stderr.isatty(), f"animating ({fmt})")
     start = time.perf_counter()
     if bar is not None:

@@ -28,7 +28,12 @@ def run(args: argparse.Namespace) -> int:
     (default ``out/field-<name>.png``) and returns 0; errors are raised as
     :class:`~coopgvf.errors.CoopGVFError` for the command line to print as one line.
     """
-    from coopgvf.base.output_folder import check_name, check_output_path, write_managed
+    from coopgvf.base.output_folder import (
+        check_name,
+        check_output_path,
+        check_target,
+        write_managed,
+    )
     from coopgvf.studies import portraits
     from coopgvf.studies.portraits.output import output_format
 
@@ -36,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if out:
         output_format(Path(out))  # refuse a bad file name before drawing
         check_output_path(out, kind="file")
+        check_target(out)  # a file coopgvf did not write is refused before drawing
     fig, name = portraits.field_portrait(
         args.source, getattr(args, "theta", None), getattr(args, "overrides", None) or ()
     )

@@ -30,11 +30,12 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if getattr(args, "out", None) else directory / "view.html"
     if out.is_dir():
         raise AnimationError(f"--out {str(out)!r} is a directory; give a file name")
-    from coopgvf.base.output_folder import check_output_path, write_managed
+    from coopgvf.base.output_folder import check_output_path, check_target, write_managed
     from coopgvf.scenario.runner import load_run
 
-    result = load_run(directory)
     check_output_path(out, kind="file")
+    check_target(out)  # a file coopgvf did not write is refused before the run is read
+    result = load_run(directory)
     written = write_managed(out, lambda p: write_view(result, out=p))
     print(f"view written to {written}")
     return 0

@@ -50,12 +50,13 @@ coopgvf.base.output_folder.names.OutputError: name: must be a plain file name (.
 #   manifest  Manifest (checked whole when read), read_manifest, file_digest, verify,
 #             check_replaceable
 #   commit    Commit (stage, commit, roll forward), pending_commit (is it coopgvf's?), recover
-#   claim     claim_folder (a writer's folder) and write_managed (one file, any writer)
+#   claim     claim_folder (a writer's folder), write_managed (one file, any writer) and
+#             check_target (its refusals, checked before anything is computed)
 #   settle    settle (a reader's folder: read as it is, never written)
 
 from __future__ import annotations
 
-from coopgvf.base.output_folder.claim import claim_folder, write_managed
+from coopgvf.base.output_folder.claim import check_target, claim_folder, write_managed
 from coopgvf.base.output_folder.commit import Commit, pending_commit, recover
 from coopgvf.base.output_folder.lock import FolderLock, busy, release, release_all
 from coopgvf.base.output_folder.manifest import (
@@ -87,6 +88,7 @@ __all__ = [
     "check_name",
     "check_output_path",
     "check_replaceable",
+    "check_target",
     "claim_folder",
     "default_output",
     "file_digest",

@@ -14,10 +14,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from coopgvf.base.output_folder.commit import Commit, recover
+from coopgvf.base.output_folder.commit import Commit, pending_commit, recover
 from coopgvf.base.output_folder.lock import FolderLock
 from coopgvf.base.output_folder.manifest import Manifest, check_replaceable, read_manifest
 from coopgvf.base.output_folder.names import (
+    COMMIT_PREFIX,
+    ID,
     MANIFEST_NAME,
     OutputError,
     check_member,
@@ -25,7 +27,7 @@ from coopgvf.base.output_folder.names import (
     show,
 )
 
-__all__ = ["claim_folder", "write_managed"]
+__all__ = ["check_target", "claim_folder", "write_managed"]
 
 
 def claim_folder(out: Path, kind: str) -> tuple[FolderLock, Manifest | None]:
@@ -65,6 +67,33 @@ def claim_folder(out: Path, kind: str) -> tuple[FolderLock, Manifest | None]:
     return lock, manifest
 
 
+def check_target(target: str | os.PathLike, *, force: bool = True) -> Path:
+    """Before anything is computed: refuse a ``target`` that :func:`write_managed` would
+    refuse, reading only (the folder's manifest and the commits left in it are checked, and
+    nothing is finished, locked or written).
+
+    Raises
+    ------
+    OutputError
+        As :func:`write_managed` would.
+    """
+    target = Path(target)
+    folder = target.parent
+    check_member(target.name, f"the file {show(target)} is not one a folder's manifest may "
+                 "list:")
+    if not folder.is_dir():
+        return target
+    for name in sorted(os.listdir(folder)):
+        if name.startswith(COMMIT_PREFIX) and ID.fullmatch(name[len(COMMIT_PREFIX):]):
+            pending_commit(folder, name)
+    manifest = read_manifest(folder)
+    check_replaceable(folder, [target.name], manifest)
+    if not force and os.path.lexists(target):
+        raise OutputError(f"{show(target)} exists; pass --force to replace a file coopgvf "
+                          "wrote")
+    return target
+
+
 def write_managed(target: str | os.PathLike, produce: Callable[[Path], Any], *,
                   force: bool = True) -> Path:
     """Write one file with ``produce(path)`` as a commit that lists it in its folder's manifest.
@@ -86,15 +115,10 @@ def write_managed(target: str | os.PathLike, produce: Callable[[Path], Any], *,
     """
     target = Path(target)
     folder = target.parent
-    check_member(target.name, f"the file {show(target)} is not one a folder's manifest may "
-                 "list:")
     with FolderLock(folder):
         recover(folder)
         manifest = read_manifest(folder)
-        check_replaceable(folder, [target.name], manifest)
-        if not force and os.path.lexists(target):
-            raise OutputError(f"{show(target)} exists; pass --force to replace a file coopgvf "
-                              "wrote")
+        check_target(target, force=force)
         with Commit(folder, kind=manifest.kind if manifest else "files",
                     run_id=manifest.run_id if manifest else None,
                     keep=lambda name: name != target.name) as commit:

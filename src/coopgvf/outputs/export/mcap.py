@@ -554,18 +554,16 @@ def write_mcap(
 
 
 def _check_replaceable(target: Path, force: bool) -> None:
-    """Before anything is computed: refuse an existing ``target`` that may not be replaced."""
-    from coopgvf.base.output_folder import OutputError, check_replaceable, read_manifest
+    """Before anything is computed: refuse an existing ``target`` that may not be replaced
+    (:func:`coopgvf.base.output_folder.check_target`)."""
+    from coopgvf.base.output_folder import OutputError, check_target
 
-    if not os.path.lexists(target):
-        return
     try:
-        check_replaceable(target.parent, [target.name], read_manifest(target.parent))
+        check_target(target, force=force)
     except OutputError as err:
-        raise ExportError(str(err)) from None
-    if not force:
-        raise ExportError(f"{str(target)!r} exists; pass --force to replace a file coopgvf "
-                          "exported")
+        raise ExportError(str(err).replace("pass --force to replace a file coopgvf wrote",
+                                           "pass --force to replace a file coopgvf exported")
+                          ) from None
 
 
 def _write_into(target: Path, produce, force: bool) -> Path:
