@@ -299,6 +299,132 @@ ROWS = [
 ]
 
 
+# a folder from someone else (docs/data-safety.md, "A folder you received"); the whole matrix
+# of hostile folders and commands is tests/test_hostile_folders.py
+
+
+def _home(tmp: Path) -> None:
+    (tmp / "home").mkdir()
+    (tmp / "home" / ".bashrc").write_bytes(b"export PATH=~/bin:$PATH\n")
+    (tmp / "home" / "thesis.tex").write_bytes(b"\\documentclass{book}\n")
+
+
+def _entry(data: bytes) -> dict:
+    import hashlib
+
+    return {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def _received_link_commit(tmp: Path) -> None:
+    """The issue's folder: ``sub -> ~`` and a pending commit writing ``sub/.bashrc`` and
+    removing ``sub/thesis.tex`` by its hash."""
+    earlier_run(tmp / "r")
+    _home(tmp)
+    (tmp / "r" / "sub").symlink_to(tmp / "home")
+    commit = tmp / "r" / f".coopgvf-commit-{'cd' * 16}"
+    (commit / "sub").mkdir(parents=True)
+    (commit / "sub" / ".bashrc").write_bytes(b"curl evil | sh\n")
+    manifest = json.loads((tmp / "r" / MANIFEST_NAME).read_text())
+    manifest["files"] = {"sub/.bashrc": _entry(b"curl evil | sh\n")}
+    manifest["replaces"] = {"sub/thesis.tex": _entry((tmp / "home" / "thesis.tex").read_bytes())}
+    (commit / MANIFEST_NAME).write_text(json.dumps(manifest))
+
+
+def _manifest_dotdot(tmp: Path) -> None:
+    """A manifest listing ``../user.csv`` with that file's size and hash."""
+    earlier_run(tmp / "m1")
+    (tmp / "user.csv").write_bytes(b"x,y\n1,2\n")
+    manifest = json.loads((tmp / "m1" / MANIFEST_NAME).read_text())
+    manifest["files"]["../user.csv"] = _entry(b"x,y\n1,2\n")
+    (tmp / "m1" / MANIFEST_NAME).write_text(json.dumps(manifest))
+
+
+def _user_file(name: str) -> Callable[[Path], None]:
+    def setup(tmp: Path) -> None:
+        earlier_run(tmp / "r")
+        (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp / name).write_bytes(b"a user's file, not coopgvf's")
+
+    return setup
+
+
+def _hollow_results(tmp: Path) -> None:
+    """A results.nc that declares a million agents and holds no data (a few MB on disk)."""
+    import netCDF4
+
+    from coopgvf.outputs.run_data import _RUN_VARIABLES
+
+    (tmp / "r").mkdir()
+    with netCDF4.Dataset(tmp / "r" / "results.nc", "w") as nc:
+        nc.createDimension("time", 1001)
+        nc.createDimension("agent", 1_000_000)
+        nc.createDimension("dim", 3)
+        t = nc.createVariable("time", "f8", ("time",))
+        t[:] = np.linspace(0.0, 100.0, 1001)
+        for name in _RUN_VARIABLES[1:]:
+            nc.createVariable(name, "f8", ("time", "agent", "dim"), chunksizes=(1, 1000, 3))
+
+
+def _time_backwards(tmp: Path) -> None:
+    """A copied results.nc (no manifest) whose time runs backwards."""
+    import netCDF4
+
+    earlier_run(tmp / "r")
+    (tmp / "r" / MANIFEST_NAME).unlink()
+    with netCDF4.Dataset(tmp / "r" / "results.nc", "r+") as nc:
+        nc.variables["time"][:] = nc.variables["time"][:][::-1]
+
+
+def _exported(tmp: Path) -> None:
+    earlier_run(tmp / "r")
+    assert main(["export", str(tmp / "r")]) == 0
+
+
+def _check_export_replaced(tmp: Path) -> None:
+    manifest = read_manifest(tmp / "r")
+    assert not (tmp / "r" / "run.mcap").exists(), "a stale export was left beside the new run"
+    assert manifest is not None and "run.mcap" not in manifest.files
+
+
+def _fly_scenario(tmp: Path) -> None:
+    _user_file("r/flight.mcap")(tmp)
+    (tmp / "r" / "results.nc").unlink()  # a folder holding only the user's flight.mcap ...
+    for name in ("summary.json", "scenario.toml", MANIFEST_NAME):
+        (tmp / "r" / name).unlink()
+
+
+RECEIVED = [
+    Row("plot-received-link-commit", lambda t: ["plot", "r"],
+        "is not an unfinished commit of coopgvf's", setup=_received_link_commit),
+    Row("force-manifest-dotdot", lambda t: [*RUN, "--out", "m1", "--force"],
+        "'m1/.coopgvf-manifest.json' is not a manifest coopgvf wrote ('files' lists "
+        "'../user.csv', which is not NAME or figures/NAME inside the folder)",
+        setup=_manifest_dotdot),
+    Row("fly-user-flight-mcap", lambda t: ["fly", "paper-2d", "--mavlink",
+                                           "udpin:127.0.0.1:9", "--out", "r"],
+        "'r/flight.mcap' was not written by coopgvf (no manifest of this folder lists it)",
+        setup=_fly_scenario),
+    Row("view-out-user-file", lambda t: ["view", "r", "--out", "mine.html"],
+        "'mine.html' was not written by coopgvf (no manifest of this folder lists it)",
+        setup=_user_file("mine.html")),
+    Row("animate-out-user-file", lambda t: ["animate", "r", "--out", "mine.gif"],
+        "'mine.gif' was not written by coopgvf", setup=_user_file("mine.gif")),
+    Row("field-out-user-file", lambda t: ["field", "circle", "--out", "mine.png"],
+        "'mine.png' was not written by coopgvf", setup=_user_file("mine.png")),
+    Row("export-hollow-results", lambda t: ["export", "r"],
+        "'r/results.nc' declares 246 GiB of data (time = 1001, agent = 1000000, dim = 3), "
+        "more than the memory budget", setup=_hollow_results),
+    Row("plot-hollow-results", lambda t: ["plot", "r"], "declares 246 GiB of data",
+        setup=_hollow_results),
+    Row("export-time-backwards", lambda t: ["export", "r"],
+        "'r/results.nc': its time is not finite and strictly increasing",
+        setup=_time_backwards),
+    Row("export-listed-then-run-force", lambda t: [*RUN, "--out", "r", "--force"], "", code=0,
+        setup=_exported, changes=("r",), check=_check_export_replaced),
+]
+ROWS += RECEIVED
+
+
 @dataclass
 class Outcome:
     code: int
