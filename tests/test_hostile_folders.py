@@ -388,3 +388,63 @@ def test_a_hostile_folder_changes_nothing_outside_and_nothing_unlisted(
 def test_the_hostile_matrix_size():
     """The number of hostile folders times commands this file runs (docs/data-safety.md)."""
     assert len(CASES) * len(COMMANDS) == 20 * 9
+    assert len(SWEEP_CASES) == 5
+
+
+# ----------------------------------------------------------------------------- sweep folders
+
+SWEEP = """\
+name = "tiny"
+base = "paper-2d"
+overrides = ["t_end=0.5"]
+[[parameters]]
+key = "field.g"
+values = [0.5, 2.0]
+"""
+
+
+def _records_link(s: Path) -> None:
+    (s / ".coopgvf-records.jsonl").symlink_to(s.parent / "user.csv")
+
+
+def _records_hard_link(s: Path) -> None:
+    os.link(s.parent / "user.csv", s / ".coopgvf-records.jsonl")
+
+
+def _records_dotdot(s: Path) -> None:
+    data = (s.parent / "user.csv").read_bytes()
+    line = {"file": "../../user.csv", "sha256": hashlib.sha256(data).hexdigest()}
+    (s / ".coopgvf-records.jsonl").write_text(json.dumps(line) + "\n")
+
+
+def _runs_link(s: Path) -> None:
+    (s / "runs").rmdir()
+    (s / "runs").symlink_to(s.parent / "dir")
+
+
+def _record_link(s: Path) -> None:
+    (s / "runs" / "0.json").symlink_to(s.parent / "dir" / "x.txt")
+
+
+SWEEP_CASES = [_records_link, _records_hard_link, _records_dotdot, _runs_link, _record_link]
+
+
+@pytest.mark.parametrize("make", SWEEP_CASES, ids=[m.__name__[1:] for m in SWEEP_CASES])
+def test_a_hostile_sweep_folder_is_refused_and_nothing_changes(make, tmp_path, monkeypatch,
+                                                                capsys):
+    """``sweep --out s`` with and without --force on a hostile sweep folder: refused in one
+    line before any worker starts; nothing inside or outside changes."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sweep.toml").write_text(SWEEP)
+    (tmp_path / "user.csv").write_bytes(b"x,y\n1,2\n")
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "dir" / "x.txt").write_bytes(b"outside\n")
+    (tmp_path / "s" / "runs").mkdir(parents=True)
+    (tmp_path / "s" / "notes.txt").write_bytes(b"mine")
+    make(tmp_path / "s")
+    before = tree(tmp_path)
+    for force in ([], ["--force"]):
+        code, err = _invoke(["sweep", "sweep.toml", "--out", "s", *force], capsys)
+        assert code == 2 and err.startswith("coopgvf: error: "), err
+        assert len(err.strip().splitlines()) == 1, err
+        assert tree(tmp_path) == before
