@@ -33,7 +33,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from coopgvf.base.output_folder import MANIFEST_NAME, FolderLock, file_digest, read_manifest
+from coopgvf.base.output_folder import (
+    MANIFEST_NAME,
+    FolderLock,
+    file_digest,
+    read_manifest,
+    recover,
+)
 from coopgvf.cli import main
 
 # subprocess runs of the command line, signals and the 20-kill test
@@ -293,6 +299,132 @@ ROWS = [
 ]
 
 
+# a folder from someone else (docs/data-safety.md, "A folder you received"); the whole matrix
+# of hostile folders and commands is tests/test_hostile_folders.py
+
+
+def _home(tmp: Path) -> None:
+    (tmp / "home").mkdir()
+    (tmp / "home" / ".bashrc").write_bytes(b"export PATH=~/bin:$PATH\n")
+    (tmp / "home" / "thesis.tex").write_bytes(b"\\documentclass{book}\n")
+
+
+def _entry(data: bytes) -> dict:
+    import hashlib
+
+    return {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def _received_link_commit(tmp: Path) -> None:
+    """The issue's folder: ``sub -> ~`` and a pending commit writing ``sub/.bashrc`` and
+    removing ``sub/thesis.tex`` by its hash."""
+    earlier_run(tmp / "r")
+    _home(tmp)
+    (tmp / "r" / "sub").symlink_to(tmp / "home")
+    commit = tmp / "r" / f".coopgvf-commit-{'cd' * 16}"
+    (commit / "sub").mkdir(parents=True)
+    (commit / "sub" / ".bashrc").write_bytes(b"curl evil | sh\n")
+    manifest = json.loads((tmp / "r" / MANIFEST_NAME).read_text())
+    manifest["files"] = {"sub/.bashrc": _entry(b"curl evil | sh\n")}
+    manifest["replaces"] = {"sub/thesis.tex": _entry((tmp / "home" / "thesis.tex").read_bytes())}
+    (commit / MANIFEST_NAME).write_text(json.dumps(manifest))
+
+
+def _manifest_dotdot(tmp: Path) -> None:
+    """A manifest listing ``../user.csv`` with that file's size and hash."""
+    earlier_run(tmp / "m1")
+    (tmp / "user.csv").write_bytes(b"x,y\n1,2\n")
+    manifest = json.loads((tmp / "m1" / MANIFEST_NAME).read_text())
+    manifest["files"]["../user.csv"] = _entry(b"x,y\n1,2\n")
+    (tmp / "m1" / MANIFEST_NAME).write_text(json.dumps(manifest))
+
+
+def _user_file(name: str) -> Callable[[Path], None]:
+    def setup(tmp: Path) -> None:
+        earlier_run(tmp / "r")
+        (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp / name).write_bytes(b"a user's file, not coopgvf's")
+
+    return setup
+
+
+def _hollow_results(tmp: Path) -> None:
+    """A results.nc that declares a million agents and holds no data (a few MB on disk)."""
+    import netCDF4
+
+    from coopgvf.outputs.run_data import _RUN_VARIABLES
+
+    (tmp / "r").mkdir()
+    with netCDF4.Dataset(tmp / "r" / "results.nc", "w") as nc:
+        nc.createDimension("time", 1001)
+        nc.createDimension("agent", 1_000_000)
+        nc.createDimension("dim", 3)
+        t = nc.createVariable("time", "f8", ("time",))
+        t[:] = np.linspace(0.0, 100.0, 1001)
+        for name in _RUN_VARIABLES[1:]:
+            nc.createVariable(name, "f8", ("time", "agent", "dim"), chunksizes=(1, 1000, 3))
+
+
+def _time_backwards(tmp: Path) -> None:
+    """A copied results.nc (no manifest) whose time runs backwards."""
+    import netCDF4
+
+    earlier_run(tmp / "r")
+    (tmp / "r" / MANIFEST_NAME).unlink()
+    with netCDF4.Dataset(tmp / "r" / "results.nc", "r+") as nc:
+        nc.variables["time"][:] = nc.variables["time"][:][::-1]
+
+
+def _exported(tmp: Path) -> None:
+    earlier_run(tmp / "r")
+    assert main(["export", str(tmp / "r")]) == 0
+
+
+def _check_export_replaced(tmp: Path) -> None:
+    manifest = read_manifest(tmp / "r")
+    assert not (tmp / "r" / "run.mcap").exists(), "a stale export was left beside the new run"
+    assert manifest is not None and "run.mcap" not in manifest.files
+
+
+def _fly_scenario(tmp: Path) -> None:
+    _user_file("r/flight.mcap")(tmp)
+    (tmp / "r" / "results.nc").unlink()  # a folder holding only the user's flight.mcap ...
+    for name in ("summary.json", "scenario.toml", MANIFEST_NAME):
+        (tmp / "r" / name).unlink()
+
+
+RECEIVED = [
+    Row("plot-received-link-commit", lambda t: ["plot", "r"],
+        "is not an unfinished commit of coopgvf's", setup=_received_link_commit),
+    Row("force-manifest-dotdot", lambda t: [*RUN, "--out", "m1", "--force"],
+        "'m1/.coopgvf-manifest.json' is not a manifest coopgvf wrote ('files' lists "
+        "'../user.csv', which is not NAME or figures/NAME inside the folder)",
+        setup=_manifest_dotdot),
+    Row("fly-user-flight-mcap", lambda t: ["fly", "paper-2d", "--mavlink",
+                                           "udpin:127.0.0.1:9", "--out", "r"],
+        "'r/flight.mcap' was not written by coopgvf (no manifest of this folder lists it)",
+        setup=_fly_scenario),
+    Row("view-out-user-file", lambda t: ["view", "r", "--out", "mine.html"],
+        "'mine.html' was not written by coopgvf (no manifest of this folder lists it)",
+        setup=_user_file("mine.html")),
+    Row("animate-out-user-file", lambda t: ["animate", "r", "--out", "mine.gif"],
+        "'mine.gif' was not written by coopgvf", setup=_user_file("mine.gif")),
+    Row("field-out-user-file", lambda t: ["field", "circle", "--out", "mine.png"],
+        "'mine.png' was not written by coopgvf", setup=_user_file("mine.png")),
+    Row("export-hollow-results", lambda t: ["export", "r"],
+        "'r/results.nc' declares 246 GiB of data (time = 1001, agent = 1000000, dim = 3), "
+        "more than the memory budget", setup=_hollow_results),
+    Row("plot-hollow-results", lambda t: ["plot", "r"], "declares 246 GiB of data",
+        setup=_hollow_results),
+    Row("export-time-backwards", lambda t: ["export", "r"],
+        "'r/results.nc': its time is not finite and strictly increasing",
+        setup=_time_backwards),
+    Row("export-listed-then-run-force", lambda t: [*RUN, "--out", "r", "--force"], "", code=0,
+        setup=_exported, changes=("r",), check=_check_export_replaced),
+]
+ROWS += RECEIVED
+
+
 @dataclass
 class Outcome:
     code: int
@@ -540,8 +672,10 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
     20 more if a loaded machine left one outcome unseen) into a folder that holds an earlier
     run (with a user's files in it and in figures/). After each, the folder is accepted (by
     ``plot`` after the 4 tries that write figures, by ``read_results``, the reader ``plot``
-    uses, after the others) and is exactly the earlier run or exactly the new one (t_end 1 or
-    2 in every file, every file as its manifest says), and no user file is lost.
+    uses, after the others: it reads the run through a commit left half done and changes
+    nothing) and is exactly the earlier run or exactly the new one (t_end 1 or 2 in every
+    file, every file as its manifest says, once the next writer has finished a commit; the
+    same run as the reader read), and no user file is lost.
     """
     from coopgvf.outputs.run_data import read_results
 
@@ -580,18 +714,26 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
         except subprocess.TimeoutExpired:
             proc.kill()
         proc.communicate()
-        if figures:
+        if figures:  # plot writes figures: as a writer it finishes a commit left half done
             assert main(["plot", str(out)]) == 0, capsys.readouterr().err
             capsys.readouterr()
-        else:
-            read_results(out)
-        t = _identity(out)
+            t = _identity(out)
+        else:  # a reader reads the committed run, through a commit left half done, and
+            # writes nothing; the next writer's first step (recover) then finishes it
+            before = snapshot(out)
+            with read_results(out) as ds:
+                t_read = float(ds["time"][-1])
+            assert snapshot(out) == before, "the reader changed the folder"
+            with FolderLock(out):
+                recover(out)
+            t = _identity(out)
+            assert t == t_read, (t, t_read)
         assert t in (t_old, t_new)
         outcomes["old" if t == t_old else "new"] += 1
         t_old = t
         for name, data in mine.items():
             assert (out / name).read_bytes() == data, f"{name} was lost"
-        # a reader finishes a commit; an unfinished stage is removed by the next writer
+        # a writer finishes a commit; an unfinished stage is removed by the next writer
         left = ".coopgvf-*-*" if figures else ".coopgvf-commit-*"
         assert not list(out.glob(left)), list(out.glob(left))
     # the seeded moments hit both sides (the count is deterministic only up to timing)
@@ -600,22 +742,23 @@ def test_kill_during_writes_leaves_the_old_or_the_new_run(tmp_path, capsys):
 
 def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     """id kill-between-renames: a commit cut after its first rename (the kill test's worst
-    moment, made certain):
-    reading the folder finishes the moves, and the folder is the new run."""
+    moment, made certain): reading the folder reads the new run and changes nothing; the next
+    writer (plot) finishes the moves, and the folder is the new run."""
     import coopgvf.base.output_folder.commit as rundir
+    from coopgvf.base.output_folder import safe
 
     out = tmp_path / "r"
     earlier_run(out, t_end=1.0)
     moves = []
-    real = os.replace
+    real = safe.move
 
-    def dies_after_one(src, dst):
-        if ".coopgvf-commit-" in str(src) and moves:
+    def dies_after_one(src_root, src, dst_root, dst):
+        if ".coopgvf-commit-" in str(src_root) and moves:
             raise KeyboardInterrupt  # stands for the SIGKILL: no clean-up runs after it
         moves.append(dst)
-        return real(src, dst)
+        return real(src_root, src, dst_root, dst)
 
-    monkeypatch.setattr(rundir.os, "replace", dies_after_one)
+    monkeypatch.setattr(safe, "move", dies_after_one)
     monkeypatch.setattr(rundir.shutil, "rmtree", lambda *a, **k: None)
     assert main(["run", "paper-2d", "--out", str(out), "--force", "--quiet", "--no-figures",
                  "--set", "t_end=2"]) == 130
@@ -623,8 +766,11 @@ def test_kill_between_renames_is_finished_by_the_reader(tmp_path, monkeypatch):
     assert list(out.glob(".coopgvf-commit-*"))  # the mix exists on disk for a moment
     from coopgvf.outputs.run_data import read_results
 
-    ds = read_results(out)  # finishes the commit first
+    before = snapshot(out)
+    ds = read_results(out)  # reads the new run through the commit, and writes nothing
     assert float(ds["time"][-1]) == 2.0
+    assert snapshot(out) == before and list(out.glob(".coopgvf-commit-*"))
+    assert main(["plot", str(out)]) == 0  # the next writer finishes the commit first
     assert _identity(out) == 2.0
     assert not list(out.glob(".coopgvf-commit-*"))
     assert MANIFEST_NAME in os.listdir(out)
