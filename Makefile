@@ -52,16 +52,20 @@ test-fast: $(TSTAMP)
 	$(BIN)/python -m pytest -m "$(FAST)" --durations=5
 
 # Regenerate the figures and animations of the paper's two cases committed under docs/figures
+# (drawn into out/docs-figures, then copied: coopgvf never replaces a file it did not write,
+# and the committed ones came from git)
 figures: $(STAMP)
 	$(BIN)/coopgvf run paper-2d --out out/paper-2d --force --quiet
 	$(BIN)/coopgvf run paper-3d --out out/paper-3d --force --quiet
+	mkdir -p out/docs-figures
+	$(BIN)/coopgvf animate out/paper-2d --fps 10 --out out/docs-figures/paper-2d.gif
+	$(BIN)/coopgvf animate out/paper-3d --fps 10 --out out/docs-figures/paper-3d.gif
+	$(BIN)/coopgvf field circle --out out/docs-figures/field-figure1.png
+	$(BIN)/coopgvf field paper-2d --theta 0.7 --out out/docs-figures/field-paper-2d.png
+	$(BIN)/coopgvf field lemniscate --theta 0.7 --out out/docs-figures/field-lemniscate.png
 	cp out/paper-2d/figures/summary.png docs/figures/paper-2d-summary.png
 	cp out/paper-3d/figures/summary.png docs/figures/paper-3d-summary.png
-	$(BIN)/coopgvf animate out/paper-2d --fps 10 --out docs/figures/paper-2d.gif
-	$(BIN)/coopgvf animate out/paper-3d --fps 10 --out docs/figures/paper-3d.gif
-	$(BIN)/coopgvf field circle --out docs/figures/field-figure1.png
-	$(BIN)/coopgvf field paper-2d --theta 0.7 --out docs/figures/field-paper-2d.png
-	$(BIN)/coopgvf field lemniscate --theta 0.7 --out docs/figures/field-lemniscate.png
+	cp out/docs-figures/*.gif out/docs-figures/*.png docs/figures/
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info src/coopgvf/model/*.so
