@@ -27,6 +27,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="give up when no vehicle is heard for this long (wall s)")
     fl.add_argument("--out", metavar="DIR", help="output directory (default out/<name>-fly)")
     fl.add_argument("--force", action="store_true", help="replace results already in DIR")
+    fl.add_argument("--signing-key", metavar="FILE",
+                    help="MAVLink 2 signing: sign all sent, refuse unsigned or wrongly signed "
+                    "(FILE: 64 hex digits or a passphrase)")
     fl.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value")
 
@@ -45,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     summary = fly(scenario, FlyOptions(
         tuple(args.mavlink), engage=args.engage, agents=_agents(args.agent),
         duration=args.duration, telemetry_timeout=args.telemetry_timeout, wait=args.wait,
-        out=out, force=args.force))
+        out=out, force=args.force,
+        signing_key=Path(args.signing_key) if args.signing_key else None))
     f = summary["fly"]
     m = summary.get("fly", {}).get("metrics")
     line = f"fly: {f['status']}; commands {f['commands']}"
@@ -53,6 +57,17 @@ def run(args: argparse.Namespace) -> int:
         line += (f"; last {f['metrics_last_s']:g} s: path error {m['path_error_max_pct']:.2f} % "
                  f"of the path's size, coordination {m['coordination_max_pct_lap']:.2f} % of a "
                  "lap")
+    gate = f.get("gate", {})
+    if gate.get("total"):
+        refused = sum(n for per in gate["refused"].values() for k, n in per.items()
+                      if k.startswith("refused"))
+        line += (f"; {refused} messages refused, {gate['total'] - refused} commands withheld "
+                 "(summary.json: fly.gate)")
     print(line)
     print(f"results written to {out}")
-    return 130 if f["status"] == "interrupted" else 0 if f["status"] == "success" else 1
+    return EXIT_CODES.get(f["status"], 1)
+
+
+#: The exit code of each status of a flight: success 0; degraded 3 (flown to the end, but
+#: messages were refused or commands withheld); interrupted 130; lost (nothing heard) 1.
+EXIT_CODES = {"success": 0, "degraded": 3, "interrupted": 130, "lost": 1}

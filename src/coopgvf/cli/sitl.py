@@ -35,6 +35,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
     si.add_argument("--agent", type=int, action="append", metavar="N",
                     help="serve only agent N (repeatable; default every agent it can serve)")
+    si.add_argument("--signing-key", metavar="FILE",
+                    help="MAVLink 2 signing: sign all sent, refuse unsigned or wrongly signed "
+                    "(FILE: 64 hex digits or a passphrase)")
     si.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value")
 
@@ -60,8 +63,11 @@ def run(args: argparse.Namespace) -> int:
                     rate=args.rate, guided_timeout=args.guided_timeout, loss=args.loss,
                     seed=args.seed, mute=_parse_mute(args.mute), armed=not args.disarmed,
                     agents=set(args.agent) if args.agent else None,
-                    autopilot=getattr(args, "autopilot", "ardupilot"))
+                    autopilot=getattr(args, "autopilot", "ardupilot"),
+                    signing_key=args.signing_key)
     print(f"sitl: received {summary['received']}", file=sys.stderr)
+    if summary["refused"]:
+        print(f"sitl: refused {summary['refused']}", file=sys.stderr)
     for e in summary["events"]:
         print(e, file=sys.stderr)
     print(f"sitl: {len(summary['vehicles'])} vehicles flew {summary['flown_s']:.1f} s in "

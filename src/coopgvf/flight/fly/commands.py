@@ -1,6 +1,7 @@
 """The commands of ``coopgvf fly``: what a tick's guidance becomes for the vehicle (an
 aircraft's attitude target and speed command, a multirotor's or rover's velocity setpoint),
-clamped to its limits; the safety fence; the requests of the guided mode."""
+clamped to its limits; the last barrier before a command is sent (:func:`command_fault`);
+the safety fence; the requests of the guided mode."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from coopgvf.flight.fly.events import say
 from coopgvf.flight.fly.vehicle import Vehicle
+from coopgvf.flight.gate import Tally, finite
 from coopgvf.flight.link import quaternion
 from coopgvf.model.flight_dynamics.air_data import command_in_wind
 
@@ -75,11 +77,53 @@ def air_command(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float
     return air, roll, climb
 
 
+#: Slack of the barrier's comparisons with the clamps (relative).
+_SLACK = 1e-9
+#: Largest flight-path angle sent, rad (the ``asin`` argument is clamped to 0.5).
+_GAMMA_MAX = math.asin(0.5)
+
+
+def _bound(value: float | None) -> float:
+    return math.inf if value is None else float(value)
+
+
+def command_fault(vehicle, kind: str, out, yaw: float) -> str:
+    """Why the command ``out`` of a tick must not leave ("": it may): every field finite and
+    inside the vehicle's clamps. An aircraft's ``(airspeed, roll, climb rate)``: the airspeed
+    in ``[v_min, v_max]``, ``|roll|`` at most ``bank_max``, ``|climb|`` at most
+    ``climb_rate_max``, the yaw finite; a multirotor's velocity at most ``v_max`` in size; a
+    rover's speed in ``[v_min, v_max]`` and turn rate at most ``turn_rate_max``."""
+    if kind == "fixed-wing":
+        air, roll, climb = out
+        if not finite(air, roll, climb, yaw):
+            return f"airspeed {air!r}, roll {roll!r}, climb {climb!r}, yaw {yaw!r} not finite"
+        lo, hi = float(vehicle.v_min), _bound(vehicle.v_max)
+        checks = [("airspeed", air, lo, hi), ("roll", abs(roll), 0.0, _bound(vehicle.bank_max)),
+                  ("climb rate", abs(climb), 0.0, _bound(vehicle.climb_rate_max))]
+    else:
+        velocity, rate = out
+        values = [*(float(c) for c in velocity), 0.0 if rate is None else rate]
+        if not finite(*values):
+            return f"velocity {list(velocity)!r}, turn rate {rate!r} not finite"
+        size = math.sqrt(sum(c * c for c in values[:3]))
+        checks = [("speed", size, 0.0, _bound(vehicle.v_max))]
+        if rate is not None:
+            checks = [("speed", size, float(vehicle.v_min), _bound(vehicle.v_max)),
+                      ("turn rate", abs(rate), 0.0, _bound(vehicle.turn_rate_max))]
+    for name, value, lo, hi in checks:
+        slack = _SLACK * max(1.0, abs(lo), abs(hi) if math.isfinite(hi) else 1.0)
+        if not lo - slack <= value <= hi + slack:
+            return f"{name} {value:g} outside [{lo:g}, {hi:g}]"
+    return ""
+
+
 def command(ml, v: Vehicle, t: float, out, safety, o: FlyOptions, events, frame, latencies,
-            tick_wall: float) -> None:
+            tick_wall: float, vehicle, tally: Tally) -> None:
     """Command ``v`` after its tick at ``t`` (``out``: the ``(airspeed, roll, climb rate)`` of an
     aircraft, the ``(velocity, turn rate)`` of a kinematic vehicle) if it is armed, in its guided
     mode, fresh and inside the safety limits; else request a mode or say what it waits for.
+    A command that fails :func:`command_fault` (``vehicle``: the agent's model, its clamps) is
+    withheld: nothing is sent for this tick, and ``tally`` counts it.
     The time from ``tick_wall`` to the send goes into ``latencies``."""
     conn = v.conn
     if safety is not None and not v.fenced:
@@ -96,12 +140,21 @@ def command(ml, v: Vehicle, t: float, out, safety, o: FlyOptions, events, frame,
     if not ready:
         _engage_or_wait(conn, ml, v, o, events, frame, t)
         return
+    why = command_fault(vehicle, v.kind, out, v.yaw_ned)
+    if why:
+        tally.refuse(f"agent {v.agent}", "command outside the clamps",
+                     f"the command of t = {t:.2f} s: {why}", what="withheld")
+        return
     if v.kind == "fixed-wing":
         air, roll, climb = out
         gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
+        q = quaternion(-roll, gamma, v.yaw_ned)
+        if not (finite(*q) and abs(gamma) <= _GAMMA_MAX + _SLACK):
+            tally.refuse(f"agent {v.agent}", "command outside the clamps",
+                         f"the command of t = {t:.2f} s: attitude {q!r}", what="withheld")
+            return
         conn.mav.set_attitude_target_send(round(t * 1000) % 2**32, v.sysid, 1, TYPE_MASK,
-                                          quaternion(-roll, gamma, v.yaw_ned), 0.0, 0.0, 0.0,
-                                          0.0)
+                                          q, 0.0, 0.0, 0.0, 0.0)
         if t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
             conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, air, -1,
                                        0, 0, 0, 0)

@@ -14,13 +14,14 @@ import numpy as np
 from coopgvf.engine.communication import Communication
 from coopgvf.engine.jsbsim_flight import TargetTicks
 from coopgvf.errors import CoopGVFError
-from coopgvf.flight.fly.events import say
+from coopgvf.flight.fly.events import Events, say
 from coopgvf.flight.fly.options import FlyOptions
-from coopgvf.flight.fly.peers import THETA_RATE, Thetas
+from coopgvf.flight.fly.peers import THETA_RATE, PeerBounds, Thetas
 from coopgvf.flight.fly.records import write
 from coopgvf.flight.fly.telemetry import check_fresh, take, track_of, wait_heard
 from coopgvf.flight.fly.ticks import ticks
 from coopgvf.flight.fly.vehicle import FIXED_WING_MODELS, KINEMATIC_MODELS, Vehicle
+from coopgvf.flight.gate import Tally
 from coopgvf.flight.link import Receiver, open_link
 from coopgvf.model.controller import Controller
 from coopgvf.model.flight_dynamics.air_data import WindEstimator
@@ -71,6 +72,12 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     t_end = float(scenario.t_end if o.duration is None else o.duration)
     if not (math.isfinite(t_end) and t_end > 0):
         raise CoopGVFError(f"--duration must be > 0 s, got {o.duration!r}")
+    _check_budget(t_end, rate, system, scenario, o)
+    key = None
+    if o.signing_key is not None:
+        from coopgvf.flight.signing import read_key
+
+        key = read_key(o.signing_key)
     if not o.telemetry_timeout > 0 or not o.wait > 0:
         raise CoopGVFError("--telemetry-timeout and --wait must be > 0 s, got "
                            f"{o.telemetry_timeout!r} and {o.wait!r}")
@@ -86,17 +93,22 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                            WindEstimator(5.0), sysids[a], kinds[a]) for a in mine}
     by_sysid = {v.sysid: v for v in vehicles.values()}
     headings = getattr(system, "headings", None)
+    rate0 = 0.0
     for a, v in vehicles.items():  # compile the guidance now, not at the first tick
         x0 = [float(c) for c in system.positions[a - 1]]
         own = x0 if v.kind == "integrator" else [*x0, float(headings[a - 1])]
-        v.ctrl.command(0.0, own, system.kinematics.initial_state(), {})
+        cmd = v.ctrl.command(0.0, own, system.kinematics.initial_state(), {})
+        rate0 = max(rate0, abs(float(cmd.thetadot)))
         v.ctrl.reset()
+    bounds = PeerBounds.of(system, mine, {a: v.ctrl for a, v in vehicles.items()}, rate0,
+                           comm.timeout)
     vp = {a: _model(system, a) for a in mine}
     times = np.arange(math.floor(t_end * rate + 1e-9) + 1) / rate
     target = TargetTicks(system, times)
     every_out = max(1, round(scenario.output_interval() * rate))
     thetas = Thetas(comm)
-    events: list[str] = []
+    events = Events()
+    tally = Tally(lambda text: say(events, text))
     latencies: list[float] = []
     if o.out is not None:
         from coopgvf.outputs.run_data import prepare_output
@@ -104,9 +116,14 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
         prepare_output(o.out, force=o.force)
     conns = []
     try:
-        for url in o.urls:
+        for k, url in enumerate(o.urls):
             conns.append(open_link(url, source_system=o.source_system,
                                    source_component=o.source_component))
+            if key is not None:
+                from coopgvf.flight.signing import sign
+
+                sign(conns[-1], key, lambda why, *_: tally.refuse("link", why, "a packet"),
+                     link_id=k)
     except BaseException:
         for c in conns:
             c.close()
@@ -120,7 +137,7 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     status = "success"
     wall0 = time.monotonic()
     try:
-        wait_heard(conns, o, by_sysid)
+        wait_heard(conns, o, by_sysid, tally)
         last_heard = time.monotonic()
         while not stop.flag:
             # read everything that has arrived, then tick on each vehicle's newest position:
@@ -128,7 +145,7 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
             fresh: dict[int, Vehicle] = {}
             for conn, reader in zip(conns, readers, strict=True):
                 for msg in reader.poll(0.05 / len(conns)):
-                    v = take(msg, by_sysid, vehicles, thetas, events, ml)
+                    v = take(msg, by_sysid, vehicles, thetas, events, ml, tally, bounds)
                     if v is not None:
                         v.conn = conn
                         last_heard = time.monotonic()
@@ -154,7 +171,7 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                         v.airspeed is not None if v.kind == "fixed-wing" else
                         v.attitude or v.kind == "integrator"):
                     ticks(conns, ml, v, vp[v.agent], times, target, thetas, theta_every,
-                          every_out, safety, o, events, latencies, frame, dim, track)
+                          every_out, safety, o, events, latencies, frame, dim, track, tally)
             done = [v.tick >= len(times) or bool(v.refused) for v in vehicles.values()]
             if all(done) or (any(done) and all(d or v.stale for d, v in
                                                zip(done, vehicles.values(), strict=True))):
@@ -172,9 +189,37 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     if stop.flag:
         status = "interrupted"
         say(events, f"{stop.why}: stopped commanding")
+    elif status == "success" and tally.total:
+        status = "degraded"  # flown to the end, but inputs were refused or commands withheld
     wall = time.monotonic() - wall0
     return write(scenario, system, vehicles, mine, frame, control, rate, target, times,
-                 every_out, events, latencies, status, wall, o, comm, thetas, fixed)
+                 every_out, events, latencies, status, wall, o, comm, thetas, fixed, tally,
+                 bounds)
+
+
+def _check_budget(t_end: float, rate: float, system, scenario, o: FlyOptions) -> None:
+    """Refuse a flight whose ticks (the target's state at each, computed before the flight)
+    or records (a row every output interval) would not fit the memory budget, as ``t_end``
+    is for a simulation (:mod:`coopgvf.base.limits`)."""
+    from coopgvf.base.limits import MAX_OUTPUT_SAMPLES, MAX_STORED_NUMBERS
+
+    what = "--duration" if o.duration is not None else "t_end"
+    ticks = math.floor(t_end * rate + 1e-9) + 1
+    m = system.kinematics.state_size
+    interval = scenario.output_interval()
+    by_ticks = (MAX_STORED_NUMBERS // (3 * m) - 1) / rate
+    by_rows = MAX_OUTPUT_SAMPLES * interval
+    longest = f"fly at most {min(by_ticks, by_rows):g} s"
+    if t_end > by_ticks:
+        raise CoopGVFError(
+            f"{what}: {t_end:g} s at control.rate = {rate:g} Hz is {ticks} guidance ticks, "
+            f"whose target states ({3 * m} numbers a tick) exceed the memory budget of "
+            f"{MAX_STORED_NUMBERS} numbers; {longest}")
+    if t_end > by_rows:
+        raise CoopGVFError(
+            f"{what}: {t_end:g} s recorded every {interval:g} s (the output interval) is "
+            f"{t_end / interval:.3g} rows, more than {MAX_OUTPUT_SAMPLES:.0e}; {longest} or "
+            "set a larger solver.output_interval")
 
 
 def _model(system, agent: int):

@@ -20,4 +20,5 @@ class FlyOptions:
     force: bool = False
     source_system: int = 255
     source_component: int = 190
+    signing_key: Path | None = None  # MAVLink 2 signing: the key file (flight.signing)
 

@@ -20,13 +20,17 @@ if TYPE_CHECKING:
 
 def write(scenario, system, vehicles, mine, frame, control, rate, target, times, every_out,
           events, latencies, status, wall, o: FlyOptions, comm, thetas,
-          fixed: bool) -> dict[str, Any]:
+          fixed: bool, tally, bounds) -> dict[str, Any]:
     """The flight's summary, and with ``o.out`` its records written in DIR."""
     rows = sorted(set.intersection(*(set(v.rows) for v in vehicles.values())))
     lat = np.asarray(latencies) * 1e3
     summary: dict[str, Any] = {
         "scenario": scenario.name, "urls": list(o.urls), "agents": list(mine), "status": status,
-        "wall_s": wall, "events": events,
+        "wall_s": wall, "events": list(events),
+        "events_not_listed": getattr(events, "not_listed", 0),
+        "gate": {**tally.as_dict(), "signed": o.signing_key is not None,
+                 "theta_bounds": {"rate": bounds.rate, "spread": bounds.spread,
+                                  "window_s": bounds.window}},
         "commands": {str(a): vehicles[a].commands for a in mine},
         "ticks": {str(a): vehicles[a].tick for a in mine},
         "tick_to_send_ms": ({"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)),
@@ -44,7 +48,8 @@ def write(scenario, system, vehicles, mine, frame, control, rate, target, times,
         sub = _subsystem(system, mine)
         build = _result_of if fixed else _kinematic_result_of
         result = build(scenario, sub, vehicles, mine, frame, control, rows, target, every_out,
-                       status if status != "lost" else "failed", wall)
+                       "failed" if status == "lost" else
+                       "success" if status == "degraded" else status, wall)
         result.attrs.update({"method": f"coopgvf fly over MAVLink 2, guidance {control.rate:g} Hz",
                              "vehicle_models": ",".join("mavlink" for _ in mine),
                              "communication_estimator": comm.estimator,

@@ -2,8 +2,11 @@
 its vehicle (or, a theta message, into :mod:`.peers`), the check of each vehicle's firmware,
 waiting to hear the vehicles and the freshness of their positions.
 
-:func:`take` is the one place where a received message reaches that state, so a check of
-every received message belongs just before it.
+:func:`take` is the one place where a received message reaches that state, and every
+message passes the gate (:mod:`coopgvf.flight.gate`) first: a message outside its physical
+range, a clock that jumps or goes back, is refused whole (counted and reported by the
+:class:`~coopgvf.flight.gate.Tally`) and changes nothing, not even the time the vehicle was
+last heard.
 """
 
 from __future__ import annotations
@@ -14,8 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coopgvf.flight.fly.events import say
-from coopgvf.flight.fly.peers import Thetas, take_theta
+from coopgvf.flight.fly.peers import PeerBounds, Thetas, take_theta
 from coopgvf.flight.fly.vehicle import Vehicle
+from coopgvf.flight.gate import Tally, telemetry_fault
 from coopgvf.flight.link import ARDUPLANE, LinkError, modes_of
 from coopgvf.model.geodesy import LocalFrame
 
@@ -23,16 +27,21 @@ if TYPE_CHECKING:
     from coopgvf.flight.fly.options import FlyOptions
 
 
-def take(msg, by_sysid, vehicles, thetas: Thetas, events, ml) -> Vehicle | None:
-    """Take one message in; the vehicle it came from (None: not one of ours)."""
+def take(msg, by_sysid, vehicles, thetas: Thetas, events, ml, tally: Tally,
+         bounds: PeerBounds) -> Vehicle | None:
+    """Take one message in; the vehicle it came from (None: not one of ours, or refused)."""
     kind = msg.get_type()
     if kind == "BAD_DATA":
         return None
     if kind == "DEBUG_FLOAT_ARRAY":
-        take_theta(msg, vehicles, thetas, events)
+        take_theta(msg, vehicles, thetas, tally, bounds)
         return None
     v = by_sysid.get(msg.get_srcSystem())
     if v is None or msg.get_srcComponent() != 1:
+        return None
+    fault = telemetry_fault(msg)
+    if fault is not None:
+        tally.refuse(f"agent {v.agent}", *fault)
         return None
     if kind == "HEARTBEAT":
         if v.modes is None and not v.refused:
@@ -59,11 +68,34 @@ def take(msg, by_sysid, vehicles, thetas: Thetas, events, ml) -> Vehicle | None:
     elif kind == "VFR_HUD":
         v.airspeed = float(msg.airspeed)
     elif kind == "GLOBAL_POSITION_INT":
-        t_v = msg.time_boot_ms / 1000.0
-        newest = v.raw[-1][0] if v.raw else v.pos[0] if v.pos is not None else -1.0
-        if t_v > newest:
-            v.raw.append((t_v, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt / 1000.0,
-                          msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0, time.monotonic()))
+        return _position(msg, v, tally, events)
+    return v
+
+
+def _position(msg, v: Vehicle, tally: Tally, events) -> Vehicle | None:
+    """A position through the vehicle's clock: later than the newest (within the jump limit)
+    is kept; a repeated or reordered one ignored; a jump or a rewind refused; a reboot named,
+    and the vehicle never commanded again (its clock, on which the ticks run, started over)."""
+    t_v, now = msg.time_boot_ms / 1000.0, time.monotonic()
+    newest = v.clock.newest
+    verdict = v.clock.check(t_v, now)
+    if verdict == "old":
+        tally.ignore(f"agent {v.agent}", "position not newer than the newest")
+        return v
+    if verdict == "jump":
+        tally.refuse(f"agent {v.agent}", "clock jump",
+                     f"a position stamped {t_v:.3f} s, {t_v - newest:.3f} s after the newest")
+        return None
+    if verdict in ("rewind", "reboot"):
+        tally.refuse(f"agent {v.agent}", "clock went back",
+                     f"a position stamped {t_v:.3f} s, before the newest ({newest:.3f} s)")
+        if verdict == "reboot" and not v.refused:
+            v.refused = f"rebooted (its clock went back from {newest:.2f} s to {t_v:.2f} s)"
+            say(events, f"agent {v.agent}: {v.refused}; no more guidance")
+        return None
+    v.clock.accept(t_v, now)
+    v.raw.append((t_v, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt / 1000.0,
+                  msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0, now))
     return v
 
 
@@ -96,7 +128,7 @@ def _mismatch(v: Vehicle, heartbeat) -> str:
     return ""
 
 
-def wait_heard(conns, o: FlyOptions, by_sysid: dict[int, Vehicle]) -> None:
+def wait_heard(conns, o: FlyOptions, by_sysid: dict[int, Vehicle], tally: Tally) -> None:
     deadline = time.monotonic() + o.wait
     while time.monotonic() < deadline:
         for conn in conns:
@@ -105,8 +137,13 @@ def wait_heard(conns, o: FlyOptions, by_sysid: dict[int, Vehicle]) -> None:
                     msg.get_srcComponent() == 1:
                 return
     ids = ", ".join(str(s) for s in sorted(by_sysid))
+    refused = tally.counts.get("link", {})
+    why = "; ".join(f"{n} packets refused ({k.split(': ', 1)[-1]})" for k, n in
+                    sorted(refused.items()))
     raise LinkError(f"no vehicle heard on {', '.join(o.urls)} within {o.wait:g} s (HEARTBEAT "
-                    f"from system id {ids}, component 1)")
+                    f"from system id {ids}, component 1)" +
+                    (f"; {why}: are the vehicles signing with the same --signing-key?"
+                     if why else ""))
 
 
 def check_fresh(vehicles, now: float, o: FlyOptions, events) -> None:

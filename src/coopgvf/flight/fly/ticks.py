@@ -28,7 +28,7 @@ def _vehicle_time(v: Vehicle) -> float:
 
 def ticks(conns, ml, v: Vehicle, vehicle, times, target, thetas: Thetas, theta_every,
           every_out, safety, o: FlyOptions, events, latencies, frame, dim: int,
-          track) -> None:
+          track, tally) -> None:
     """Run the ticks of ``v`` that its newest position has reached, each on the first
     position of ``track`` (``(t, position, velocity, wall)``, oldest first) at or after its
     time; command after the last."""
@@ -94,4 +94,4 @@ def ticks(conns, ml, v: Vehicle, vehicle, times, target, thetas: Thetas, theta_e
     if ran is None:
         return
     t, out = ran
-    command(ml, v, t, out, safety, o, events, frame, latencies, tick_wall)
+    command(ml, v, t, out, safety, o, events, frame, latencies, tick_wall, vehicle, tally)

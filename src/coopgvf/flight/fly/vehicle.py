@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from coopgvf.flight.gate import VehicleClock
 from coopgvf.model.controller import Controller
 from coopgvf.model.flight_dynamics.air_data import WindEstimator
 
@@ -50,3 +51,4 @@ class Vehicle:
     last_fresh_wall: float = -math.inf
     rows: dict = field(default_factory=dict)
     conn: Any = None  # the link the vehicle was last heard on
+    clock: VehicleClock = field(default_factory=VehicleClock)  # its positions' time_boot_ms

@@ -30,6 +30,8 @@ class TestVehicle:
         self.climb_cmd = 0.0
         self.airspeed_cmd = plane.trim_airspeed
         self.last_target = -math.inf
+        #: ``(v_min, v_max)``: the airspeeds ``MAV_CMD_DO_CHANGE_SPEED`` may ask for
+        self.speed_limits: tuple[float, float] = (0.0, math.inf)
         self.events: list[str] = []
         self.mode = ""
         self.set_mode("CRUISE", "start")

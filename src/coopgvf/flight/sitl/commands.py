@@ -1,11 +1,18 @@
 """What ``coopgvf sitl`` does with a received message: attitude targets and velocity
 setpoints to their vehicle, ``COMMAND_LONG`` (mode, arming, speed) applied or refused, and
-acknowledged."""
+acknowledged.
+
+Every command passes the gate first (:func:`coopgvf.flight.gate.command_fault`): a
+``COMMAND_LONG`` with a parameter that is NaN, infinite or out of range is answered
+``MAV_RESULT_DENIED`` and changes nothing; an attitude target or a setpoint that is not finite
+is dropped. Both are counted in the link's :class:`~coopgvf.flight.gate.Tally`.
+"""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from coopgvf.flight.gate import command_fault
 from coopgvf.flight.sitl.aircraft import TestVehicle
 from coopgvf.flight.sitl.kinematic import KinematicVehicle
 
@@ -20,6 +27,21 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
     kind = msg.get_type()
     tv = by_id.get(getattr(msg, "target_system", -1))
     if tv is None:
+        return
+    if kind not in ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG"):
+        return
+    changes_speed = kind == "COMMAND_LONG" and msg.command == ml.MAV_CMD_DO_CHANGE_SPEED
+    if changes_speed and not isinstance(tv, TestVehicle):
+        link.send(tv, link.conn.mav.command_ack_encode(msg.command,
+                                                       ml.MAV_RESULT_UNSUPPORTED))
+        link.flush()
+        return
+    why = command_fault(msg, ml, getattr(tv, "speed_limits", None))
+    if why:
+        link.tally.refuse(f"vehicle {tv.sysid}", kind, why)
+        if kind == "COMMAND_LONG":
+            link.send(tv, link.conn.mav.command_ack_encode(msg.command, ml.MAV_RESULT_DENIED))
+            link.flush()
         return
     if kind == "SET_ATTITUDE_TARGET":
         if isinstance(tv, TestVehicle):
@@ -45,7 +67,7 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
         else:
             tv.set_mode(mode, "requested")
     elif msg.command == ml.MAV_CMD_COMPONENT_ARM_DISARM:
-        tv.armed = bool(round(msg.param1))
+        tv.armed = msg.param1 == 1.0
         tv.events.append(f"t = {tv.t:.2f} s: vehicle {tv.sysid} "
                          f"{'armed' if tv.armed else 'disarmed'}")
     elif msg.command == ml.MAV_CMD_DO_CHANGE_SPEED and isinstance(tv, TestVehicle):

@@ -21,7 +21,8 @@ HUD_RATE = 10.0
 def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: float | None = None,
           rate: float = 50.0, guided_timeout: float | None = None, loss: float = 0.0,
           seed: int = 0, mute: dict[int, float] | None = None, armed: bool = True,
-          agents=None, autopilot: str = "ardupilot") -> dict[str, Any]:
+          agents=None, autopilot: str = "ardupilot",
+          signing_key=None) -> dict[str, Any]:
     """Serve the scenario's JSBSim and kinematic agents on ``url`` (one or several links) for
     ``duration`` s of vehicle time.
 
@@ -29,7 +30,9 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
     (:data:`~coopgvf.flight.sitl.vehicles.ARDUPILOT_TIMEOUT`, or
     :data:`~coopgvf.flight.sitl.vehicles.PX4_TIMEOUT` for PX4's); ``autopilot``
     (``"ardupilot"`` or ``"px4"``) is the firmware the kinematic vehicles report (the JSBSim
-    aircraft use ArduPlane's numbers).
+    aircraft use ArduPlane's numbers). With ``signing_key`` (a key file,
+    :func:`~coopgvf.flight.signing.read_key`) every packet sent is signed and every packet
+    received unsigned or wrongly signed is refused.
     Returns a summary: vehicles, flown time, wall time, packets sent and dropped, events.
     """
     if autopilot not in AUTOPILOTS:
@@ -55,6 +58,11 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         wrong = [a for a in agents if not 1 <= a <= n]
         if wrong:
             raise CoopGVFError(f"--agent must be 1..{n} (the scenario's agents), got {wrong[0]}")
+    key = None
+    if signing_key is not None:
+        from coopgvf.flight.signing import read_key
+
+        key = read_key(signing_key)
     vehicles = vehicles_of(scenario, guided_timeout, armed, agents, autopilot)
     conns = []
     try:
@@ -65,6 +73,12 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         mu = mavutil()
         ml = mu.mavlink
         link = Link(conns, loss, seed, mute or {})
+        if key is not None:
+            from coopgvf.flight.signing import sign
+
+            for k, c in enumerate(conns):
+                sign(c, key, lambda why, *_: link.tally.refuse("link", why, "a packet"),
+                     link_id=k)
         by_id = {tv.sysid: tv for tv in vehicles}
         dt = vehicles[0].dt
         n_steps = round(t_end / dt)
@@ -100,10 +114,10 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
                 if ahead > 0:
                     time.sleep(ahead)
         wall = time.monotonic() - wall0
-        events = [e for tv in vehicles for e in tv.events]
+        events = [e for tv in vehicles for e in tv.events] + link.events
         return {"vehicles": [tv.sysid for tv in vehicles], "flown_s": k * dt, "wall_s": wall,
                 "packets_sent": link.sent, "packets_dropped": link.dropped, "events": events,
-                "received": link.received}
+                "received": link.received, "refused": link.tally.as_dict()["refused"]}
     finally:
         for c in conns:
             c.close()

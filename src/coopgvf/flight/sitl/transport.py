@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from coopgvf.flight.gate import Tally
 from coopgvf.flight.link import Receiver
 
 if TYPE_CHECKING:
@@ -28,8 +29,11 @@ class Link:
     the others, as an autopilot routes it.
     """
 
-    def __init__(self, conns, loss: float, seed: int, mute: dict[int, float]):
+    def __init__(self, conns, loss: float, seed: int, mute: dict[int, float], events=None):
         self.conns, self.loss, self.mute = list(conns), loss, mute
+        self.events: list[str] = [] if events is None else events
+        #: what was refused (commands out of range, unsigned packets), counted and reported
+        self.tally = Tally(lambda text: self.events.append(f"sitl: {text}"))
         self.conn = self.conns[0]
         self.rng = np.random.default_rng(seed)
         self.sent = self.dropped = 0

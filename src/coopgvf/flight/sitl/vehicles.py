@@ -37,8 +37,12 @@ def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None
                 continue
             if a.model == "jsbsim":
                 plane = make_aircraft(system, settings, i)
-                out.append(TestVehicle(i + 1, plane, armed=armed, guided_timeout=(
-                    ARDUPILOT_TIMEOUT if guided_timeout is None else guided_timeout)))
+                tv = TestVehicle(i + 1, plane, armed=armed, guided_timeout=(
+                    ARDUPILOT_TIMEOUT if guided_timeout is None else guided_timeout))
+                out.append(tv)
+                m = models[i]  # DO_CHANGE_SPEED is accepted within the agent's airspeeds
+                tv.speed_limits = (float(m.v_min),
+                                   math.inf if m.v_max is None else float(m.v_max))
             elif a.model in KINEMATIC:
                 rover = a.model == "unicycle"
                 modes = PX4 if autopilot == "px4" else ARDUROVER if rover else ARDUCOPTER
