@@ -52,7 +52,7 @@ MODELS = {i + 1: m for i, m in enumerate(SYSTEM.vehicles)}
 DURATION = 3.0
 SIZES = {"fly flights": 0, "fly packets sent": 0, "fly hostile packets": 0,
          "fly messages checked": 0, "sitl runs": 0, "sitl packets sent": 0,
-         "sitl acks checked": 0}
+         "sitl acks checked": 0, "fly commands withheld": 0, "fly messages refused": 0}
 
 FLOATS = st.one_of(
     st.sampled_from([math.nan, math.inf, -math.inf, 1e30, -1e30, 3e38, 0.0, -1.0, 1e9]),
@@ -174,6 +174,11 @@ def test_fuzz_fly_sends_only_finite_commands_within_the_clamps(acts, peers, tmp_
     SIZES["fly packets sent"] += fleet.packets
     SIZES["fly hostile packets"] += sum(len(i.make(fleet, 1.0)) for i in fleet.injections)
     SIZES["fly messages checked"] += sum(counts.values())
+    refused = [n for per in f["gate"]["refused"].values() for k, n in per.items()]
+    withheld = sum(n for per in f["gate"]["refused"].values() for k, n in per.items()
+                   if k.startswith("withheld"))
+    SIZES["fly commands withheld"] += withheld
+    SIZES["fly messages refused"] += sum(refused) - withheld
 
 
 # ----------------------------------------------------------------------------- sitl

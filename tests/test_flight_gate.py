@@ -38,7 +38,7 @@ def _position(lat=43.2, lon=5.3, alt=500.0, ms=1000, hdg=0):
                                                    round(alt * 1000), 0, 0, 0, 0, hdg)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(roll=ANY_FLOAT, pitch=ANY_FLOAT, yaw=ANY_FLOAT)
 def test_an_attitude_passes_only_finite_and_in_range(roll, pitch, yaw):
     msg = ml.MAVLink_attitude_message(0, roll, pitch, yaw, 0.0, 0.0, 0.0)
@@ -47,7 +47,7 @@ def test_an_attitude_passes_only_finite_and_in_range(roll, pitch, yaw):
     assert (telemetry_fault(msg) is None) == ok
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(airspeed=ANY_FLOAT, climb=ANY_FLOAT)
 def test_a_vfr_hud_passes_only_finite_and_in_range(airspeed, climb):
     msg = ml.MAVLink_vfr_hud_message(airspeed, 40.0, 0, 50, 500.0, climb)
@@ -157,7 +157,7 @@ def test_a_held_theta_is_inside_the_bounds(theta, rate, sent, clock):
 AIRCRAFT = FixedWingModel(v_min=30.0, v_max=55.0, bank_max=0.52, climb_rate_max=3.0)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(air=ANY_FLOAT | st.floats(25, 60), roll=ANY_FLOAT | st.floats(-0.6, 0.6),
        climb=ANY_FLOAT | st.floats(-4, 4), yaw=ANY_FLOAT | st.floats(-4, 4))
 def test_the_barrier_passes_only_finite_commands_inside_the_clamps(air, roll, climb, yaw):

@@ -50,21 +50,26 @@ what. A vehicle whose position is older than
 ``--telemetry-timeout`` (1 s, wall clock) is not commanded until fresh telemetry arrives again,
 and that is logged. With ``[safety]`` a vehicle leaving the radius around the origin or the
 altitude band is sent a ``RTL`` (or ``LOITER``) mode request and no more guidance. SIGINT and
-SIGTERM stop commanding and close the logs: DIR/results.nc, DIR/summary.json and
+SIGTERM stop commanding and close the logs. Everything received passes the gate first
+(ranges, clocks, the peers' bounds), and a flight with refused messages or withheld
+commands ends ``degraded``. The logs: DIR/results.nc, DIR/summary.json and
 DIR/flight.mcap (:func:`coopgvf.outputs.export.mcap.write_mcap`), of this process's agents.
 
 The package's modules (``coopgvf.flight.fly.*``), from the link to the records:
 
 - ``options``: :class:`FlyOptions`, what ``fly`` is asked to do;
 - ``vehicle``: :class:`~coopgvf.flight.fly.vehicle.Vehicle`, the state kept of each vehicle;
-- ``telemetry``: every received message taken into that state (a theta message into
-  ``peers``), the firmware check, waiting to hear the vehicles, the freshness of positions;
-- ``peers``: the newest theta of every agent and the communication model's estimate of it;
+- ``telemetry``: every received message, through the gate (:mod:`coopgvf.flight.gate`),
+  taken into that state (a theta message into ``peers``), the firmware check, waiting to
+  hear the vehicles, the freshness of positions;
+- ``peers``: the newest theta of every agent, the communication model's estimate of it, and
+  the bounds a peer's message must keep;
 - ``ticks``: the vehicle clock and the ticks run on it (the guidance, the theta sent);
 - ``commands``: the commands of a tick (attitude targets, speed commands, velocity
-  setpoints), clamped; the safety fence; the requests of the guided mode;
+  setpoints), clamped; the last barrier before one is sent; the safety fence; the requests
+  of the guided mode;
 - ``records``: DIR/results.nc, DIR/summary.json and DIR/flight.mcap of the flight;
-- ``events``: what ``fly`` tells (on stderr and in summary.json's ``events``);
+- ``events``: what ``fly`` tells (on stderr and in summary.json's ``events``, bounded);
 - ``flight``: :func:`fly` itself, the links and the loop that joins the others.
 """
 
