@@ -67,6 +67,56 @@ def _pair(out: Path, duration: float, speedup: float, sitl_args=(), fly_args=(),
 RUNS = ("simulation", "nominal", "loss", "signed")
 
 
+def command_latency(n: int) -> dict:
+    """Tick to send of one aircraft's command (the barrier, the quaternion, packing and
+    ``sendto`` of ``SET_ATTITUDE_TARGET`` and ``DO_CHANGE_SPEED``), unsigned and signed in
+    turns on two UDP links to a local socket, so both see the same load: ms, median and p99."""
+    import numpy as np
+
+    from coopgvf.flight.fly.commands import command
+    from coopgvf.flight.fly.options import FlyOptions
+    from coopgvf.flight.fly.vehicle import Vehicle
+    from coopgvf.flight.gate import Tally
+    from coopgvf.flight.link import ARDUPLANE, mavutil, open_link
+    from coopgvf.flight.signing import sign
+    from coopgvf.model.vehicles import FixedWingModel
+
+    ml = mavutil().mavlink
+    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink.bind(("127.0.0.1", 0))
+    url = f"udpout:127.0.0.1:{sink.getsockname()[1]}"
+    plain = open_link(url, source_system=255, source_component=190)
+    signed = open_link(url, source_system=255, source_component=190)
+    sign(signed, secrets.token_bytes(32), lambda *a: None)
+    model = FixedWingModel(v_min=30.0, v_max=55.0, bank_max=0.52, climb_rate_max=3.0)
+    options = FlyOptions((url,))
+    tally = Tally(lambda text: None)
+    out = {"unsigned": [], "signed": []}
+    vehicles = {}
+    for label, conn in (("unsigned", plain), ("signed", signed)):
+        v = Vehicle(1, None, None, 1, "fixed-wing", modes=ARDUPLANE, mode="GUIDED",
+                    armed=True, conn=conn, yaw_ned=0.3)
+        vehicles[label] = v
+    rng = np.random.default_rng(1)
+    for k in range(n):
+        for label in ("unsigned", "signed") if k % 2 else ("signed", "unsigned"):
+            v = vehicles[label]
+            air, roll, climb = rng.uniform(30, 55), rng.uniform(-0.5, 0.5), rng.uniform(-3, 3)
+            t = 0.02 * k
+            wall = time.monotonic()
+            command(ml, v, t, (air, roll, climb), None, options, [], None, out[label], wall,
+                    model, tally)
+        while True:  # keep the sink empty
+            sink.setblocking(False)
+            try:
+                sink.recv(65536)
+            except BlockingIOError:
+                break
+    assert tally.total == 0
+    return {k: {"median": float(np.median(v) * 1e3), "p99": float(np.percentile(v, 99) * 1e3),
+                "n": len(v)} for k, v in out.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=200.0)
@@ -74,7 +124,16 @@ def main() -> None:
     ap.add_argument("--runs", default=",".join(RUNS), help="comma-separated, of " +
                     ", ".join(RUNS))
     ap.add_argument("--before-src", metavar="DIR", help="also a nominal pair of this src")
+    ap.add_argument("--latency", type=int, metavar="N", help="only the tick-to-send latency "
+                    "of N commands, unsigned and signed in turns, in this process")
     args = ap.parse_args()
+    if args.latency:
+        result = command_latency(args.latency)
+        print("| commands | median (ms) | p99 (ms) | n |")
+        for label, r in result.items():
+            print(f"| {label} | {r['median']:.4f} | {r['p99']:.4f} | {r['n']} |")
+        print(json.dumps(result))
+        return
     runs = args.runs.split(",")
     from coopgvf.engine.flight_measures import flight_metrics
     from coopgvf.scenario.runner import load_run

@@ -23,6 +23,7 @@ import json
 import math
 import socket
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -52,7 +53,8 @@ MODELS = {i + 1: m for i, m in enumerate(SYSTEM.vehicles)}
 DURATION = 3.0
 SIZES = {"fly flights": 0, "fly packets sent": 0, "fly hostile packets": 0,
          "fly messages checked": 0, "sitl runs": 0, "sitl packets sent": 0,
-         "sitl acks checked": 0, "fly commands withheld": 0, "fly messages refused": 0}
+         "sitl acks checked": 0, "fly commands checked": 0, "fly commands withheld": 0,
+         "fly messages refused": 0}
 
 FLOATS = st.one_of(
     st.sampled_from([math.nan, math.inf, -math.inf, 1e30, -1e30, 3e38, 0.0, -1.0, 1e9]),
@@ -174,6 +176,8 @@ def test_fuzz_fly_sends_only_finite_commands_within_the_clamps(acts, peers, tmp_
     SIZES["fly packets sent"] += fleet.packets
     SIZES["fly hostile packets"] += sum(len(i.make(fleet, 1.0)) for i in fleet.injections)
     SIZES["fly messages checked"] += sum(counts.values())
+    SIZES["fly commands checked"] += counts.get("SET_ATTITUDE_TARGET", 0) + counts.get(
+        "COMMAND_LONG", 0)
     refused = [n for per in f["gate"]["refused"].values() for k, n in per.items()]
     withheld = sum(n for per in f["gate"]["refused"].values() for k, n in per.items()
                    if k.startswith("withheld"))
@@ -348,3 +352,60 @@ def test_fuzz_sizes():
     print(f"\nfuzz sizes: {SIZES}")
     if SIZES["fly flights"]:
         assert SIZES["fly messages checked"] > 100 * SIZES["fly flights"]
+
+
+def test_sitl_keeps_real_time_under_a_flood_and_garbage():
+    """8,000 packets/s of commands out of range (each answered DENIED) and 2,000 garbage
+    datagrams, for 5 s of vehicle time at real time: sitl keeps its pace and flies on."""
+    import os
+
+    from coopgvf.flight.sitl import serve
+
+    port = free_port()
+    stop = threading.Event()
+    counts = {"flood": 0, "garbage": 0, "acks": 0}
+
+    def station():
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.bind(("127.0.0.1", port))
+        sock.settimeout(0.5)
+        mav = ml.MAVLink(None, srcSystem=255, srcComponent=190)
+        parser = ml.MAVLink(None)
+        parser.robust_parsing = True
+        _, peer = sock.recvfrom(65536)
+        bad = bytes(ml.MAVLink_command_long_message(
+            1, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, math.nan, -1, 0, 0, 0, 0).pack(mav))
+        sock.setblocking(False)
+        start = time.monotonic()
+        while not stop.is_set():
+            for _ in range(80):  # 80 every 10 ms: 8,000 a second
+                sock.sendto(bad, peer)
+                counts["flood"] += 1
+            if counts["garbage"] < 2000:
+                for _ in range(20):
+                    sock.sendto(os.urandom(64), peer)
+                    counts["garbage"] += 1
+            try:
+                while True:
+                    for m in parser.parse_buffer(sock.recv(65536)) or []:
+                        counts["acks"] += m.get_type() == "COMMAND_ACK"
+            except (BlockingIOError, OSError):
+                pass
+            ahead = start + 0.01 * (counts["flood"] // 80) - time.monotonic()
+            if ahead > 0:
+                time.sleep(ahead)
+        sock.close()
+
+    thread = threading.Thread(target=station, daemon=True)
+    thread.start()
+    try:
+        summary = serve(SCENARIO, f"udpout:127.0.0.1:{port}", speedup=1.0, duration=5.0,
+                        agents={1})
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+    assert summary["flown_s"] == pytest.approx(5.0, abs=0.05)
+    assert summary["wall_s"] < 5.0 * 1.1, summary["wall_s"]
+    assert counts["garbage"] == 2000 and counts["flood"] > 30_000, counts
+    assert summary["refused"]["vehicle 1"]["refused: COMMAND_LONG"] > 20_000, summary
+    assert counts["acks"] > 20_000, counts

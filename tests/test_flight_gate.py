@@ -95,12 +95,12 @@ def test_the_clock_refuses_jumps_and_names_a_reboot():
 @given(st.lists(st.floats(-1e7, 1e7), min_size=1, max_size=50))
 def test_the_clock_only_moves_forward_within_the_limit(times):
     c = VehicleClock()
-    newest = None
-    for k, t in enumerate(times):
+    newest, at = None, 0
+    for k, t in enumerate(times):  # one wall second between two positions
         if c.check(t, float(k)) == "ok":
-            assert newest is None or newest < t <= newest + JUMP_S + MAX_SPEEDUP
+            assert newest is None or newest < t <= newest + JUMP_S + MAX_SPEEDUP * (k - at)
             c.accept(t, float(k))
-            newest = t
+            newest, at = t, k
         assert c.newest == newest
 
 
