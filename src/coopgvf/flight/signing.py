@@ -47,9 +47,9 @@ def read_key(path: str | Path) -> bytes:
 
     Examples
     --------
-    >>> import tempfile, os
+    >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     p = os.path.join(d, "key"); _ = open(p, "w").write("coopgvf\\n")
+    ...     p = Path(d) / "key"; _ = p.write_text("coopgvf\\n")
     ...     read_key(p) == hashlib.sha256(b"coopgvf").digest()
     True
     """
