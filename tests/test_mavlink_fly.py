@@ -116,8 +116,11 @@ def test_fly_escort_end_to_end(tmp_path):
 
 
 def test_fly_converges_with_20_percent_loss_both_ways(tmp_path):
+    # at --speedup 5 (not 10): the test vehicles' 3 s guided timeout is 0.6 s of wall time, so
+    # a loaded machine that delays fly's first commands does not make the aircraft leave GUIDED
+    # before the loss is what the test measures
     summary, _err, sitl = _pair(tmp_path, 150.0, fly_args=["--engage"],
-                               sitl_args=["--loss", "0.2", "--seed", "7"])
+                               sitl_args=["--loss", "0.2", "--seed", "7"], speedup=5.0)
     m = summary["fly"]["metrics"]
     assert m["path_error_max_pct"] <= 3.0, m
     assert m["coordination_max_pct_lap"] <= 2.0, m
