@@ -92,7 +92,7 @@ def test_run_with_figures_and_plot_redraws_them(tmp_path, capsys):
     out = tmp_path / "p3"
     assert run("run", "paper-3d", "--out", str(out), "--set", "t_end=2", "--quiet") == 0
     figs = sorted(p.name for p in (out / "figures").iterdir())
-    assert "summary.png" in figs and "path_errors.pdf" in figs
+    assert "summary.png" in figs and "path_errors.pdf" not in figs
     (out / "figures" / "summary.png").unlink()
     assert run("plot", str(out)) == 0
     assert (out / "figures" / "summary.png").stat().st_size > 10_000

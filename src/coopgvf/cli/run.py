@@ -12,7 +12,26 @@ from pathlib import Path
 
 from coopgvf.cli.parser import EXIT_FAILED_RUN, EXIT_INTERRUPTED
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_formats", "add_parser", "check_formats", "run"]
+
+
+def add_formats(parser: argparse.ArgumentParser) -> None:
+    """Add ``--formats`` (the figures' file formats) to a command that draws a run's figures."""
+    parser.add_argument("--formats", default="png", metavar="LIST",
+                        help="the figures' file formats, comma-separated, e.g. png,pdf,svg "
+                             "(default png)")
+
+
+def check_formats(text: str) -> tuple[str, ...]:
+    """The formats ``--formats`` names, checked (a :class:`~coopgvf.errors.CoopGVFError` names
+    the option, the rule and the value otherwise)."""
+    from coopgvf.errors import CoopGVFError
+    from coopgvf.outputs.figures.panels import check_formats as check
+
+    try:
+        return check(text)
+    except ValueError as err:
+        raise CoopGVFError(f"--formats: {err}") from None
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -30,6 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="override a scenario value, e.g. --set t_end=30 --set solver.method=rk4",
     )
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
+    add_formats(r)
     r.add_argument("--force", action="store_true",
                    help="replace the earlier run in DIR (only files coopgvf wrote there)")
     r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
@@ -169,13 +189,14 @@ def run(args: argparse.Namespace) -> int:
     from coopgvf.outputs.saved_run import prepare_run
     from coopgvf.scenario import load_scenario
 
+    formats = check_formats(args.formats)
     if args.out:  # a path that cannot be written is refused before the scenario is loaded
         check_output_path(args.out, kind="directory")
     sc = load_scenario(args.scenario, args.overrides)
     system = sc.build_system()
     kwargs = sc.simulate_kwargs()
     directory = Path(args.out) if args.out else default_output(sc.name, f"{args.scenario}: name")
-    out = prepare_run(directory, force=args.force, figures=not args.no_figures)
+    out = prepare_run(directory, force=args.force, figures=not args.no_figures, formats=formats)
     from coopgvf.scenario.runner import run_with_log, write_run
 
     show = not args.quiet and sys.stderr.isatty()
@@ -197,7 +218,7 @@ def run(args: argparse.Namespace) -> int:
         update.restore()
     _by_signal(result)
     result.attrs["scenario_source"] = str(args.scenario)
-    write_run(sc, result, out, log=log, figures=not args.no_figures)
+    write_run(sc, result, out, log=log, figures=not args.no_figures, formats=formats)
     if not args.quiet:
         _print_table(result)
         print(f"results written to {out}")

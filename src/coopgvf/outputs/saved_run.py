@@ -11,11 +11,11 @@ path and transformation, as ``coopgvf plot``, ``animate``, ``view`` and ``export
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from coopgvf.outputs.figures.panels import FIGURE_FILES, save_figures
+from coopgvf.outputs.figures.panels import DEFAULT_FORMATS, figure_files, save_figures
 from coopgvf.outputs.run_data import prepare_output, read_results, write_results
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -25,7 +25,7 @@ __all__ = ["Geometry", "prepare_run", "read_run_folder", "write_run_folder"]
 
 
 def prepare_run(directory: str | os.PathLike, *, force: bool = False,
-                figures: bool = True) -> Path:
+                figures: bool = True, formats: Sequence[str] = DEFAULT_FORMATS) -> Path:
     """:func:`coopgvf.outputs.run_data.prepare_output` for a run that writes its figures if
     ``figures``.
 
@@ -33,7 +33,8 @@ def prepare_run(directory: str | os.PathLike, *, force: bool = False,
     ``figures`` false they are not, and an earlier run's figures are removed only if
     coopgvf wrote them).
     """
-    return prepare_output(directory, force=force, files=FIGURE_FILES if figures else ())
+    return prepare_output(directory, force=force,
+                          files=figure_files(formats) if figures else ())
 
 
 def write_run_folder(
@@ -44,10 +45,11 @@ def write_run_folder(
     figures: bool = True,
     extra: Mapping[str, Callable[[Path], Any]] | None = None,
     precision: str = "float64",
+    formats: Sequence[str] = DEFAULT_FORMATS,
 ) -> list[Path]:
     """Write a run's folder: :func:`coopgvf.outputs.run_data.write_results` and, if ``figures``, the
-    figures of :func:`coopgvf.outputs.figures.panels.save_figures` under ``figures/``, in one
-    commit.
+    figures of :func:`coopgvf.outputs.figures.panels.save_figures` under ``figures/`` (in
+    ``formats``), in one commit.
 
     Parameters and errors are those of :func:`coopgvf.outputs.run_data.write_results`; returns the
     paths
@@ -55,9 +57,9 @@ def write_run_folder(
     """
     files = dict(extra or {})
     if figures:
-        files["figures"] = lambda p: save_figures(result, p)
+        files["figures"] = lambda p: save_figures(result, p, formats=formats)
     return write_results(result, directory, scenario_text=scenario_text, extra=files,
-                         files=FIGURE_FILES if figures else (), precision=precision)
+                         files=figure_files(formats) if figures else (), precision=precision)
 
 
 #: Rebuilds a run's path and transformation from the scenario text stored in its results

@@ -28,7 +28,7 @@ Examples
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -131,14 +131,15 @@ def run(scenario: Scenario, progress: Progress | None = None) -> SimulationResul
 
 
 def write_run(scenario: Scenario, result: SimulationResult, directory: str | os.PathLike, *,
-              log: CommunicationLog | None = None, figures: bool = True) -> list[Path]:
+              log: CommunicationLog | None = None, figures: bool = True,
+              formats: Sequence[str] = ("png",)) -> list[Path]:
     """Write the run folder of ``scenario``'s ``result``
     (:func:`coopgvf.outputs.run_data.write_results`):
     (:func:`coopgvf.outputs.saved_run.write_run_folder`): ``results.nc`` at
     ``solver.output_precision``,
     ``summary.json``, the scenario as TOML,
-    the figures unless ``figures`` is False, and ``communication.nc`` when a message ``log``
-    is given. ``directory`` should have been prepared by
+    the figures (in ``formats``) unless ``figures`` is False, and ``communication.nc`` when a
+    message ``log`` is given. ``directory`` should have been prepared by
     :func:`coopgvf.outputs.run_data.prepare_output`.
     Returns the paths written.
 
@@ -163,7 +164,8 @@ def write_run(scenario: Scenario, result: SimulationResult, directory: str | os.
         ds = communication_log_to_xarray(log)
         extra["communication.nc"] = lambda p: ds.to_netcdf(p, engine="netcdf4")
     return write_run_folder(result, directory, scenario_text=scenario.source_text, figures=figures,
-                        extra=extra, precision=scenario.solver.output_precision)
+                            extra=extra, precision=scenario.solver.output_precision,
+                            formats=formats)
 
 
 def geometry(text: str, source: str) -> tuple[Any, Any]:

@@ -39,21 +39,30 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backend_bases import FigureCanvasBase
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D
 from numpy.typing import NDArray
 
 from coopgvf.base.atomic import atomic_write
+from coopgvf.outputs.figures.crowd import (
+    SWARM_THRESHOLD,
+    draw_series,
+    draw_trajectories,
+)
 from coopgvf.outputs.presentation import agent_colors, path_points
 
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.engine.result import SimulationResult
 
 __all__ = [
+    "DEFAULT_FORMATS",
     "FIGURE_FILES",
     "PANEL_NAMES",
     "PATH_ERROR_FLOOR",
+    "check_formats",
+    "figure_files",
     "plot_coordination_errors",
     "plot_flight",
     "plot_inertial",
@@ -74,10 +83,8 @@ PANEL_NAMES = (
     "coordination_errors",
 )
 
-#: The files :func:`save_figures` writes by default, as a run's folder names them (under
-#: ``figures/``; an aircraft run flown on JSBSim adds ``flight.png`` and ``flight.pdf``).
-FIGURE_FILES = tuple(f"figures/{stem}.{fmt}" for stem in ("summary", *PANEL_NAMES)
-                     for fmt in ("png", "pdf"))
+#: The formats :func:`save_figures` writes unless told otherwise.
+DEFAULT_FORMATS = ("png",)
 
 _PATH_SAMPLES = 600
 _PATH_COLOR = "0.55"
@@ -115,20 +122,25 @@ def _label_spatial(ax: Axes, dim: int) -> None:
 
 
 def _legend(ax: Axes, extra: Sequence[Line2D] = ()) -> None:
-    """A small legend of the labelled artists plus ``extra`` handles; two columns when long.
+    """A small legend of the labelled artists plus ``extra`` handles (at most about a dozen:
+    :mod:`.crowd` names only the worst agents and edges).
 
-    On 3-D axes it goes in the top-left corner, which the 3-D box leaves empty.
+    On 3-D axes it goes in the top-left corner, which the 3-D box leaves empty; a legend of
+    more than 8 entries goes beside the axes, outside the data.
     """
     handles, labels = ax.get_legend_handles_labels()
     handles += list(extra)
     labels += [h.get_label() for h in extra]
     if not handles:
         return
-    if _is_3d(ax):
+    if len(handles) > 8:  # a long legend goes beside the axes (the layout makes room for it)
+        ax.legend(handles, labels, fontsize="x-small", loc="upper left",
+                  bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    elif _is_3d(ax):
         ax.legend(handles, labels, fontsize="x-small", loc="upper left",
                   ncols=2 if len(handles) > 4 else 1)
     else:
-        ax.legend(handles, labels, fontsize="small", ncols=2 if len(handles) > 8 else 1)
+        ax.legend(handles, labels, fontsize="small")
 
 
 def _is_3d(ax: Axes) -> bool:
@@ -209,17 +221,22 @@ def plot_inertial(
     ax.plot(*_xyz(target[:1]), ls="none", marker="s", mfc="none", mec="k", ms=7)
     ax.plot(*_xyz(target[-1:]), ls="none", marker="s", color="k", ms=7)
 
-    for i, color in enumerate(agent_colors(result.n_agents)):
-        x = result.position[:, i, :]
-        ax.plot(*_xyz(x), color=color, lw=1.4, label=f"agent {i + 1}")
-        ax.plot(*_xyz(x[:1]), ls="none", marker="o", mfc="none", mec=color, ms=7)
-        ax.plot(*_xyz(x[-1:]), ls="none", marker="o", color=color, ms=7)
+    colors = agent_colors(result.n_agents)
+    x = result.position
+    _, extra = draw_trajectories(ax, x, colors, _agent_rank(result))
+    if result.n_agents <= SWARM_THRESHOLD:
+        for i, color in enumerate(colors):
+            ax.plot(*_xyz(x[:1, i]), ls="none", marker="o", mfc="none", mec=color, ms=7)
+            ax.plot(*_xyz(x[-1:, i]), ls="none", marker="o", color=color, ms=7)
+    else:  # every agent's start and end, one artist each
+        ax.scatter(*_xyz(x[0]), s=9, facecolors="none", edgecolors="0.4", lw=0.5)
+        ax.scatter(*_xyz(x[-1]), s=9, c=colors, lw=0)
 
     markers = [
         Line2D([], [], ls="none", marker="o", mfc="none", mec="0.2", label="start"),
         Line2D([], [], ls="none", marker="o", color="0.2", label="end"),
     ]
-    _legend(ax, markers)
+    _legend(ax, [*extra, *markers])
     return ax
 
 
@@ -262,25 +279,55 @@ def plot_moving(
 
     colors = agent_colors(result.n_agents)
     xp = result.position_moving
-    for i, color in enumerate(colors):
-        ax.plot(*_xyz(xp[:, i, :]), color=color, lw=1.0, alpha=0.9, label=f"agent {i + 1}")
+    named, extra = draw_trajectories(ax, xp, colors, _agent_rank(result), lw=1.0, alpha=0.9)
 
     formation = xp[k]
-    for n_edge, (a, b) in enumerate(result.edges):
-        ax.plot(
-            *_xyz(formation[[a - 1, b - 1]]), color="k", lw=1.5, gid="formation-edge",
-            label=f"formation at t = {t_k:.2f} s" if n_edge == 0 else "_nolegend_",
-        )
-    for i, color in enumerate(colors):
-        ax.plot(*_xyz(formation[i : i + 1]), ls="none", marker="o", ms=8, mfc=color,
-                mec="k", gid="formation-agent")
+    label = f"formation at t = {t_k:.2f} s"
+    if result.n_agents <= SWARM_THRESHOLD:
+        for n_edge, (a, b) in enumerate(result.edges):
+            ax.plot(*_xyz(formation[[a - 1, b - 1]]), color="k", lw=1.5, gid="formation-edge",
+                    label=label if n_edge == 0 else "_nolegend_")
+        for i, color in enumerate(colors):
+            ax.plot(*_xyz(formation[i : i + 1]), ls="none", marker="o", ms=8, mfc=color,
+                    mec="k", gid="formation-agent")
+        numbered = range(result.n_agents)
+    else:  # a swarm: its edges as one collection, its agents as one scatter
+        _swarm_formation(ax, result, formation, colors, label)
+        numbered = named
+    for i in numbered:
         if result.dim == 3:
             ax.text(*formation[i], f"  {i + 1}", fontsize="small")
         else:
             ax.annotate(str(i + 1), formation[i], xytext=(5, 5), textcoords="offset points",
                         fontsize="small")
-    _legend(ax)
+    _legend(ax, extra)
     return ax
+
+
+def _swarm_formation(ax: Axes, result: SimulationResult, formation: NDArray[np.float64],
+                     colors: Sequence, label: str) -> None:
+    """The formation of a swarm: the edges as one collection, the agents as one scatter."""
+    if result.edges:
+        ends = np.asarray(result.edges, dtype=np.intp) - 1
+        segments = formation[ends]  # (n_edges, 2, dim)
+        if result.dim == 3:
+            from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+            edges = Line3DCollection(list(segments), colors="k", lw=0.5, label=label)
+            ax.add_collection3d(edges)
+        else:
+            edges = LineCollection(list(segments), colors="k", lw=0.5, label=label)
+            ax.add_collection(edges)
+        edges.set_gid("formation-edge")
+    dots = ax.scatter(*_xyz(formation), s=12, c=colors, edgecolors="k", lw=0.3)
+    dots.set_gid("formation-agent")
+
+
+def _agent_rank(result: SimulationResult) -> NDArray[np.float64]:
+    """What makes an agent one of the worst a legend names: its final path error."""
+    if len(result.t) == 0:
+        return np.zeros(result.n_agents)
+    return np.asarray(result.path_error[-1], dtype=float)
 
 
 def plot_path_errors(result: SimulationResult, ax: Axes | None = None) -> Axes:
@@ -303,8 +350,9 @@ def plot_path_errors(result: SimulationResult, ax: Axes | None = None) -> Axes:
     ax = _new_axes(result, ax, spatial=False)
     t = np.asarray(result.t, dtype=float)
     errors = np.maximum(np.asarray(result.path_error, dtype=float), PATH_ERROR_FLOOR)
-    for i, color in enumerate(agent_colors(result.n_agents)):
-        ax.plot(t, errors[:, i], color=color, lw=1.4, marker=_dot(t), label=f"agent {i + 1}")
+    labels = [f"agent {i + 1}" for i in range(result.n_agents)]
+    extra = draw_series(ax, t, errors, labels, agent_colors(result.n_agents),
+                        _agent_rank(result), marker=_dot(t))
     if np.any(np.isfinite(errors)):
         ax.set_yscale("log")
     else:  # nothing a log axis could show (no samples, or all non-finite)
@@ -316,7 +364,7 @@ def plot_path_errors(result: SimulationResult, ax: Axes | None = None) -> Axes:
     ax.set_ylabel("path error |P X - f(theta)| (m)")
     ax.grid(True, which="major")
     ax.grid(True, which="minor", alpha=0.2)
-    _legend(ax)
+    _legend(ax, extra)
     return ax
 
 
@@ -339,11 +387,11 @@ def plot_coordination_errors(result: SimulationResult, ax: Axes | None = None) -
     t = np.asarray(result.t, dtype=float)
     labels = result.edge_labels
     if labels:
-        colors = agent_colors(len(labels))
-        for e, label in enumerate(labels):
-            ax.plot(t, result.coordination_error[:, e], color=colors[e], lw=1.4,
-                    marker=_dot(t), label=f"edge {label}")
-        _legend(ax)
+        ce = np.asarray(result.coordination_error, dtype=float)
+        rank = np.abs(ce[-1]) if len(t) else np.zeros(len(labels))
+        extra = draw_series(ax, t, ce, [f"edge {label}" for label in labels],
+                            agent_colors(len(labels)), rank, marker=_dot(t))
+        _legend(ax, extra)
     else:
         _no_data(ax, "no edges")
     if len(t) > 1 and t[-1] > t[0]:
@@ -422,19 +470,24 @@ def plot_flight(result: SimulationResult) -> Figure:
     panels = [("roll", "roll_command", "roll (rad)"), ("pitch", None, "pitch (rad)"),
               ("airspeed", "airspeed_command", "airspeed (m/s)"),
               ("altitude", None, "altitude (m)")]
+    labels = [f"agent {i + 1}" for i in range(result.n_agents)]
+    rank = _agent_rank(result)
+    handles: list = []
     for ax, (key, cmd, label) in zip(axes, panels, strict=False):
-        for i in range(result.n_agents):
-            ax.plot(t, ex[key][:, i], color=colours[i], lw=1.0, label=f"agent {i + 1}")
-            if cmd is not None and cmd in ex:
+        extra = draw_series(ax, t, ex[key], labels, colours, rank)
+        handles = handles or extra
+        if cmd is not None and cmd in ex and result.n_agents <= SWARM_THRESHOLD:
+            for i in range(result.n_agents):
                 ax.plot(t, ex[cmd][:, i], color=colours[i], lw=0.8, ls=":")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[0].set_title("roll and airspeed: measured (solid) and commanded (dotted)")
-    axes[0].legend(fontsize="small", ncol=min(4, result.n_agents))
+    shown, names = axes[0].get_legend_handles_labels()
+    axes[0].legend([*shown, *handles], [*names, *(h.get_label() for h in handles)],
+                   fontsize="small", ncols=min(4, len(shown) + len(handles)))
     if windy:
         w = np.linalg.norm(ex["wind_estimate"], axis=-1)
-        for i in range(result.n_agents):
-            axes[4].plot(t, w[:, i], color=colours[i], lw=1.0)
+        draw_series(axes[4], t, w, labels, colours, rank)
         axes[4].set_ylabel("wind estimate (m/s)")
         axes[4].grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
@@ -453,17 +506,62 @@ def _save_atomic(fig: Figure, target: Path, fmt: str, dpi: float) -> Path:
     return atomic_write(target, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi))
 
 
+def check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
+    """The file formats ``formats`` names (a sequence, or one string of comma-separated
+    names such as ``"png,pdf"``), lower case and without dots, each once, in order.
+
+    Raises
+    ------
+    ValueError
+        If a name is not a format matplotlib writes, or none is given.
+
+    Examples
+    --------
+    >>> check_formats("PNG, .pdf,png")
+    ('png', 'pdf')
+    """
+    if isinstance(formats, str):
+        formats = formats.split(",")
+    fmts = tuple(dict.fromkeys(str(f).strip().lower().lstrip(".") for f in formats))
+    supported = FigureCanvasBase.get_supported_filetypes()
+    unknown = [f for f in fmts if f not in supported]
+    if not fmts or unknown or "" in fmts:
+        raise ValueError(f"formats must be comma-separated names of {sorted(supported)}, "
+                         f"got {','.join(str(f) for f in formats)!r}")
+    return fmts
+
+
+def figure_files(formats: Sequence[str] = DEFAULT_FORMATS) -> tuple[str, ...]:
+    """The files :func:`save_figures` writes in ``formats``, as a run's folder names them
+    (under ``figures/``; an aircraft run flown on JSBSim adds ``flight.<format>``)."""
+    return tuple(f"figures/{stem}.{fmt}" for stem in ("summary", *PANEL_NAMES)
+                 for fmt in check_formats(formats))
+
+
+#: The files :func:`save_figures` writes by default (PNG only).
+FIGURE_FILES = figure_files()
+
+
+def _lay_out_once(fig: Figure) -> None:
+    """Compute the figure's constrained layout now and keep it for every file saved."""
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)  # measures the texts and places the axes; draws nothing
+        fig.set_layout_engine("none")
+
+
 def save_figures(
     result: SimulationResult,
     directory: str | os.PathLike,
     *,
-    formats: Sequence[str] = ("png", "pdf"),
+    formats: str | Sequence[str] = DEFAULT_FORMATS,
     dpi: float = 150,
 ) -> list[Path]:
     """Write the summary figure and each panel on its own, in every format.
 
     Files are ``summary``, ``trajectories_inertial``, ``trajectories_moving``,
-    ``path_errors`` and ``coordination_errors`` with each extension of ``formats``. Each is
+    ``path_errors`` and ``coordination_errors`` with each extension of ``formats``. Each
+    figure is laid out once, then saved in every format. Each file is
     written to a temporary file in ``directory`` and moved onto its name with
     :func:`os.replace`, so an interrupted run never leaves a half-written file under a final
     name. The figures are plain :class:`~matplotlib.figure.Figure` objects, never registered
@@ -475,8 +573,9 @@ def save_figures(
         The run to draw.
     directory : str or os.PathLike
         Where to write (created, with its parents, if missing; existing files are replaced).
-    formats : sequence of str
-        File formats matplotlib can write, e.g. ``("png", "pdf", "svg")``.
+    formats : str or sequence of str
+        File formats matplotlib can write (:func:`check_formats`), e.g. ``("png", "pdf",
+        "svg")`` or ``"png,pdf"``; PNG only by default.
     dpi : float
         Resolution of raster formats (a PNG is ``figsize * dpi`` pixels).
 
@@ -486,15 +585,7 @@ def save_figures(
         The files written: for each figure (summary first, then the panels (a)-(d)), one per
         format in the order given.
     """
-    if isinstance(formats, str):
-        formats = (formats,)
-    fmts = [str(f).lower().lstrip(".") for f in formats]
-    supported = FigureCanvasBase.get_supported_filetypes()
-    unknown = [f for f in fmts if f not in supported]
-    if not fmts or unknown:
-        raise ValueError(
-            f"formats must be a non-empty selection of {sorted(supported)}, got {list(formats)}"
-        )
+    fmts = check_formats(formats)
     dpi = float(dpi)
     if not (np.isfinite(dpi) and dpi > 0):
         raise ValueError(f"dpi must be a positive number, got {dpi!r}")
@@ -519,6 +610,8 @@ def save_figures(
     for stem, make in figures:
         fig = make()
         try:
+            fig.set_dpi(dpi)  # the layout is computed at the resolution the files are saved at
+            _lay_out_once(fig)
             for fmt in fmts:
                 written.append(_save_atomic(fig, out / f"{stem}.{fmt}", fmt, dpi))
         finally:
