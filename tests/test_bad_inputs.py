@@ -437,6 +437,14 @@ ROWS = [
     Row("step-ignored-adaptive", "paper-2d", ["--set", "solver.step=0.1"], 0,
         "coopgvf: warning: solver.step = 0.1 s is ignored: method 'DOP853' chooses its own "
         "steps", cmd="validate"),
+    Row("kc-left-out", edit("paper-2d", ("k_c = 1.0\n", "")), [], 0,
+        "coopgvf: warning: field.k_c is not set, so the agents do not coordinate (k_c = 0) "
+        "although 1 [[edges]] link them", cmd="validate"),
+    Row("kc-zero-explicit", edit("paper-2d", ("k_c = 1.0\n", "k_c = 0\n")), [], 0, "",
+        cmd="validate"),
+    Row("delta-left-out", edit("paper-2d", ('delta = "pi/4"\n', "")), [], 0,
+        "coopgvf: warning: edges.0 (1-2): delta is not set, so the two agents are driven to "
+        "the same point of the path (delta = 0)", cmd="validate"),
     # --- failures during the run ------------------------------------------------------------
     Row("singular-jacobian", SINGULAR, [], 1,
         "the Jacobian of the transformation is singular at t = 1 s", agent="agent 1"),

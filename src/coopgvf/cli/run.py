@@ -94,12 +94,31 @@ def _print_table(result) -> None:
             table.add_row(f"coordination error, edge {labels[k]} ({unit})", f"{ce[k]:.3e}")
         if len(ce) > 8:
             table.add_row(f"max coordination error, {len(ce)} edges ({unit})", f"{ce.max():.3e}")
-    settle = summary["path_error_below_1e-3_after"]
-    table.add_row("path errors < 1e-3 after (s)", "never" if settle is None else f"{settle:.3g}")
+    closed = summary.get("closed_path")
+    if closed is not None:  # at the path's own scale: % of its size and of a lap
+        window = f"last {closed['window_s']:.3g} s"
+        table.add_row(f"max path error, {window} (% of the path's {closed['size_m']:.3g} m)",
+                      _pct(closed["path_error_max_pct"]))
+        if ce is not None:
+            table.add_row(f"max coordination error, {window} (% of a lap)",
+                          _pct(closed["coordination_max_pct_lap"]))
+        reach = closed["reach_s"]
+        table.add_row(f"path errors < {100 * closed['reach_fraction']:g} % of the size after (s)",
+                      "never" if reach is None else f"{reach:.3g}")
+        if closed["roll_rms_rad"] is not None:
+            table.add_row(f"RMS roll, {window} (rad)", f"{closed['roll_rms_rad']:.3g}")
+    else:  # an open path has no size: the absolute threshold of summary.json
+        settle = summary["path_error_below_1e-3_after"]
+        table.add_row("path errors < 1e-3 m after (s)",
+                      "never" if settle is None else f"{settle:.3g}")
     low = summary["min_field_norm"]  # null when not a finite number
     table.add_row("min field norm", "not finite" if low is None else f"{low:.3g}")
     table.add_row("wall time (s)", f"{result.wall_time:.3g}")
     Console().print(table)
+
+
+def _pct(value) -> str:
+    return "not finite" if value is None else f"{value:.3g} %"
 
 
 def _not_started(system, kwargs):

@@ -2,9 +2,13 @@
 as strict JSON.
 
 Every run gets the scalars (final errors, the time after which every path error stays below
-1e-3, the smallest field norm, wall time, right-hand-side evaluations) and the statistics
-over agents and edges (largest, median and mean of the final path errors and of the absolute
-final coordination errors; the same of the agents' settling times).
+1e-3, the smallest field norm, wall time, right-hand-side evaluations, the unit of ``theta``)
+and the statistics over agents and edges (largest, median and mean of the final path errors
+and of the absolute final coordination errors; the same of the agents' settling times).
+
+A run on a closed path also gets ``closed_path``: :func:`closed_path_measures` over the last
+quarter of the run (``window_s``), the errors at the path's own scale (path error in % of the
+path's size, coordination in % of a lap, the time to 2 %, the RMS roll of aircraft).
 
 The tables per agent or per edge (``final_path_error``, ``final_coordination_error``,
 ``max_abs.<series>``) list every agent and every edge of a run of at most
@@ -26,7 +30,16 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.engine.result import SimulationResult
 
-__all__ = ["LIST_ALL_MAX", "SETTLE_THRESHOLD", "WORST", "run_summary", "strict"]
+__all__ = [
+    "LIST_ALL_MAX",
+    "REACH_FRACTION",
+    "SETTLE_THRESHOLD",
+    "WORST",
+    "closed_path_measures",
+    "path_size",
+    "run_summary",
+    "strict",
+]
 
 #: Runs of at most this many agents list every agent and edge in ``summary.json``.
 LIST_ALL_MAX = 20
@@ -34,6 +47,9 @@ LIST_ALL_MAX = 20
 WORST = 10
 #: Path error (m) below which an agent counts as settled.
 SETTLE_THRESHOLD = 1e-3
+#: On a closed path, ``reach_s`` is the time after which every path error stays below this
+#: fraction of the path's size.
+REACH_FRACTION = 0.02
 
 
 def run_summary(result: SimulationResult) -> dict[str, Any]:
@@ -66,9 +82,85 @@ def run_summary(result: SimulationResult) -> dict[str, Any]:
         "wall_time_s": float(result.wall_time),
         "rhs_evaluations": int(result.nfev),
         "method": result.method,
+        "theta_unit": result.theta_unit,
         **_extra(result, agents, everything),
     }
+    if _closed(result) and len(result.t):
+        t = np.asarray(result.t, dtype=float)
+        window = 0.25 * float(t[-1] - t[0])
+        out["closed_path"] = {"window_s": window, **closed_path_measures(result, window=window)}
     return strict(out)
+
+
+def _closed(result: SimulationResult) -> bool:
+    period = getattr(result.path, "period", None)
+    return period is not None and bool(np.isfinite(period)) and period > 0
+
+
+def path_size(result: SimulationResult, samples: int = 721) -> float:
+    """The path's size: its diameter (the largest distance between two of its points, m),
+    from ``samples`` points over one period."""
+    from coopgvf.errors import CoopGVFError
+
+    if not _closed(result):
+        raise CoopGVFError("the path's size needs a closed path with a known period")
+    path = result.path
+    pts = path.evaluate(np.linspace(0.0, float(path.period), samples))
+    d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
+    return float(d.max())
+
+
+def closed_path_measures(result: SimulationResult, *, window: float = 60.0,
+                         threshold: float = REACH_FRACTION) -> dict[str, Any]:
+    """How well a run on a closed path did, at the path's own scale (docs/real-dynamics.md).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run on a closed path (a :class:`~coopgvf.errors.CoopGVFError` otherwise).
+    window : float
+        The largest errors and the roll's RMS are those of the last ``window`` seconds.
+    threshold : float
+        ``reach_s`` is the first time after which every path error stays below this
+        fraction of the path's size.
+
+    Returns
+    -------
+    dict
+        ``size_m``, ``path_error_max_m``, ``path_error_max_pct``, ``coordination_max``
+        (in ``theta``'s unit), ``coordination_max_pct_lap``, ``reach_s`` (None: never),
+        ``roll_rms_rad`` (the roll's RMS over the window: ``extra["roll"]`` for JSBSim,
+        ``roll_command`` for the kinematic model, whose roll is its command; None for a run
+        without either, e.g. multirotors, rovers and the kinematic agents).
+    """
+    t = np.asarray(result.t, dtype=float)
+    last = t >= t[-1] - window
+    size = path_size(result)
+    pe = np.asarray(result.path_error, dtype=float)
+    lap = float(result.path.period)
+    ce = np.abs(np.asarray(result.coordination_error, dtype=float))
+    ok = np.max(pe, axis=1) < threshold * size
+    bad = np.nonzero(~ok)[0]
+    if len(bad) == 0:
+        reach = float(t[0])
+    elif bad[-1] == len(t) - 1:
+        reach = None
+    else:
+        reach = float(t[bad[-1] + 1])
+    roll_key = next((k for k in ("roll", "roll_command") if k in result.extra), None)
+    roll = np.asarray(result.extra[roll_key][1])[last] if roll_key else None
+    if roll is not None and not np.any(np.isfinite(roll)):
+        roll = None  # no roll at all (agents that do not bank): None, not nan and a warning
+    return {
+        "size_m": size,
+        "path_error_max_m": float(pe[last].max()),
+        "path_error_max_pct": float(100 * pe[last].max() / size),
+        "coordination_max": float(ce[last].max()) if ce.size else 0.0,
+        "coordination_max_pct_lap": float(100 * ce[last].max() / lap) if ce.size else 0.0,
+        "reach_s": reach,
+        "reach_fraction": threshold,
+        "roll_rms_rad": float(np.sqrt(np.nanmean(roll**2))) if roll is not None else None,
+    }
 
 
 def _listed(everything: bool, n_agents: int, n_edges: int) -> dict[str, Any]:

@@ -96,6 +96,14 @@ def _where(parts: list[str | int], kind: str | None) -> str:
     return f"{text} (kind {kind!r})" if kind else text
 
 
+def keys(model) -> list[str]:
+    """The keys of a section's ``model``: its own first (``kind``, ...), then those every
+    variant shares (``theta_unit`` of a path)."""
+    own = set(vars(model).get("__annotations__", {}))
+    fields = list(model.model_fields)
+    return [f for f in fields if f in own] + [f for f in fields if f not in own]
+
+
 def suggest(word: str, choices) -> str:
     close = difflib.get_close_matches(str(word), list(choices), n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
@@ -109,7 +117,7 @@ def _describe(error: dict[str, Any]) -> str:
         where = _where(parts, kind)
         if kind_of == "missing":
             return f"missing required key {loc[-1]!r} in {where}"
-        fields = list(model.model_fields) if model is not None else []
+        fields = keys(model) if model is not None else []
         hint = suggest(loc[-1], fields)
         if hint:
             return f"unknown key {loc[-1]!r} in {_where(parts, None)}{hint}"
@@ -165,7 +173,7 @@ def describe_errors(err: ValidationError) -> str:
         elif group[0] is e:
             parts, model, kind = _walk(tuple(e["loc"][:-1]))
             names = ", ".join(repr(g["loc"][-1]) for g in group)
-            fields = ", ".join(model.model_fields) if model is not None else ""
+            fields = ", ".join(keys(model)) if model is not None else ""
             lines.append(f"unknown keys {names} in {_where(parts, kind)}; its keys are {fields}")
     unique = list(dict.fromkeys(lines))
     text = "; ".join(unique[:3])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Annotated, ClassVar, Literal
 
-from pydantic import Field
+from pydantic import Field, StringConstraints
 
 from coopgvf.errors import ScenarioError
 from coopgvf.scenario.base import Variant, check_length
@@ -14,7 +14,30 @@ if TYPE_CHECKING:  # pragma: no cover
     from coopgvf.model.paths.base import AbstractPath
 
 
-class LinePath(Variant):
+#: A unit's name: a short word of letters, digits and ``/ . ^ - %`` (e.g. ``"s"``, ``"rad"``).
+UnitName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z%][A-Za-z0-9%/.^-]{0,15}$")]
+
+
+class PathVariant(Variant):
+    """What every path kind has: ``theta_unit``, the unit of ``theta`` in the tables, files and
+    figures (by default the path's own: ``rad`` for the closed forms and formulas, ``m`` for
+    splines; a scenario whose ``theta`` means something else says so, e.g. ``"s"`` when
+    ``theta`` is the time of the ideal motion)."""
+
+    theta_unit: UnitName | None = None
+
+    def build(self, dim: int) -> AbstractPath:  # pragma: no cover - every kind has its own
+        raise NotImplementedError
+
+    def make(self, dim: int) -> AbstractPath:
+        """The path of this section, with ``theta_unit`` if the scenario gives one."""
+        path = self.build(dim)
+        if self.theta_unit is not None:
+            path.theta_unit = self.theta_unit
+        return path
+
+
+class LinePath(PathVariant):
     """``point + theta * direction`` (open)."""
 
     kind: Literal["line"]
@@ -28,7 +51,7 @@ class LinePath(Variant):
         return Line(self.point, self.direction)
 
 
-class CirclePath(Variant):
+class CirclePath(PathVariant):
     kind: Literal["circle"]
     radius: PositiveNumber
     center: Vector = [0.0, 0.0]  # noqa: RUF012  (pydantic copies it)
@@ -41,7 +64,7 @@ class CirclePath(Variant):
         return Circle(self.radius, self.center)
 
 
-class EllipsePath(Variant):
+class EllipsePath(PathVariant):
     kind: Literal["ellipse"]
     a: PositiveNumber
     b: PositiveNumber
@@ -55,7 +78,7 @@ class EllipsePath(Variant):
         return Ellipse(self.a, self.b, self.center)
 
 
-class LissajousPath(Variant):
+class LissajousPath(PathVariant):
     kind: Literal["lissajous"]
     amplitude: Vector
     frequency: Vector
@@ -69,7 +92,7 @@ class LissajousPath(Variant):
         return Lissajous(self.amplitude, self.frequency, self.phase, self.offset)
 
 
-class TrefoilPath(Variant):
+class TrefoilPath(PathVariant):
     kind: Literal["trefoil"]
     scale: PositiveNumber = 1.0
 
@@ -79,7 +102,7 @@ class TrefoilPath(Variant):
         return Trefoil(self.scale, dim)
 
 
-class LemniscatePath(Variant):
+class LemniscatePath(PathVariant):
     kind: Literal["lemniscate", "figure-eight"]
     a: PositiveNumber = 1.0
     b: PositiveNumber = 1.0
@@ -91,7 +114,7 @@ class LemniscatePath(Variant):
         return Lemniscate(self.a, self.b)
 
 
-class HelixPath(Variant):
+class HelixPath(PathVariant):
     kind: Literal["helix"]
     radius: PositiveNumber = 1.0
     pitch: Number = 1.0
@@ -103,7 +126,7 @@ class HelixPath(Variant):
         return Helix(self.radius, self.pitch)
 
 
-class ExpressionPathSpec(Variant):
+class ExpressionPathSpec(PathVariant):
     """Components as formulas in ``theta``; ``z`` is required exactly in 3-D."""
 
     kind: Literal["expression"]
@@ -126,7 +149,7 @@ class ExpressionPathSpec(Variant):
         return ExpressionPath(*(str(p) for p in parts), period=self.period)
 
 
-class SplinePathSpec(Variant):
+class SplinePathSpec(PathVariant):
     kind: Literal["spline"]
     waypoints: list[Vector]
     closed: Annotated[bool, Field(strict=True)] = False

@@ -14,6 +14,7 @@ from coopgvf.errors import ScenarioError
 from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, ring_positions
 from coopgvf.scenario.base import Model, check_length, in_section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
+from coopgvf.scenario.defaults import warn_silent_defaults
 from coopgvf.scenario.environment import ControlSpec, EnvironmentSpec, OriginSpec, check_jsbsim
 from coopgvf.scenario.field import FieldSpec
 from coopgvf.scenario.paths import PathSpec
@@ -96,6 +97,11 @@ class Scenario(Model):
     @model_validator(mode="after")
     def _check_jsbsim(self) -> Scenario:
         check_jsbsim(self)
+        return self
+
+    @model_validator(mode="after")
+    def _warn_silent_defaults(self) -> Scenario:
+        warn_silent_defaults(self)
         return self
 
     @model_validator(mode="after")
@@ -200,7 +206,7 @@ class Scenario(Model):
 
         dim = self.dimension
         with in_section("path"):
-            path = self.path.build(dim)
+            path = self.path.make(dim)
         with in_section("target"):
             kinematics = self.target.build()
         transform = None
