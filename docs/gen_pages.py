@@ -19,7 +19,10 @@ build: a field without an entry raises). A description given on the model itself
 precedence over the one here.
 
 Registered in ``mkdocs.yml`` (``hooks: [docs/gen_pages.py]``); also importable on its own:
-``scenario_reference()`` and ``cli_reference()`` return the Markdown.
+``scenario_reference()`` and ``cli_reference()`` return the Markdown. The generated content is
+also committed in the pages, between the marker and :data:`END`, so that they read whole in the
+repository: ``python docs/gen_pages.py`` (``make pages``) writes it, ``--check`` only says
+whether it is out of date (``tests/test_generated_pages.py`` fails when it is).
 """
 
 from __future__ import annotations
@@ -741,14 +744,58 @@ def cli_reference() -> str:
 GENERATORS = {"scenario-reference.md": scenario_reference, "cli.md": cli_reference}
 
 
+END = "<!-- end of generated content -->"
+
+
+def fill(markdown: str, src: str) -> str:
+    """``markdown`` of page ``src`` with its generated content anew: whatever stands between
+    its marker and :data:`END` (or after the marker, when there is no end yet) is replaced by
+    the generated Markdown, followed by :data:`END`."""
+    marker = GENERATED[src]
+    if marker not in markdown:
+        raise ValueError(f"docs/{src} must contain the marker {marker} (generated content)")
+    head, rest = markdown.split(marker, 1)
+    tail = rest.split(END, 1)[1] if END in rest else "\n"
+    return f"{head}{marker}\n\n{GENERATORS[src]().strip()}\n\n{END}{tail}"
+
+
+def write_pages(docs: str | None = None, *, check: bool = False) -> list[str]:
+    """Write the generated content into the pages of :data:`GENERATED` in ``docs`` (this
+    folder by default), so that they read whole in the repository too; with ``check``, write
+    nothing. Returns the pages that were (or, with ``check``, would be) changed."""
+    from pathlib import Path
+
+    folder = Path(docs) if docs is not None else Path(__file__).resolve().parent
+    stale = []
+    for src in GENERATED:
+        page = folder / src
+        text = page.read_text(encoding="utf-8")
+        new = fill(text, src)
+        if new != text:
+            stale.append(src)
+            if not check:
+                page.write_text(new, encoding="utf-8")
+    return stale
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
-    """Replace the marker of a generated page by the generated Markdown."""
+    """Put the generated Markdown of a generated page in place (fresh, whatever the committed
+    page holds; tests/test_generated_pages.py checks that the committed one is up to date)."""
     src = page.file.src_uri
     if src not in GENERATED:
         return markdown
-    marker = GENERATED[src]
-    if marker not in markdown:
+    try:  # the site shows the content without the markers around it
+        return fill(markdown, src).replace(GENERATED[src], "").replace(END, "")
+    except ValueError as err:
         from mkdocs.exceptions import PluginError
 
-        raise PluginError(f"docs/{src} must contain the marker {marker} (generated content)")
-    return markdown.replace(marker, GENERATORS[src]())
+        raise PluginError(str(err)) from None
+
+
+if __name__ == "__main__":  # python docs/gen_pages.py [--check]: write (or check) the pages
+    import sys
+
+    changed = write_pages(check="--check" in sys.argv[1:])
+    verb = "out of date" if "--check" in sys.argv[1:] else "written"
+    print(f"docs/gen_pages.py: {', '.join(changed) or 'no page'} {verb}")
+    sys.exit(1 if changed and "--check" in sys.argv[1:] else 0)

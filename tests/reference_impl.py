@@ -1,10 +1,10 @@
 """Independent reference implementation of the paper's two CMPF simulations.
 
-Written directly from ``/work/shared/docs/math.md`` (sections 3-6), in plain numpy, so that the
+Written directly from ``docs/theory.md`` (sections 3-6), in plain numpy, so that the
 tests can check the ``coopgvf`` package against a separate implementation of the same
 equations.  It deliberately imports nothing but numpy and scipy.
 
-Notation (math.md):
+Notation (docs/theory.md):
   phi         = P X - f(theta)
   s           = (-1)^n
   chi_x       = s f'(theta) - K phi                      (G_x = I)
@@ -116,7 +116,7 @@ def body_to_inertial(roll, pitch, yaw):
 
 
 def euler_rates(roll, pitch, p, q, r):
-    """Standard Z-Y-X Euler-angle kinematics (math.md section 7, item 4)."""
+    """Standard Z-Y-X Euler-angle kinematics (docs/theory.md section 7, item 4)."""
     if abs(np.cos(pitch)) < 1e-9:
         raise ValueError("Euler-angle singularity: pitch at +-pi/2")
     roll_dot = p + (q * np.sin(roll) + r * np.cos(roll)) * np.tan(pitch)

@@ -1,4 +1,4 @@
-"""Tests of the coordination of the virtual coordinates (math.md section 5)."""
+"""Tests of the coordination of the virtual coordinates (docs/theory.md section 5)."""
 
 from __future__ import annotations
 

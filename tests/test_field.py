@@ -1,4 +1,4 @@
-"""Tests of the non-singular guiding vector field (math.md section 3) and its command (4).
+"""Tests of the non-singular guiding vector field (docs/theory.md section 3) and its command (4).
 
 Properties are checked over random paths (Lissajous curves with random amplitudes and
 frequencies, ellipses, circles, trefoils, lemniscates, helices), random points and random
@@ -81,7 +81,7 @@ def setups(draw, point=coord):
 
 
 def hand_field(field, x, theta):
-    """chi_P written out from math.md section 3, using only the path's f and f'."""
+    """chi_P written out from docs/theory.md section 3, using only the path's f and f'."""
     n = field.dim
     s = field.direction * (-1) ** n
     f = field.path.evaluate(theta)
@@ -165,7 +165,7 @@ def test_wedge_orthogonal_to_every_grad_phi(setup):
 
 
 def norm_lower_bound(field, theta):
-    """inf over P X of |chi_P| at theta (math.md section 3, minimised over phi exactly).
+    """inf over P X of |chi_P| at theta (docs/theory.md section 3, minimised over phi exactly).
 
     With a = K phi, chi_x = s f' - G_x a and chi_theta = s + g a . f'; the residual of this
     affine map of a is smallest along the normal (w, 1), w = g G_x^-1 f', which gives
@@ -458,7 +458,7 @@ def test_g_above_one_is_accepted():
     import warnings
 
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # a warning is allowed (math.md section 5), not an error
+        warnings.simplefilter("ignore")  # a warning is allowed (docs/theory.md section 5)
         field = GuidingField(Ellipse(2.0, 1.0), g=5.0)
     assert field.g == 5.0
 

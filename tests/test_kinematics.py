@@ -1,4 +1,4 @@
-"""Tests of the target kinematics ``zetadot = h(t, zeta)`` (math.md sections 1 and 6)."""
+"""Tests of the target kinematics ``zetadot = h(t, zeta)`` (docs/theory.md sections 1 and 6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of the paths ``f(theta)`` (math.md section 2).
+"""Tests of the paths ``f(theta)`` (docs/theory.md section 2).
 
 Every derivative is checked against independent central differences written here (not the
 library's own finite-difference helper), every closed form against the formula written out by

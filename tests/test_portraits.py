@@ -147,7 +147,7 @@ def test_min_norm_bound_is_the_infimum(path, k, g, g_x, direction):
         res = minimize(lambda x, th=theta: float(field.norm(x, th)) ** 2,
                        field.path.evaluate(theta) + 1.0, method="BFGS", options={"gtol": 1e-10})
         assert np.sqrt(res.fun) == pytest.approx(bound, rel=1e-6)
-        # math.md section 3: where chi_x = 0, chi_theta = s (1 + g sum f_i'^2 / g_xi)
+        # docs/theory.md section 3: where chi_x = 0, chi_theta = s (1 + g sum f_i'^2 / g_xi)
         d = field.path.derivative(theta, 1)
         x0 = field.path.evaluate(theta) + field.sign * d / (field.g_x * field.k)
         chi_x, chi_theta = field.components(x0, theta)

@@ -32,7 +32,7 @@ def test_converges(name, request):
     out = request.getfixturevalue(name)
     assert np.all(out["path_error"][-1] < 1e-5)
     assert np.all(np.abs(out["coordination_error"][-1]) < 1e-5)
-    # path errors below 1e-3 from t = 8 s on (math.md: "by about t = 8 s")
+    # path errors below 1e-3 from t = 8 s on
     late = out["t"] >= 8.0
     assert np.all(out["path_error"][late] < 1e-3)
     # the field never vanishes (non-singular)
@@ -187,7 +187,7 @@ def test_moving_frame_consistent_with_inertial(run2d, run3d):
 
 
 def test_2d_law_matches_paper_5_2():
-    """Term-by-term: u = Xdot_d - R S(omega_d) P X + R chi_x (paper's law 5-2, math.md 4)."""
+    """Term-by-term: u = Xdot_d - R S(omega_d) P X + R chi_x (law 5-2; docs/theory.md section 4)."""
     rng = np.random.default_rng(1)
     for _ in range(10):
         t = rng.uniform(0.0, 15.0)
@@ -212,7 +212,7 @@ def test_2d_law_matches_paper_5_2():
 
 
 def test_lyapunov_decreases_without_coordination():
-    """Along chi_P (no consensus), dV/dt = -|grad_xi V|^2 (math.md 3, with G = K = I)."""
+    """Along chi_P (no consensus), dV/dt = -|grad_xi V|^2 (docs/theory.md section 3; G = K = I)."""
     rng = np.random.default_rng(2)
     for f, fp, n in [(ref.ellipse, ref.ellipse_prime, 2), (ref.lissajous, ref.lissajous_prime, 3)]:
         for _ in range(5):

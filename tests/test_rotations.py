@@ -1,4 +1,4 @@
-"""Tests of the rotation helpers (math.md sections 4 and 7, item 4)."""
+"""Tests of the rotation helpers (docs/theory.md sections 4 and 7, item 4)."""
 
 from __future__ import annotations
 

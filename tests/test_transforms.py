@@ -1,4 +1,4 @@
-"""Tests of the transformations ``P X = F(I X, zeta, t)`` (math.md section 4).
+"""Tests of the transformations ``P X = F(I X, zeta, t)`` (docs/theory.md section 4).
 
 The central property: the inertial command ``u = to_inertial(x, zeta, zetadot, v_p, t)`` must
 make the robot's position in the moving frame change at the velocity ``v_p``, i.e.
@@ -384,7 +384,7 @@ def test_rigid2d_command_is_paper_law_5_2(x, theta, zeta, zetadot, k):
 )
 @SETTINGS
 def test_rigid3d_command_is_section_4_law(x, theta, pos, att, vel, w):
-    """I Xdot = Xdot_d + C [w]x P X + C chi_x (math.md section 4), paper's 3-D path."""
+    """I Xdot = Xdot_d + C [w]x P X + C chi_x (docs/theory.md section 4), paper's 3-D path."""
     field = GuidingField(Lissajous.paper_3d())
     zeta = np.concatenate([pos, att])
     zetadot = np.concatenate([vel, euler_rates_zyx(att, w)])

@@ -1,6 +1,6 @@
 """The non-singular guiding vector field in ``{P}`` and its inertial command.
 
-Implements math.md section 3 (Yao et al. 2021 form, as used by the paper). With
+Implements docs/theory.md section 3 (Yao et al. 2021 form, as used by the paper). With
 ``phi = P X - f(theta)``, ``K = diag(k)``, ``V = 1/2 sum k_i phi_i^2`` and ``s = +-(-1)^n``::
 
     wedge     = s (f'(theta), 1)                          in R^(n+1)
@@ -49,7 +49,7 @@ class GuidingField:
         Gains ``k_1..k_n > 0`` of ``V = 1/2 sum k_i phi_i^2`` (one number: the same for all).
     g : float
         Last entry of ``G``: weight of the gradient on ``theta``. The paper's sufficient
-        condition for coordination is ``0 < g <= 1`` (math.md section 5); larger values are
+        condition for coordination is ``0 < g <= 1`` (docs/theory.md section 5); larger values are
         allowed and still converge in practice.
     g_x : float or sequence of float
         First ``n`` entries of ``G`` (default 1, as in the paper).
@@ -191,7 +191,7 @@ def inertial_command(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The command ``(I Xdot, thetadot)`` that makes ``P Xdot = chi_x`` in a moving frame.
 
-    Implements math.md section 4 (the paper's ``chi_mpf`` plus ``chi_cr``)::
+    Implements docs/theory.md section 4 (the paper's ``chi_mpf`` plus ``chi_cr``)::
 
         I Xdot   = J^-1 (chi_x(P X, theta) - dF/dzeta zetadot - dF/dt)
         thetadot = chi_theta(P X, theta) + k_c c

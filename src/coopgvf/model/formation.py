@@ -1,6 +1,6 @@
 """Coordination of the virtual coordinates ``theta_i`` over a communication graph.
 
-math.md section 5: ``c_i = -sum_{j in N_i} a_ij (theta_i - theta_j - Delta_ij)`` with
+docs/theory.md section 5: ``c_i = -sum_{j in N_i} a_ij (theta_i - theta_j - Delta_ij)`` with
 ``Delta_ji = -Delta_ij``; in matrix form ``c = -D W (D^T theta - Delta)`` where ``D`` is the
 incidence matrix (one column per edge ``(i, j)``, ``+1`` at ``i`` and ``-1`` at ``j``), ``W`` the
 edge weights, and ``L = D W D^T`` the Laplacian. The coordination error of edge ``(i, j)`` is
@@ -269,7 +269,7 @@ class Formation:
 
         ``Delta = period / N`` on the ``N - 1`` edges ``i -> i+1`` and
         ``period / N - period`` on the closing edge ``N -> 1``, so the offsets add up to zero
-        around the cycle (math.md section 5). With fewer than 3 agents this is a chain.
+        around the cycle (docs/theory.md section 5). With fewer than 3 agents this is a chain.
 
         Examples
         --------

@@ -91,7 +91,7 @@ def _check_pitch(pitch: float) -> None:
 def euler_rates_zyx(attitude: ArrayLike, body_rates: ArrayLike) -> NDArray[np.float64]:
     """Euler-angle rates ``(rolldot, pitchdot, yawdot)`` from body rates ``(p, q, r)``.
 
-    The standard Z-Y-X kinematics (math.md section 7, item 4)::
+    The standard Z-Y-X kinematics (docs/theory.md section 7, item 4)::
 
         rolldot  = p + (q sin(roll) + r cos(roll)) tan(pitch)
         pitchdot = q cos(roll) - r sin(roll)

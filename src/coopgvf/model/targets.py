@@ -2,7 +2,7 @@
 
 The target (leader rover, ship, aircraft) evolves by its own, possibly non-holonomic, ODE
 ``zetadot = h(t, zeta)``; the path's expression in ``{I}`` is then not available in closed form,
-which is why the simulation integrates ``zeta`` together with the agents (math.md section 1).
+which is why the simulation integrates ``zeta`` together with the agents (docs/theory.md section 1).
 
 Each kinematics pairs with the transformation that reads its state (``transform()``): the state
 layouts are ``(x_d, y_d, psi)`` in the plane and ``(x_d, y_d, z_d, roll, pitch, yaw)`` in space.

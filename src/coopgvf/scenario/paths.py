@@ -24,7 +24,10 @@ class PathVariant(Variant):
     splines; a scenario whose ``theta`` means something else says so, e.g. ``"s"`` when
     ``theta`` is the time of the ideal motion)."""
 
-    theta_unit: UnitName | None = None
+    theta_unit: Annotated[UnitName | None, Field(description=(
+        "The unit of `theta` in the tables, `summary.json`, `results.nc` and the figures; by "
+        "default the path's own (`rad` for the closed forms and formulas, `m` for splines); "
+        "e.g. `\"s\"` when `theta` is the time of the ideal motion (the escorts)."))] = None
 
     def build(self, dim: int) -> AbstractPath:  # pragma: no cover - every kind has its own
         raise NotImplementedError

@@ -1,6 +1,6 @@
 """Imperfect communication of the virtual coordinates: sampled, delayed, lossy messages.
 
-The consensus term of math.md section 5 assumes that agent ``i`` knows every neighbour's
+The consensus term of docs/theory.md section 5 assumes that agent ``i`` knows every neighbour's
 ``theta_j`` at every instant. Here each agent broadcasts, at a fixed rate, a message
 ``(theta_j, thetadot_j, t_sent)``; every directed link ``j -> i`` of the communication graph
 loses it with probability ``loss`` or delivers it ``delay`` (plus a uniform ``jitter``) later.

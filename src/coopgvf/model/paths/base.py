@@ -1,8 +1,8 @@
 """The contract every path implements.
 
 A path is a map ``f: R -> R^n`` from the real parameter ``theta`` to a point of the moving frame
-``{P}`` (math.md section 2). ``theta`` lives on the real line, not on a circle: a closed path is
-unrolled, which is what removes the singular points of the guiding vector field.
+``{P}`` (docs/theory.md section 2). ``theta`` lives on the real line, not on a circle: a closed
+path is unrolled, which is what removes the singular points of the guiding vector field.
 """
 
 from __future__ import annotations

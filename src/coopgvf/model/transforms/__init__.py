@@ -2,7 +2,8 @@
 
 The field is designed in ``{P}``; a robot moves in ``{I}``. Differentiating
 ``P X = F(I X, zeta(t), t)`` gives ``P Xdot = J I Xdot + dF/dzeta zetadot + dF/dt`` with
-``J = dF/d(I X)``, so asking ``P Xdot = chi_x`` gives the inertial command (math.md section 4)::
+``J = dF/d(I X)``, so asking ``P Xdot = chi_x`` gives the inertial command
+(docs/theory.md section 4)::
 
     I Xdot = J^-1 (chi_x - feedforward),   feedforward = dF/dzeta zetadot + dF/dt
 

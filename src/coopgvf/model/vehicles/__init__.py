@@ -1,4 +1,4 @@
-"""Vehicle models: agents that cannot move in every direction (math.md section 9).
+"""Vehicle models: agents that cannot move in every direction (docs/theory.md section 9).
 
 The paper's agents are single integrators, ``I Xdot = u``, with ``u`` the inertial field of
 :func:`coopgvf.model.field.inertial_command`. Real vehicles have a heading, a speed range and a turn
@@ -15,7 +15,7 @@ models:
   the coordinated turn ``phi = atan(V omega / g0)`` limited by the bank limit (which bounds
   ``omega`` by ``g0 tan(bank_max) / V``).
 
-The heading law of both (math.md section 9)::
+The heading law of both (docs/theory.md section 9)::
 
     psi_d     = atan2(u_y, u_x)
     psidot_d  = (u_x udot_y - u_y udot_x) / (u_x^2 + u_y^2)

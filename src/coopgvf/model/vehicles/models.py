@@ -1,4 +1,4 @@
-"""The vehicle models: the parameters and limits of one agent (math.md section 9).
+"""The vehicle models: the parameters and limits of one agent (docs/theory.md section 9).
 
 :class:`IntegratorModel`, :class:`UnicycleModel` and :class:`FixedWingModel`, their names in a
 scenario file (:data:`MODELS`) and :class:`VehicleParams`, a list of models as per-agent

@@ -13,7 +13,8 @@ Because ``E grad(phi)`` is orthogonal to ``grad(phi)`` and as long, ``|chi|^2 = 
 ``phi = |X - c|^2 - r^2`` and the centre ``c`` is such a *singular point*; every closed planar
 path has at least one.
 
-The *non-singular* field (math.md section 3, :class:`coopgvf.model.field.GuidingField`) lives in
+The *non-singular* field (docs/theory.md section 3,
+:class:`coopgvf.model.field.GuidingField`) lives in
 ``(P X, theta)`` and never vanishes. At a fixed ``theta`` its norm over all positions is
 bounded below by :func:`min_norm_bound`.
 

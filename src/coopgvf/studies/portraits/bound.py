@@ -15,7 +15,7 @@ __all__ = ["min_norm_bound", "min_norm_point"]
 def min_norm_bound(field: GuidingField, theta: ArrayLike) -> NDArray[np.float64]:
     """The infimum over all positions ``P X`` of ``|chi_P(P X, theta)|`` (all n+1 components).
 
-    math.md section 3: with ``d = f'(theta)`` and ``u = K phi`` (which ranges over all of
+    docs/theory.md section 3: with ``d = f'(theta)`` and ``u = K phi`` (which ranges over all of
     ``R^n`` as ``P X`` does), ``chi_P = s (d, 1) + A u`` with ``A = [[-G_x], [g d^T]]``. The
     vector ``m = (g G_x^-1 d, 1)`` is orthogonal to the range of ``A`` (that is why
     ``chi_x = 0`` forces ``chi_theta = s (1 + g sum d_i^2 / g_xi) != 0``), so the distance

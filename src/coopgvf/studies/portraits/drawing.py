@@ -86,7 +86,7 @@ def plot_field_slice(
     ax.plot([here[0]], [here[1]], marker="*", ms=16, color="gold", mec="k", ls="none",
             label=r"$f(\theta)$", zorder=5)
     if path.dim == 2:
-        # math.md section 3: where chi_x = 0, chi_theta = s (1 + g sum f_i'^2 / g_xi) != 0
+        # docs/theory.md section 3: where chi_x = 0, chi_theta = s (1 + g sum f_i'^2 / g_xi) != 0
         d = np.asarray(field.path.derivative(theta, 1), dtype=float)
         sink = here + field.sign * d / (field.g_x * field.k)
         chi_theta = abs(1.0 + field.g * float(np.sum(d**2 / field.g_x)))
