@@ -4,14 +4,19 @@
 #               contract of the layers) and the whole test suite
 #   make test-fast  the linters and the tests outside the slow tiers (the inner loop)
 #   make figures  regenerate the paper's figures and animations under docs/figures
+#   make docs   set up .venv with the docs extra and build the site into site/ (strict)
+#   make pages  write the generated reference pages (docs/scenario-reference.md, docs/cli.md)
+# `make run` installs the base package only (what the paper's cases need, figures included);
+# `make test` installs every extra (pyproject.toml: flight, sweep, video, export, docs, test).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
+DSTAMP := $(VENV)/.installed-docs
 CSRC   := src/coopgvf/model/_core.h src/coopgvf/model/_core.c src/coopgvf/model/_rk4.c
 
-.PHONY: run test test-fast lint figures clean
+.PHONY: run test test-fast lint figures docs pages clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +32,11 @@ $(STAMP): pyproject.toml setup.py $(CSRC) | $(BIN)/python
 $(TSTAMP): pyproject.toml setup.py $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	$(BIN)/python -m compileall -q src
+	touch $@ $(STAMP)
+
+# the docs extra (already there after the test install, which holds every extra)
+$(DSTAMP): pyproject.toml setup.py $(CSRC) | $(BIN)/python
+	test -f $(TSTAMP) -a $(TSTAMP) -nt pyproject.toml || $(BIN)/python -m pip install --quiet -e '.[docs]'
 	touch $@ $(STAMP)
 
 run: $(STAMP)
@@ -63,5 +73,12 @@ figures: $(STAMP)
 	$(BIN)/coopgvf field paper-2d --theta 0.7 --out docs/figures/field-paper-2d.png
 	$(BIN)/coopgvf field lemniscate --theta 0.7 --out docs/figures/field-lemniscate.png
 
+pages: $(STAMP)
+	$(BIN)/python docs/gen_pages.py
+
+docs: $(DSTAMP)
+	$(BIN)/python docs/gen_pages.py
+	$(BIN)/python -m mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) out build src/*.egg-info src/coopgvf/model/*.so
+	rm -rf $(VENV) out build site src/*.egg-info src/coopgvf/model/*.so

@@ -78,6 +78,14 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"coopgvf: error: {err}", file=sys.stderr)
         return EXIT_ERROR
+    except ImportError as err:  # an optional package missing: which extra installs it
+        from coopgvf.base.extras import missing_extra
+
+        line = missing_extra(err)
+        if line is None or args.debug:
+            raise
+        print(line, file=sys.stderr)
+        return EXIT_ERROR
     except Terminated:
         print("coopgvf: terminated by SIGTERM", file=sys.stderr)
         return EXIT_TERMINATED
