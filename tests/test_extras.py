@@ -1,0 +1,62 @@
+"""A command whose optional package is missing says in one line which extra installs it."""
+
+from __future__ import annotations
+
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from coopgvf.base.extras import EXTRAS, missing_extra
+from coopgvf.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _missing(monkeypatch, *modules: str) -> None:
+    """Make ``import <module>`` fail as it does when the package is not installed."""
+    for name in list(sys.modules):
+        if name.split(".")[0] in modules:
+            monkeypatch.delitem(sys.modules, name)
+    for module in modules:
+        monkeypatch.setitem(sys.modules, module, None)  # import raises ModuleNotFoundError
+
+
+def test_every_extra_package_is_in_pyproject_and_the_base_has_none():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    extras = project["optional-dependencies"]
+    base = " ".join(project["dependencies"]).lower()
+    for module, extra in EXTRAS.items():
+        package = {"distributed": "dask[distributed]"}.get(module, module.replace("_", "-"))
+        assert any(p.lower().startswith(package) for p in extras[extra]), (module, extra)
+        assert package not in base, package
+    assert set(extras) >= set(EXTRAS.values()) | {"test"}
+    everything = ",".join(sorted(set(EXTRAS.values())))
+    assert f"coopgvf[{everything}]" in extras["test"]
+
+
+def test_a_missing_extra_is_one_line_naming_it(monkeypatch, tmp_path, capsys):
+    _missing(monkeypatch, "jsbsim")
+    code = main(["run", "escort-c172", "--set", "t_end=1", "--out", str(tmp_path / "e"),
+                 "--quiet", "--no-figures"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err == [
+        "coopgvf: this needs jsbsim, which is not installed: pip install 'coopgvf[flight]'"]
+
+
+@pytest.mark.slow
+def test_export_without_rosbags(monkeypatch, tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", "paper-2d", "--set", "t_end=1", "--out", str(out), "--quiet",
+                 "--no-figures"]) == 0
+    _missing(monkeypatch, "rosbags")
+    assert main(["export", str(out), "--format", "mcap"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["coopgvf: this needs rosbags, which is not installed: "
+                   "pip install 'coopgvf[export]'"]
+
+
+def test_other_import_errors_are_not_dressed_up():
+    assert missing_extra(ModuleNotFoundError("No module named 'numpy'", name="numpy")) is None
+    assert missing_extra(ImportError("cannot import name 'x'")) is None
