@@ -329,13 +329,15 @@ def test_save_figures_writes_every_panel_in_every_format(run2d, tmp_path):
     assert paths == [out / f"{s}.{f}" for s in STEMS for f in ("png", "pdf", "svg")]
     assert sorted(os.listdir(out)) == sorted(p.name for p in paths)  # no temporary files left
     summary_px = np.round(plot_summary(run2d).get_size_inches() * dpi)
-    panel_px = np.round(plot_path_errors(run2d).figure.get_size_inches() * dpi)
     for p in paths:
         head = p.read_bytes()[:8]
         if p.suffix == ".png":
             ink, img = _ink(p)
-            want = summary_px if p.stem == "summary" else panel_px
-            assert (img.shape[1], img.shape[0]) == tuple(want), p.name
+            size = np.array([img.shape[1], img.shape[0]])
+            if p.stem == "summary":
+                assert tuple(size) == tuple(summary_px), p.name
+            else:  # a panel cut out of the summary: about a quarter of it
+                assert np.all((0.3 * summary_px < size) & (size < 0.6 * summary_px)), p.name
             assert ink > (0.08 if p.stem == "summary" else 0.03), (p.name, ink)
             assert np.allclose(img[0, 0], 1.0)  # white background
         elif p.suffix == ".pdf":
@@ -356,11 +358,14 @@ def test_save_figures_replaces_files_atomically(run2d, tmp_path, monkeypatch):
     save_figures(run2d, tmp_path, formats=("png",), dpi=20)
     before = (tmp_path / "summary.png").read_bytes()
 
-    def broken_savefig(self, fname, **kwargs):
+    def broken_save(self, fname, *args, **kwargs):
         Path(fname).write_bytes(b"\x89PNG half a file")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(Figure, "savefig", broken_savefig)
+    from PIL import Image
+
+    monkeypatch.setattr(Image.Image, "save", broken_save)
+    monkeypatch.setattr(Figure, "savefig", broken_save)
     with pytest.raises(KeyboardInterrupt):
         save_figures(run2d, tmp_path, formats=("png",), dpi=20)
     assert (tmp_path / "summary.png").read_bytes() == before

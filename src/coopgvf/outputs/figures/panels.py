@@ -561,8 +561,10 @@ def save_figures(
 
     Files are ``summary``, ``trajectories_inertial``, ``trajectories_moving``,
     ``path_errors`` and ``coordination_errors`` with each extension of ``formats``. Each
-    figure is laid out once, then saved in every format. Each file is
-    written to a temporary file in ``directory`` and moved onto its name with
+    figure is laid out once, then saved in every format; in PNG the summary is drawn once and
+    each panel's file is that panel cut out of it (its axes, labels, title and legend), so the
+    four panels are not drawn again (in the other formats each panel is a figure of its own).
+    Each file is written to a temporary file in ``directory`` and moved onto its name with
     :func:`os.replace`, so an interrupted run never leaves a half-written file under a final
     name. The figures are plain :class:`~matplotlib.figure.Figure` objects, never registered
     with pyplot, so nothing is left open.
@@ -594,7 +596,17 @@ def save_figures(
 
     spatial = "3d" if result.dim == 3 else None
     written: list[Path] = []
-    figures: list[tuple[str, Callable[[], Figure]]] = [("summary", lambda: plot_summary(result))]
+    summary = plot_summary(result)
+    try:
+        summary.set_dpi(dpi)
+        _lay_out_once(summary)
+        crops = _summary_png(summary, out, written) if "png" in fmts else {}
+        for fmt in fmts:
+            if fmt != "png":
+                written.append(_save_atomic(summary, out / f"summary.{fmt}", fmt, dpi))
+    finally:
+        summary.clear()
+    figures: list[tuple[str, Callable[[], Figure]]] = []
     for stem, panel in _PANELS.items():
         is_spatial = panel in (plot_inertial, plot_moving)
 
@@ -608,12 +620,48 @@ def save_figures(
     if "airspeed" in result.extra and "roll" in result.extra:  # aircraft flown on JSBSim
         figures.append(("flight", lambda: plot_flight(result)))
     for stem, make in figures:
+        own = [f for f in fmts if not (f == "png" and stem in crops)]
+        for image in ([crops[stem]] if "png" in fmts and stem in crops else []):
+            written.append(atomic_write(out / f"{stem}.png",
+                                        lambda tmp, image=image: _write_png(image, tmp)))
+        if not own:
+            continue
         fig = make()
         try:
             fig.set_dpi(dpi)  # the layout is computed at the resolution the files are saved at
             _lay_out_once(fig)
-            for fmt in fmts:
+            for fmt in own:
                 written.append(_save_atomic(fig, out / f"{stem}.{fmt}", fmt, dpi))
         finally:
             fig.clear()  # release the artists now rather than at garbage collection
+    order = {name: k for k, name in enumerate(("summary", *_PANELS, "flight"))}
+    written.sort(key=lambda p: (order[p.stem], fmts.index(p.suffix[1:])))
     return written
+
+
+def _summary_png(summary: Figure, out: Path, written: list[Path]) -> dict[str, NDArray]:
+    """Draw ``summary`` once, write it as ``summary.png`` and return each panel's pixels cut
+    out of it (its axes with their labels, title and legend), by panel name."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(summary)
+    canvas.draw()
+    pixels = np.asarray(canvas.buffer_rgba()).copy()
+    written.append(atomic_write(out / "summary.png", lambda tmp: _write_png(pixels, tmp)))
+    renderer = canvas.get_renderer()
+    height, width = pixels.shape[:2]
+    pad = 0.08 * summary.dpi  # a little white around each panel
+    crops = {}
+    for stem, ax in zip(_PANELS, summary.axes[:4], strict=True):
+        box = ax.get_tightbbox(renderer)
+        x0, x1 = max(int(box.x0 - pad), 0), min(int(np.ceil(box.x1 + pad)), width)
+        y0, y1 = max(int(height - box.y1 - pad), 0), min(int(np.ceil(height - box.y0 + pad)),
+                                                          height)
+        crops[stem] = pixels[y0:y1, x0:x1]
+    return crops
+
+
+def _write_png(pixels: NDArray, target: Path) -> None:
+    from PIL import Image
+
+    Image.fromarray(pixels, mode="RGBA").save(target, format="png")
