@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
 UnitName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z%][A-Za-z0-9%/.^-]{0,15}$")]
 
 
-class PathVariant(Variant):
+class _PathVariant(Variant):
     """What every path kind has: ``theta_unit``, the unit of ``theta`` in the tables, files and
     figures (by default the path's own: ``rad`` for the closed forms and formulas, ``m`` for
     splines; a scenario whose ``theta`` means something else says so, e.g. ``"s"`` when
@@ -40,7 +40,7 @@ class PathVariant(Variant):
         return path
 
 
-class LinePath(PathVariant):
+class LinePath(_PathVariant):
     """``point + theta * direction`` (open)."""
 
     kind: Literal["line"]
@@ -54,7 +54,7 @@ class LinePath(PathVariant):
         return Line(self.point, self.direction)
 
 
-class CirclePath(PathVariant):
+class CirclePath(_PathVariant):
     kind: Literal["circle"]
     radius: PositiveNumber
     center: Vector = [0.0, 0.0]  # noqa: RUF012  (pydantic copies it)
@@ -67,7 +67,7 @@ class CirclePath(PathVariant):
         return Circle(self.radius, self.center)
 
 
-class EllipsePath(PathVariant):
+class EllipsePath(_PathVariant):
     kind: Literal["ellipse"]
     a: PositiveNumber
     b: PositiveNumber
@@ -81,7 +81,7 @@ class EllipsePath(PathVariant):
         return Ellipse(self.a, self.b, self.center)
 
 
-class LissajousPath(PathVariant):
+class LissajousPath(_PathVariant):
     kind: Literal["lissajous"]
     amplitude: Vector
     frequency: Vector
@@ -95,7 +95,7 @@ class LissajousPath(PathVariant):
         return Lissajous(self.amplitude, self.frequency, self.phase, self.offset)
 
 
-class TrefoilPath(PathVariant):
+class TrefoilPath(_PathVariant):
     kind: Literal["trefoil"]
     scale: PositiveNumber = 1.0
 
@@ -105,7 +105,7 @@ class TrefoilPath(PathVariant):
         return Trefoil(self.scale, dim)
 
 
-class LemniscatePath(PathVariant):
+class LemniscatePath(_PathVariant):
     kind: Literal["lemniscate", "figure-eight"]
     a: PositiveNumber = 1.0
     b: PositiveNumber = 1.0
@@ -117,7 +117,7 @@ class LemniscatePath(PathVariant):
         return Lemniscate(self.a, self.b)
 
 
-class HelixPath(PathVariant):
+class HelixPath(_PathVariant):
     kind: Literal["helix"]
     radius: PositiveNumber = 1.0
     pitch: Number = 1.0
@@ -129,7 +129,7 @@ class HelixPath(PathVariant):
         return Helix(self.radius, self.pitch)
 
 
-class ExpressionPathSpec(PathVariant):
+class ExpressionPathSpec(_PathVariant):
     """Components as formulas in ``theta``; ``z`` is required exactly in 3-D."""
 
     kind: Literal["expression"]
@@ -152,7 +152,7 @@ class ExpressionPathSpec(PathVariant):
         return ExpressionPath(*(str(p) for p in parts), period=self.period)
 
 
-class SplinePathSpec(PathVariant):
+class SplinePathSpec(_PathVariant):
     kind: Literal["spline"]
     waypoints: list[Vector]
     closed: Annotated[bool, Field(strict=True)] = False

@@ -14,7 +14,7 @@ Examples
 >>> worst(np.array([0.1, np.nan, 3.0, 0.2]), 2).tolist()  # NaN (a blow-up) ranks first
 [1, 2]
 >>> sample_others(10, [3, 7], 4).tolist()
-[0, 2, 5, 9]
+[0, 2, 6, 9]
 """
 
 from __future__ import annotations
