@@ -408,7 +408,10 @@ def test_full_disk_enospc_in_process(tmp_path, monkeypatch, capsys):
     def full(self, fname, *args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
+    from PIL import Image
+
     monkeypatch.setattr(Figure, "savefig", full)
+    monkeypatch.setattr(Image.Image, "save", full)  # the PNGs are written by pillow
     code = main(["run", "paper-2d", "--out", str(tmp_path / "r"), "--force", "--quiet",
                  "--set", "t_end=2"])
     err = capsys.readouterr().err
