@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import tomllib
 from pathlib import Path
@@ -36,12 +37,14 @@ def test_every_extra_package_is_in_pyproject_and_the_base_has_none():
     assert f"coopgvf[{everything}]" in extras["test"]
 
 
-def test_a_missing_extra_is_one_line_naming_it(monkeypatch, tmp_path, capsys):
-    _missing(monkeypatch, "jsbsim")
-    code = main(["run", "escort-c172", "--set", "t_end=1", "--out", str(tmp_path / "e"),
-                 "--quiet", "--no-figures"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and err == [
+@pytest.mark.slow  # a subprocess: in this process other tests may have imported jsbsim
+def test_a_missing_extra_is_one_line_naming_it(tmp_path):
+    script = ("import sys; sys.modules['jsbsim'] = None; from coopgvf.cli import main; "
+              f"sys.exit(main(['run', 'escort-c172', '--set', 't_end=1', '--out', "
+              f"{str(tmp_path / 'e')!r}, '--quiet', '--no-figures']))")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [
         "coopgvf: this needs jsbsim, which is not installed: pip install 'coopgvf[flight]'"]
 
 
