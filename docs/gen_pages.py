@@ -690,6 +690,7 @@ def cli_reference() -> str:
     """The Markdown of the command-line reference, generated from ``build_parser()``."""
     from coopgvf.cli import build_parser
     from coopgvf.cli import parser as exits
+    from coopgvf.cli.fly import EXIT_CODES
 
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
@@ -727,6 +728,8 @@ def cli_reference() -> str:
         (str(exits.EXIT_FAILED_RUN), "the run failed (partial results are written, marked failed)"),
         (str(exits.EXIT_ERROR), "bad input: one line `coopgvf: error: ...` on stderr"),
         (str(exits.EXIT_INTERRUPTED), "interrupted with Ctrl-C (partial results are written)"),
+        (str(EXIT_CODES["degraded"]), "`fly` only: flown to the end, but received messages were "
+         "refused or commands withheld (`degraded` in summary.json)"),
     ]
     out += [
         "## Exit codes",
