@@ -69,7 +69,10 @@ def ticks(conns, ml, v: Vehicle, vehicle, times, target, thetas: Thetas, theta_e
             sent = cmd.thetadot - ctrl.coupling(theta_before, known)
         m = ThetaMessage(v.agent, theta_before, sent, t)
         thetas.put(m, t)  # the agents of this process know each other at every tick
-        if n % theta_every == 0:
+        # a tick caught up long after its time (the first batch, after a gap in the telemetry)
+        # is not broadcast: its message would be stale, and peers refuse a send time outside
+        # their window of the communication timeout (coopgvf.flight.fly.peers)
+        if n % theta_every == 0 and t_v - t <= 0.5 * thetas.comm.timeout:
             packet = encode(m)
             for c in conns:
                 c.mav.send(packet)
