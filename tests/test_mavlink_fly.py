@@ -64,14 +64,15 @@ def test_quaternion_and_urls():
     assert check_url("/dev/ttyACM0,57600") == "/dev/ttyACM0,57600"
 
 
-def test_test_vehicle_falls_back_to_cruise_without_targets():
+def test_ideal_test_vehicle_falls_back_to_cruise_without_targets():
     from coopgvf.flight.sitl.vehicles import vehicles_of
 
-    (tv, *others) = vehicles_of(load_scenario("escort-c172"), guided_timeout=0.5, armed=True)
+    (tv, *others) = vehicles_of(load_scenario("escort-c172"), guided_timeout=0.5, armed=True,
+                                ideal=True)
     try:
         tv.set_mode("GUIDED", "test")
         tv.on_attitude_target(quaternion(-0.2, 0.0, 0.0))  # 0.2 rad into a left turn
-        assert tv.inner_commands()[0] == pytest.approx(0.2)
+        assert tv.inner_commands()[1] == pytest.approx(0.2)
         for _ in range(round(0.6 / tv.plane.dt)):
             tv.step(*tv.inner_commands())
         assert tv.mode == "CRUISE"

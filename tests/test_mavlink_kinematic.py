@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from coopgvf.cli import main
 from coopgvf.flight.link import ARDUCOPTER, ARDUROVER, PX4, modes_of
@@ -292,10 +294,29 @@ def test_multirotor_test_vehicle_flies_the_setpoint_within_v_max_and_stops_on_ti
     assert "stopped (no setpoint for 3 s)" in tv.events[-1]
 
 
+def _drive(tv, seconds: float, target=None, every: int = 1) -> None:
+    for k in range(round(seconds / tv.dt)):
+        if target is not None and k % every == 0:
+            tv.on_position_target(target)
+        tv.outer()
+        tv.advance()
+
+
 def test_rover_test_vehicle_turns_by_the_yaw_rate_and_px4_leaves_offboard():
     tv = _kinematic(ROVER, autopilot="px4")
     assert tv.mode == "AUTO.LOITER" and not tv.may_guide()  # no setpoints streaming yet
-    tv.on_position_target(_Target(0.0, 0.0, 0.0, yaw_rate=0.0))
+    hold = _Target(0.0, 0.0, 0.0, yaw_rate=0.0)
+    tv.on_position_target(hold)
+    assert not tv.may_guide()  # PX4: more than 1 s of setpoints first
+    _drive(tv, 0.9, hold, every=12)  # 10 Hz for 0.9 s: not yet
+    assert not tv.may_guide()
+    _drive(tv, 0.2, hold, every=12)
+    assert tv.may_guide()
+    _drive(tv, 0.6)  # a gap of more than 0.5 s (below 2 Hz): the stream starts over
+    assert not tv.may_guide()
+    tv.on_position_target(hold)
+    assert not tv.may_guide()
+    _drive(tv, 1.1, hold, every=30)  # 4 Hz for 1.1 s
     assert tv.may_guide()
     tv.set_mode("OFFBOARD", "test")
     psi = tv.psi
@@ -305,11 +326,56 @@ def test_rover_test_vehicle_turns_by_the_yaw_rate_and_px4_leaves_offboard():
         tv.advance()
     assert tv.psi - psi == pytest.approx(0.1)
     assert tv.speed == pytest.approx(2.0)
-    for _ in range(round(1.1 * 120)):  # PX4 leaves OFFBOARD when setpoints stop (1 s)
-        tv.outer()
+    for _ in range(round(1.1 * 120)):  # PX4 leaves OFFBOARD when setpoints stop
+        tv.outer()  # (COM_OF_LOSS_T 1 s) for COM_OBL_RC_ACT's mode (0: POSCTL)
         tv.advance()
-    assert tv.mode == "AUTO.LOITER" and tv.speed == 0
-    assert "AUTO.LOITER (no setpoint for 1 s)" in tv.events[-1]
+    assert tv.mode == "POSCTL" and tv.speed == 0
+    assert "POSCTL (no setpoint for 1 s)" in tv.events[-1]
+
+
+def test_px4_offboard_loss_action_is_the_parameter():
+    from coopgvf.flight.sitl.vehicles import vehicles_of
+
+    (tv,) = vehicles_of(load_text(ROVER), None, True, {1}, "px4",
+                        params=[(1, "COM_OBL_RC_ACT", 3.0), (1, "COM_OF_LOSS_T", 2.0)])
+    target = _Target(1.0, 0.0, 0.0, yaw_rate=0.0)
+    _drive(tv, 1.2, target, every=12)
+    tv.set_mode("OFFBOARD", "test")
+    _drive(tv, 1.9)
+    assert tv.mode == "OFFBOARD"
+    _drive(tv, 0.2)
+    assert tv.mode == "AUTO.RTL" and "no setpoint for 2 s" in tv.events[-1]
+
+
+class _BodyTarget(_Target):
+    def __init__(self, vx, vy, vd, yaw_rate=None):
+        super().__init__(vx, vy, vd, yaw_rate)
+        self.coordinate_frame = 8  # MAV_FRAME_BODY_NED
+
+
+@settings(max_examples=30, deadline=None)
+@given(heading=st.floats(-math.pi, math.pi), rate=st.floats(-0.5, 0.5))
+def test_ardurover_takes_the_direction_from_the_sign_of_vx(heading, rate):
+    """ArduRover GUIDED: a velocity with a yaw rate drives backwards when vx < 0, in LOCAL_NED
+    too; in BODY_NED vx = speed drives forwards whatever the heading."""
+    tv = _kinematic(ROVER)
+    tv.psi = heading
+    tv.set_mode("GUIDED", "test")
+    n, e = 2.0 * math.sin(heading), 2.0 * math.cos(heading)  # along the heading, NED
+    tv.on_position_target(_Target(n, e, 0.0, yaw_rate=-rate))
+    tv.outer()
+    reverse = n < 0
+    assert (tv.speed < 0) == reverse and abs(tv.speed) == pytest.approx(2.0)
+    assert tv.omega == pytest.approx(rate)
+    tv.advance()
+    assert (tv.reversed_steps > 0) == reverse
+    body = _kinematic(ROVER)
+    body.psi = heading
+    body.set_mode("GUIDED", "test")
+    body.on_position_target(_BodyTarget(2.0, 0.0, 0.0, yaw_rate=-rate))
+    _drive(body, 0.5)
+    assert body.speed == pytest.approx(2.0) and body.reversed_steps == 0
+    assert body.psi - heading == pytest.approx(0.5 * rate, abs=1e-9)
 
 
 def test_fly_refuses_what_it_cannot_guide(capsys):

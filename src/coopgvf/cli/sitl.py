@@ -20,11 +20,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     si.add_argument("--speedup", type=float, default=1.0, metavar="K",
                     help="vehicle time per wall second (0: as fast as possible)")
     si.add_argument("--duration", type=float, metavar="S", help="vehicle seconds (default t_end)")
-    si.add_argument("--rate", type=float, default=50.0, metavar="HZ",
-                    help="telemetry rate in vehicle time")
+    si.add_argument("--rate", type=float, default=4.0, metavar="HZ",
+                    help="default telemetry rate in vehicle time, before any "
+                    "MAV_CMD_SET_MESSAGE_INTERVAL (4 Hz, MAVProxy's stream rate)")
     si.add_argument("--guided-timeout", type=float, metavar="S",
-                    help="no guidance for this long: back to CRUISE (aircraft), stop "
+                    help="no guidance for this long: loiter in GUIDED (aircraft), stop "
                     "(ArduPilot) or leave OFFBOARD (PX4); default 3 s, PX4 1 s")
+    si.add_argument("--param", action="append", metavar="AGENT:NAME=VALUE",
+                    help="set a vehicle's parameter at start (repeatable), e.g. "
+                    "2:AIRSPEED_MIN=20; docs/mavlink.md lists those modelled")
+    si.add_argument("--ideal", action="store_true",
+                    help="idealised aircraft: pitch read as the flight-path angle, own "
+                    "airspeed loop, CRUISE after the guided timeout (not ArduPlane's rules)")
     si.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
                     help="the modes the kinematic vehicles report (default ardupilot)")
     si.add_argument("--loss", type=float, default=0.0, metavar="P",
@@ -56,6 +63,7 @@ def _parse_mute(items) -> dict[int, float]:
 def run(args: argparse.Namespace) -> int:
     """``coopgvf sitl``: serve until ``--duration`` of vehicle time is flown."""
     from coopgvf.flight.sitl import serve
+    from coopgvf.flight.sitl.params import parse_param_option
     from coopgvf.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -64,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
                     seed=args.seed, mute=_parse_mute(args.mute), armed=not args.disarmed,
                     agents=set(args.agent) if args.agent else None,
                     autopilot=getattr(args, "autopilot", "ardupilot"),
-                    signing_key=args.signing_key)
+                    signing_key=args.signing_key,
+                    params=[parse_param_option(p) for p in args.param or ()],
+                    ideal=args.ideal)
     print(f"sitl: received {summary['received']}", file=sys.stderr)
     if summary["refused"]:
         print(f"sitl: refused {summary['refused']}", file=sys.stderr)

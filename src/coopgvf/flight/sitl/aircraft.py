@@ -1,5 +1,7 @@
-"""The aircraft of ``coopgvf sitl``: one JSBSim aircraft flown by the PID inner loops, with
-ArduPlane's modes (see :mod:`coopgvf.flight.sitl`)."""
+"""The aircraft of ``coopgvf sitl``: one JSBSim aircraft with ArduPlane's modes and, by
+default, ArduPlane's GUIDED rules (see :mod:`coopgvf.flight.sitl` and docs/mavlink.md's table
+of rules); ``ideal=True`` keeps the idealised vehicle of earlier versions (the pitch read as the
+flight-path angle, the airspeed held by its own loop, CRUISE after the guided timeout)."""
 
 from __future__ import annotations
 
@@ -9,32 +11,54 @@ from typing import Any
 import numpy as np
 
 from coopgvf.flight.link import ARDUPLANE, roll_pitch
+from coopgvf.flight.sitl.arduplane import AttitudeHold, EnergyThrottle
+from coopgvf.flight.sitl.params import ParamStore
 from coopgvf.flight.sitl.telemetry import heartbeat, telemetry, wrap
 from coopgvf.model.flight_dynamics.airframe import JSBSimAircraft
 from coopgvf.model.flight_dynamics.autopilot import Autopilot
 from coopgvf.model.geodesy import LocalFrame
 
 _BANK_CRUISE = 0.35
+#: ``SET_ATTITUDE_TARGET.type_mask`` bits: thrust ignored (6), attitude ignored (7).
+_IGNORE_THRUST, _IGNORE_ATTITUDE = 1 << 6, 1 << 7
 
 
 class TestVehicle:
     """One JSBSim aircraft with modes, as the link sees it (see :mod:`coopgvf.flight.sitl`)."""
 
     def __init__(self, sysid: int, plane: JSBSimAircraft, *, guided_timeout: float,
-                 armed: bool = True):
+                 armed: bool = True, ideal: bool = False):
         self.sysid, self.plane = sysid, plane
         self.autopilot = Autopilot(plane)
-        self.armed = armed
-        self.guided_timeout = guided_timeout
+        self.throttle = EnergyThrottle(plane.trim_throttle, plane.dt)
+        self.hold = AttitudeHold(self.autopilot)
+        self.armed, self.ideal = armed, ideal
+        self.params = ParamStore("ArduPlane", sysid)
+        self.params.set("GUIDED_TIMEOUT", guided_timeout)
         self.roll_cmd = 0.0  # guidance's sign: positive into a counter-clockwise turn
-        self.climb_cmd = 0.0
+        self.climb_cmd = 0.0  # the idealised vehicle's climb rate
+        self.pitch_cmd = plane.trim_pitch  # ArduPlane's: a pitch attitude
+        self.thrust_cmd = 0.0
         self.airspeed_cmd = plane.trim_airspeed
-        self.last_target = -math.inf
-        #: ``(v_min, v_max)``: the airspeeds ``MAV_CMD_DO_CHANGE_SPEED`` may ask for
-        self.speed_limits: tuple[float, float] = (0.0, math.inf)
+        self.last_target = self.last_thrust = -math.inf
+        self.last_gcs = 0.0  # vehicle time of the last HEARTBEAT of SYSID_MYGCS (0: none)
+        self.h_dem = 0.0
+        self.center = np.zeros(2)  # the guided point of the loiter
+        self.loitering = False
+        #: texts for the ground station (STATUSTEXT), sent and emptied by the server
+        self.texts: list[str] = []
         self.events: list[str] = []
         self.mode = ""
         self.set_mode("CRUISE", "start")
+
+    @property
+    def guided_timeout(self) -> float:
+        return self.params["GUIDED_TIMEOUT"]
+
+    @property
+    def speed_limits(self) -> tuple[float, float]:
+        """``(AIRSPEED_MIN, AIRSPEED_MAX)``: the airspeeds ``DO_CHANGE_SPEED`` may set."""
+        return self.params["AIRSPEED_MIN"], self.params["AIRSPEED_MAX"]
 
     def _state(self) -> tuple[np.ndarray, float, float]:
         m = self.plane.measure()
@@ -46,26 +70,92 @@ class TestVehicle:
         if mode != self.mode:
             self.events.append(f"t = {self.plane.t:.2f} s: vehicle {self.sysid} {mode} ({why})")
         self.mode = mode
-        if mode == "GUIDED":
-            self.last_target = self.plane.t
-            self.airspeed_cmd = self.plane.trim_airspeed
+        if mode == "GUIDED":  # ModeGuided::_enter: the guided point and TECS's demands
+            self.last_target = self.last_thrust = -math.inf if not self.ideal else self.plane.t
+            self.center = np.array(pos[:2], dtype=float)
+            self.loitering = False
+            self.h_dem = float(pos[2])
+            self.airspeed_cmd = (self.plane.trim_airspeed if self.ideal
+                                 else self.params["AIRSPEED_CRUISE"])
 
-    def on_attitude_target(self, q) -> None:
-        if self.mode != "GUIDED":
+    def on_heartbeat(self, sysid: int) -> None:
+        """A HEARTBEAT from ``sysid``: the GCS failsafe's timer if it is ``SYSID_MYGCS``."""
+        if sysid == self.params["SYSID_MYGCS"]:
+            self.last_gcs = max(self.plane.t, 1e-9)
+
+    def on_attitude_target(self, q, type_mask: int = 71, thrust: float = 0.0) -> None:
+        if self.mode != "GUIDED" or type_mask & _IGNORE_ATTITUDE:
             return
         roll_ned, pitch = roll_pitch(q)
-        v = max(self.plane.attitude()[2], 1.0)
-        self.roll_cmd, self.climb_cmd = -roll_ned, v * math.sin(pitch)
+        if self.ideal:
+            v = max(self.plane.attitude()[2], 1.0)
+            self.roll_cmd, self.climb_cmd = -roll_ned, v * math.sin(pitch)
+        else:  # ModeGuided::update: clamped to ROLL_LIMIT_DEG and the pitch limits
+            p = self.params
+            r_max = math.radians(p["ROLL_LIMIT_DEG"])
+            self.roll_cmd = -min(max(roll_ned, -r_max), r_max)
+            self.pitch_cmd = min(max(pitch, math.radians(p["PTCH_LIM_MIN_DEG"])),
+                                 math.radians(p["PTCH_LIM_MAX_DEG"]))
+            if not type_mask & _IGNORE_THRUST:
+                self.thrust_cmd = min(max(float(thrust), 0.0), 1.0)
+                self.last_thrust = self.plane.t
         self.last_target = self.plane.t
 
-    def inner_commands(self) -> tuple[float, float, float]:
-        """``(roll, climb rate, airspeed)`` for the autopilot (guidance's roll sign)."""
+    def change_speed(self, speed_type: int, speed: float) -> None:
+        """``MAV_CMD_DO_CHANGE_SPEED`` (``Plane::do_change_speed``): an airspeed applied only
+        within ``[AIRSPEED_MIN, AIRSPEED_MAX]``, each applied one said in a STATUSTEXT; a
+        ground speed said (ArduPlane sets its minimum ground speed, not modelled). Accepted
+        in any case (the caller acknowledges it)."""
+        if self.ideal:
+            if speed > 0 and self.mode == "GUIDED":
+                self.airspeed_cmd = float(speed)
+            return
+        lo, hi = self.speed_limits
+        if speed_type == 0 and lo <= speed <= hi:
+            self.airspeed_cmd = float(speed)
+            self.texts.append(f"Set airspeed {int(speed)} m/s")
+        elif speed_type == 1:
+            self.texts.append(f"Set groundspeed {int(speed)}")
+
+    def _loiter_roll(self, pos, chi: float, limit: float) -> float:
+        """Roll (guidance's sign) onto a clockwise circle of ``WP_LOITER_RAD`` around the
+        guided point (ArduPlane's ``update_loiter``; the circle is flown as tight as the roll
+        limit allows)."""
+        r = np.asarray(pos[:2], dtype=float) - self.center
+        d = max(float(np.hypot(*r)), 1e-6)
+        tangent = math.atan2(r[1], r[0]) - math.pi / 2  # clockwise seen from above
+        chi_des = tangent - math.atan(0.02 * (d - self.params["WP_LOITER_RAD"]))
+        return max(-limit, min(limit, 1.5 * wrap(chi_des - chi)))
+
+    def inner_commands(self) -> tuple:
+        """What the inner loops fly now: ``("climb", roll, climb rate, airspeed)`` or
+        ``("attitude", roll, pitch, throttle or None)`` (guidance's roll sign)."""
         t = self.plane.t
+        p = self.params
+        if (not self.ideal and p["FS_GCS_ENABL"] and self.last_gcs > 0
+                and t - self.last_gcs > p["FS_LONG_TIMEOUT"] and self.mode not in ("RTL",)):
+            self.set_mode("RTL", f"GCS failsafe: no HEARTBEAT from system "
+                                 f"{int(p['SYSID_MYGCS'])} for {p['FS_LONG_TIMEOUT']:g} s")
         if self.mode == "GUIDED":
-            if t - self.last_target > self.guided_timeout:
+            fresh = t - self.last_target <= self.guided_timeout
+            if self.ideal:
+                if fresh:
+                    return "climb", self.roll_cmd, self.climb_cmd, self.airspeed_cmd
                 self.set_mode("CRUISE", f"no attitude target for {self.guided_timeout:g} s")
+            elif fresh:
+                thrust = None
+                if p["TRIM_THROTTLE"] > 1 and t - self.last_thrust <= self.guided_timeout:
+                    thrust = self.thrust_cmd
+                return "attitude", self.roll_cmd, self.pitch_cmd, thrust
             else:
-                return self.roll_cmd, self.climb_cmd, self.airspeed_cmd
+                pos, chi, _ = self._state()
+                if not self.loitering:
+                    self.loitering = True
+                    self.events.append(f"t = {t:.2f} s: vehicle {self.sysid} loiters in GUIDED "
+                                       f"(no attitude target for {self.guided_timeout:g} s)")
+                roll = self._loiter_roll(pos, chi, math.radians(p["ROLL_LIMIT_DEG"]))
+                climb = max(-2.0, min(2.0, 0.2 * (self.h_dem - pos[2])))
+                return "climb", roll, climb, self.airspeed_cmd
         pos, chi, _ = self._state()
         if self.mode == "LOITER":
             roll = _BANK_CRUISE
@@ -75,15 +165,35 @@ class TestVehicle:
                 course = math.atan2(-pos[1], -pos[0])
             roll = max(-_BANK_CRUISE, min(_BANK_CRUISE, 1.0 * wrap(course - chi)))
         climb = max(-2.0, min(2.0, 0.2 * (self.hold_alt - pos[2])))
-        return roll, climb, self.plane.trim_airspeed
+        return "climb", roll, climb, self.plane.trim_airspeed
 
-    def step(self, roll: float, climb: float, airspeed: float) -> None:
+    def step(self, kind: str, roll: float, a: float, b) -> None:
         p = self.plane
-        p.controls(*self.autopilot.update(p.attitude(), -roll, climb, airspeed))
+        state = p.attitude()
+        if kind == "climb":
+            p.controls(*self.autopilot.update(state, -roll, a, b))
+        else:
+            aileron, elevator, rudder = self.hold.update(state, -roll, a, self.airspeed_cmd)
+            if b is None:
+                h = self.hold_alt_now()
+                b = self.throttle.update(h, state[6], state[2], self.h_dem, self.airspeed_cmd)
+            p.controls(aileron, elevator, rudder, b)
         p.step()
+
+    def hold_alt_now(self) -> float:
+        """The height in ``{I}`` (m), from JSBSim's height above sea level."""
+        return self.plane["position/h-sl-meters"] - self.h_sl0
 
     # the interface serve() drives, shared with KinematicVehicle
     modes = ARDUPLANE
+
+    @property
+    def h_sl0(self) -> float:
+        """JSBSim's sea-level height of ``z = 0`` in ``{I}`` (m), fixed at the first call."""
+        if not hasattr(self, "_h_sl0"):
+            self._h_sl0 = self.plane["position/h-sl-meters"] - float(
+                self.plane.measure().position[2])
+        return self._h_sl0
 
     @property
     def t(self) -> float:
@@ -103,11 +213,12 @@ class TestVehicle:
         """One physics step on the held commands."""
         self.step(*self.held)
 
-    def telemetry(self, mav, frame: LocalFrame, hud: bool) -> list[Any]:
-        return telemetry(mav, self, frame, hud)
+    def telemetry(self, mav, frame: LocalFrame, wanted) -> list[Any]:
+        return telemetry(mav, self, frame, wanted)
 
     def heartbeat(self, ml, mav):
-        return heartbeat(ml, mav, self, ml.MAV_TYPE_FIXED_WING, ml.MAV_AUTOPILOT_GENERIC)
+        pilot = ml.MAV_AUTOPILOT_GENERIC if self.ideal else ml.MAV_AUTOPILOT_ARDUPILOTMEGA
+        return heartbeat(ml, mav, self, ml.MAV_TYPE_FIXED_WING, pilot)
 
     def close(self) -> None:
         self.plane.close()

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from coopgvf.flight.gate import command_fault
+from coopgvf.flight.gate import MAX_SPEED, command_fault
 from coopgvf.flight.sitl.aircraft import TestVehicle
 from coopgvf.flight.sitl.kinematic import KinematicVehicle
+from coopgvf.flight.sitl.param_protocol import PARAM_MESSAGES, answer_params
 
 if TYPE_CHECKING:
     from coopgvf.flight.sitl.transport import Link
@@ -22,11 +23,20 @@ if TYPE_CHECKING:
 
 def handle(mu, link: Link, by_id: dict, msg) -> None:
     """Apply one received message to the test vehicle it targets (``by_id``: by system id);
-    a ``COMMAND_LONG`` is acknowledged on ``link``."""
+    a ``COMMAND_LONG`` is acknowledged on ``link``, a parameter message answered with
+    ``PARAM_VALUE``; a ``HEARTBEAT`` (no target) reaches every vehicle (the GCS failsafe)."""
     ml = mu.mavlink
     kind = msg.get_type()
+    if kind == "HEARTBEAT":
+        for tv in by_id.values():
+            if isinstance(tv, TestVehicle):
+                tv.on_heartbeat(msg.get_srcSystem())
+        return
     tv = by_id.get(getattr(msg, "target_system", -1))
     if tv is None:
+        return
+    if kind in PARAM_MESSAGES:
+        answer_params(link, tv, msg)
         return
     if kind not in ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG"):
         return
@@ -36,7 +46,7 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
                                                        ml.MAV_RESULT_UNSUPPORTED))
         link.flush()
         return
-    why = command_fault(msg, ml, getattr(tv, "speed_limits", None))
+    why = command_fault(msg, ml, (0.0, MAX_SPEED) if isinstance(tv, TestVehicle) else None)
     if why:
         link.tally.refuse(f"vehicle {tv.sysid}", kind, why)
         if kind == "COMMAND_LONG":
@@ -45,7 +55,7 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
         return
     if kind == "SET_ATTITUDE_TARGET":
         if isinstance(tv, TestVehicle):
-            tv.on_attitude_target(msg.q)
+            tv.on_attitude_target(msg.q, int(msg.type_mask), float(msg.thrust))
         return
     if kind == "SET_POSITION_TARGET_LOCAL_NED":
         if isinstance(tv, KinematicVehicle):
@@ -71,9 +81,12 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
         tv.events.append(f"t = {tv.t:.2f} s: vehicle {tv.sysid} "
                          f"{'armed' if tv.armed else 'disarmed'}")
     elif msg.command == ml.MAV_CMD_DO_CHANGE_SPEED and isinstance(tv, TestVehicle):
-        if int(msg.param1) in (0, 1) and msg.param2 > 0 and tv.mode == "GUIDED":
-            tv.airspeed_cmd = float(msg.param2)
-        else:
+        if tv.ideal and not (msg.param2 > 0 and tv.mode == "GUIDED"):
+            result = ml.MAV_RESULT_DENIED
+        else:  # ArduPlane: accepted, applied only within the airspeed limits
+            tv.change_speed(int(msg.param1), float(msg.param2))
+    elif msg.command == ml.MAV_CMD_SET_MESSAGE_INTERVAL and hasattr(tv, "streams"):
+        if not tv.streams.set_interval(msg.param1, msg.param2):
             result = ml.MAV_RESULT_DENIED
     else:
         result = ml.MAV_RESULT_UNSUPPORTED

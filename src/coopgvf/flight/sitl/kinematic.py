@@ -15,8 +15,15 @@ from coopgvf.model.geodesy import LocalFrame
 _IGNORE_VELOCITY, _IGNORE_YAW_RATE = 0b111000, 1 << 11
 #: Speed of a kinematic test vehicle's RTL, at most, m/s.
 _RTL_SPEED = 2.0
-#: How recent a setpoint must be for PX4 to accept OFFBOARD, s.
-PX4_STREAM_WINDOW = 0.5
+#: PX4's OFFBOARD acceptance: setpoints more often than every ``PX4_STREAM_WINDOW`` s (2 Hz)
+#: for more than ``PX4_STREAM_FOR`` s (``FlightModeManager``/``Commander``'s offboard check:
+#: ``offboard_control_mode`` fresh at > 2 Hz, and 1 s of it before the switch).
+PX4_STREAM_WINDOW, PX4_STREAM_FOR = 0.5, 1.0
+#: ``coordinate_frame`` values taken: ``MAV_FRAME_LOCAL_NED``, ``_LOCAL_OFFSET_NED``,
+#: ``_BODY_NED``, ``_BODY_OFFSET_NED``.
+_LOCAL_FRAMES, _BODY_FRAMES = (1, 7), (8, 9)
+#: PX4's action on offboard loss (``COM_OBL_RC_ACT``) as a mode name.
+_PX4_LOSS_ACTION = {0: "POSCTL", 3: "AUTO.RTL", 4: "AUTO.LAND", 5: "AUTO.LOITER"}
 
 
 class KinematicVehicle:
@@ -49,7 +56,10 @@ class KinematicVehicle:
         self.armed = armed
         self.guided_timeout = guided_timeout
         self.setpoint: tuple[np.ndarray, float | None] | None = None
-        self.last_setpoint = -math.inf
+        self.last_setpoint = self.stream_start = -math.inf
+        #: steps a rover drove in reverse (ArduRover's speed sign from ``vx``)
+        self.reversed_steps = 0
+        self.reverse = False
         self.stopped = False
         self.events: list[str] = []
         self.geo = frame.to_geodetic(self.p)
@@ -68,19 +78,36 @@ class KinematicVehicle:
         self.mode_since = self.t
 
     def may_guide(self) -> bool:
-        """Whether a request of the guided mode is accepted now (PX4: only while setpoints
-        stream, the newest at most :data:`PX4_STREAM_WINDOW` s old)."""
-        return not self.modes.px4 or self.t - self.last_setpoint <= PX4_STREAM_WINDOW
+        """Whether a request of the guided mode is accepted now (PX4: only once setpoints
+        have streamed, none more than :data:`PX4_STREAM_WINDOW` s apart, for more than
+        :data:`PX4_STREAM_FOR` s)."""
+        t = self.t
+        return not self.modes.px4 or (t - self.last_setpoint <= PX4_STREAM_WINDOW
+                                      and t - self.stream_start > PX4_STREAM_FOR)
 
     def on_position_target(self, msg) -> None:
-        if msg.coordinate_frame != 1 or msg.type_mask & _IGNORE_VELOCITY:
-            return  # MAV_FRAME_LOCAL_NED velocities only
+        frame = int(msg.coordinate_frame)
+        if frame not in _LOCAL_FRAMES + _BODY_FRAMES or msg.type_mask & _IGNORE_VELOCITY:
+            return  # velocities in a local or body frame only
+        if self.t - self.last_setpoint > PX4_STREAM_WINDOW:
+            self.stream_start = self.t
         self.last_setpoint = self.t
         if self.mode != self.modes.guided:
             return
+        vn, ve = float(msg.vx), float(msg.vy)
+        if frame in _BODY_FRAMES:  # body axes: x forward, y right (the yaw only)
+            yaw = math.pi / 2 - self.psi
+            vn, ve = (vn * math.cos(yaw) - ve * math.sin(yaw),
+                      vn * math.sin(yaw) + ve * math.cos(yaw))
         lat, lon, _ = self.geo
-        v = self.frame.local_to_enu_vector(float(lat), float(lon), msg.vy, msg.vx, -msg.vz)
+        v = np.asarray(self.frame.local_to_enu_vector(float(lat), float(lon), ve, vn,
+                                                      -msg.vz), dtype=float)
         rate = None if msg.type_mask & _IGNORE_YAW_RATE else -float(msg.yaw_rate)
+        # ArduRover (GCS_MAVLink_Rover.cpp, handle_set_position_target_local_ned): with a yaw
+        # or a yaw rate, the speed's sign is the sign of vx, in any frame: in LOCAL_NED a
+        # southward velocity drives in reverse
+        self.reverse = (self.rover and not self.modes.px4 and rate is not None
+                        and float(msg.vx) < 0)
         self.setpoint, self.stopped = (v, rate), False
 
     def _wanted(self) -> tuple[np.ndarray, float | None]:
@@ -88,8 +115,10 @@ class KinematicVehicle:
         zero = (np.zeros(3), 0.0)
         if self.mode == self.modes.guided:
             if self.t - max(self.last_setpoint, self.mode_since) > self.guided_timeout:
-                if self.modes.px4:  # PX4 leaves offboard when setpoints stop
-                    self.set_mode(self.modes.hold,
+                if self.modes.px4:  # PX4 leaves offboard: COM_OF_LOSS_T, then COM_OBL_RC_ACT
+                    action = int(self.params["COM_OBL_RC_ACT"]) if hasattr(
+                        self, "params") else 5
+                    self.set_mode(_PX4_LOSS_ACTION.get(action, self.modes.hold),
                                   f"no setpoint for {self.guided_timeout:g} s")
                     return zero
                 if not self.stopped:  # ArduPilot stops and stays in GUIDED
@@ -126,6 +155,9 @@ class KinematicVehicle:
         horizontal = math.hypot(v[0], v[1])
         v_max = m.v_max if m.v_max is not None else math.inf
         self.speed = 0.0 if horizontal == 0 else min(max(horizontal, m.v_min), v_max)
+        if rate is not None and getattr(self, "reverse", False) and \
+                self.mode == self.modes.guided:
+            self.speed = -self.speed
         if rate is None:
             rate = m.k_psi * wrap(math.atan2(v[1], v[0]) - self.psi) if horizontal else 0.0
         w_max = m.turn_rate_max if m.turn_rate_max is not None else math.inf
@@ -133,6 +165,11 @@ class KinematicVehicle:
 
     def advance(self) -> None:
         dt = self.dt
+        if self.speed < 0:
+            if not self.reversed_steps:
+                self.events.append(f"t = {self.t:.2f} s: vehicle {self.sysid} drives in "
+                                   "reverse (a setpoint with vx < 0)")
+            self.reversed_steps += 1
         if self.rover:
             mid = self.psi + 0.5 * self.omega * dt
             self.vel = np.array([self.speed * math.cos(mid), self.speed * math.sin(mid), 0.0])
@@ -140,19 +177,23 @@ class KinematicVehicle:
         self.p += self.vel * dt
         self.k += 1
 
-    def telemetry(self, mav, frame: LocalFrame, hud: bool) -> list[Any]:
-        """``GLOBAL_POSITION_INT`` and ``ATTITUDE`` (and ``VFR_HUD``) of the present state."""
+    def telemetry(self, mav, frame: LocalFrame, wanted) -> list[Any]:
+        """``GLOBAL_POSITION_INT``, ``ATTITUDE``, ``VFR_HUD`` of the present state (those
+        named in ``wanted``)."""
         ms = round(self.t * 1000)
         lat, lon, alt = (float(c) for c in frame.to_geodetic(self.p))
         self.geo = (lat, lon, alt)
         e, n, u = frame.enu_to_local_vector(lat, lon, self.vel)
         yaw = wrap(math.pi / 2 - self.psi)  # NED: from north, clockwise
-        out = [mav.global_position_int_encode(
-                   ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
-                   round((alt - frame.altitude) * 1000), round(n * 100), round(e * 100),
-                   round(-u * 100), round(math.degrees(yaw) * 100) % 36000),
-               mav.attitude_encode(ms, 0.0, 0.0, yaw, 0.0, 0.0, -self.omega)]
-        if hud:
+        out = []
+        if "GLOBAL_POSITION_INT" in wanted:
+            out.append(mav.global_position_int_encode(
+                ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+                round((alt - frame.altitude) * 1000), round(n * 100), round(e * 100),
+                round(-u * 100), round(math.degrees(yaw) * 100) % 36000))
+        if "ATTITUDE" in wanted:
+            out.append(mav.attitude_encode(ms, 0.0, 0.0, yaw, 0.0, 0.0, -self.omega))
+        if "VFR_HUD" in wanted:
             ground = math.hypot(e, n)
             out.append(mav.vfr_hud_encode(ground, ground, round(math.degrees(yaw)) % 360, 0,
                                           alt, u))

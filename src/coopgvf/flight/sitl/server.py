@@ -10,19 +10,20 @@ from typing import Any
 from coopgvf.errors import CoopGVFError
 from coopgvf.flight.link import open_link
 from coopgvf.flight.sitl.commands import handle
+from coopgvf.flight.sitl.streams import DEFAULT_RATE, Streams
 from coopgvf.flight.sitl.transport import Link
 from coopgvf.flight.sitl.vehicles import ARDUPILOT_TIMEOUT, AUTOPILOTS, vehicles_of
 from coopgvf.model.geodesy import LocalFrame
 
-#: Rate of VFR_HUD (the airspeed), Hz of vehicle time.
-HUD_RATE = 10.0
+#: Rate of the outer loops outside the guided mode (in it they run at every step), Hz.
+OUTER_RATE = 50.0
 
 
 def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: float | None = None,
-          rate: float = 50.0, guided_timeout: float | None = None, loss: float = 0.0,
+          rate: float = DEFAULT_RATE, guided_timeout: float | None = None, loss: float = 0.0,
           seed: int = 0, mute: dict[int, float] | None = None, armed: bool = True,
           agents=None, autopilot: str = "ardupilot",
-          signing_key=None) -> dict[str, Any]:
+          signing_key=None, params=None, ideal: bool = False) -> dict[str, Any]:
     """Serve the scenario's JSBSim and kinematic agents on ``url`` (one or several links) for
     ``duration`` s of vehicle time.
 
@@ -32,7 +33,10 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
     (``"ardupilot"`` or ``"px4"``) is the firmware the kinematic vehicles report (the JSBSim
     aircraft use ArduPlane's numbers). With ``signing_key`` (a key file,
     :func:`~coopgvf.flight.signing.read_key`) every packet sent is signed and every packet
-    received unsigned or wrongly signed is refused.
+    received unsigned or wrongly signed is refused. ``rate`` is the default rate of the
+    streamed telemetry (``MAV_CMD_SET_MESSAGE_INTERVAL`` changes it per vehicle and message);
+    ``params`` the ``(agent, NAME, value)`` set before the start (``--param``); ``ideal`` the
+    idealised aircraft (see :class:`~coopgvf.flight.sitl.TestVehicle`).
     Returns a summary: vehicles, flown time, wall time, packets sent and dropped, events.
     """
     if autopilot not in AUTOPILOTS:
@@ -63,7 +67,8 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         from coopgvf.flight.signing import read_key
 
         key = read_key(signing_key)
-    vehicles = vehicles_of(scenario, guided_timeout, armed, agents, autopilot)
+    vehicles = vehicles_of(scenario, guided_timeout, armed, agents, autopilot, params=params,
+                           ideal=ideal)
     conns = []
     try:
         for u in [url] if isinstance(url, str) else url:
@@ -82,9 +87,10 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         by_id = {tv.sysid: tv for tv in vehicles}
         dt = vehicles[0].dt
         n_steps = round(t_end / dt)
-        every_tel = max(1, round(1.0 / rate / dt))
+        every_outer = max(1, round(1.0 / OUTER_RATE / dt))
         every_hb = max(1, round(1.0 / dt))
-        every_hud = max(every_tel, round(1.0 / HUD_RATE / dt / every_tel) * every_tel)
+        for tv in vehicles:
+            tv.streams = Streams(rate, dt)
         wall0 = time.monotonic()
         mav = link.conn.mav
         for tv in vehicles:
@@ -97,15 +103,19 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
             if k % every_hb == 0:
                 for tv in vehicles:
                     link.send(tv, tv.heartbeat(ml, mav))
-            if k % every_tel == 0:  # the outer loops run at the telemetry rate
-                for tv in vehicles:
-                    for msg in tv.telemetry(mav, frame, k % every_hud == 0):
+            for tv in vehicles:
+                wanted = tv.streams.wanted(t)
+                if wanted:
+                    for msg in tv.telemetry(mav, frame, wanted):
                         link.send(tv, msg)
-                    tv.outer()
-            else:  # and at every step in the guided mode
-                for tv in vehicles:
-                    if tv.mode == tv.modes.guided:
-                        tv.outer()
+                for text in getattr(tv, "texts", ()):
+                    link.send(tv, mav.statustext_encode(ml.MAV_SEVERITY_INFO,
+                                                        text.encode()[:50]))
+                    link.texts += 1
+                if getattr(tv, "texts", None):
+                    tv.texts.clear()
+                if k % every_outer == 0 or tv.mode == tv.modes.guided:
+                    tv.outer()  # at every step in the guided mode
             link.flush()
             for tv in vehicles:
                 tv.advance()
@@ -117,7 +127,8 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         events = [e for tv in vehicles for e in tv.events] + link.events
         return {"vehicles": [tv.sysid for tv in vehicles], "flown_s": k * dt, "wall_s": wall,
                 "packets_sent": link.sent, "packets_dropped": link.dropped, "events": events,
-                "received": link.received, "refused": link.tally.as_dict()["refused"]}
+                "received": link.received, "statustexts": link.texts,
+                "refused": link.tally.as_dict()["refused"]}
     finally:
         for c in conns:
             c.close()

@@ -20,9 +20,9 @@ def wrap(a: float) -> float:
 _FT = 0.3048
 
 
-def telemetry(mav, tv: TestVehicle, frame: LocalFrame, hud: bool) -> list[Any]:
+def telemetry(mav, tv: TestVehicle, frame: LocalFrame, wanted) -> list[Any]:
     """JSBSim's own geodetic position (its sea level is the WGS84 ellipsoid) and local NED
-    velocity, attitude and true airspeed, as MAVLink messages."""
+    velocity, attitude and true airspeed, as the MAVLink messages named in ``wanted``."""
     p = tv.plane
     ms = round(p.t * 1000)
     lat, lon, alt = p["position/lat-geod-deg"], p["position/long-gc-deg"], \
@@ -30,14 +30,17 @@ def telemetry(mav, tv: TestVehicle, frame: LocalFrame, hud: bool) -> list[Any]:
     n, e, d = (p[f"velocities/v-{k}-fps"] * _FT for k in ("north", "east", "down"))
     yaw = p["attitude/psi-rad"]  # NED yaw: from north, clockwise, [0, 2 pi)
     hdg = round(math.degrees(yaw) * 100) % 36000
-    out = [
-        mav.global_position_int_encode(ms, round(lat * 1e7), round(lon * 1e7),
-                                       round(alt * 1000), round((alt - frame.altitude) * 1000),
-                                       round(n * 100), round(e * 100), round(d * 100), hdg),
-        mav.attitude_encode(ms, p["attitude/phi-rad"], p["attitude/theta-rad"], wrap(yaw),
-                            p["velocities/p-rad_sec"], p["velocities/q-rad_sec"],
-                            p["velocities/r-rad_sec"])]
-    if hud:
+    out = []
+    if "GLOBAL_POSITION_INT" in wanted:
+        out.append(mav.global_position_int_encode(
+            ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+            round((alt - frame.altitude) * 1000), round(n * 100), round(e * 100),
+            round(d * 100), hdg))
+    if "ATTITUDE" in wanted:
+        out.append(mav.attitude_encode(ms, p["attitude/phi-rad"], p["attitude/theta-rad"],
+                                       wrap(yaw), p["velocities/p-rad_sec"],
+                                       p["velocities/q-rad_sec"], p["velocities/r-rad_sec"]))
+    if "VFR_HUD" in wanted:
         out.append(mav.vfr_hud_encode(p["velocities/vt-fps"] * _FT, math.hypot(n, e),
                                       round(math.degrees(yaw)) % 360,
                                       round(100 * p["fcs/throttle-cmd-norm"]), alt, -d))

@@ -1,6 +1,6 @@
-"""The links of ``coopgvf sitl``: the packets of each step grouped in datagrams, their
-sequence numbers, and the test features (seeded loss, muted vehicles); theta messages
-forwarded between links."""
+"""The links of ``coopgvf sitl``: the packets of each step grouped in datagrams, each
+vehicle's own sequence numbers, and the test features (seeded loss, muted vehicles); theta
+messages forwarded between links."""
 
 from __future__ import annotations
 
@@ -36,8 +36,11 @@ class Link:
         self.tally = Tally(lambda text: self.events.append(f"sitl: {text}"))
         self.conn = self.conns[0]
         self.rng = np.random.default_rng(seed)
-        self.sent = self.dropped = 0
+        self.sent = self.dropped = self.texts = 0
         self.pending: list[bytes] = []
+        #: the MAVLink sequence number of each vehicle's next packet (one counter per system,
+        #: as each autopilot keeps its own: a shared one shows as loss to a ground station)
+        self.seq: dict[int, int] = {}
         self.received: dict[str, int] = {}
         self.readers = [Receiver(c) for c in self.conns]
 
@@ -45,13 +48,14 @@ class Link:
         if vehicle.t >= self.mute.get(vehicle.sysid, math.inf):
             return
         self.sent += 1
+        seq = self.seq.get(vehicle.sysid, 0)
+        self.seq[vehicle.sysid] = (seq + 1) % 256  # a lost packet leaves a gap, as on a radio
         if self.loss and self.rng.random() < self.loss:
             self.dropped += 1
             return
         mav = self.conn.mav
-        mav.srcSystem, mav.srcComponent = vehicle.sysid, 1
+        mav.srcSystem, mav.srcComponent, mav.seq = vehicle.sysid, 1, seq
         self.pending.append(bytes(msg.pack(mav)))
-        mav.seq = (mav.seq + 1) % 256
 
     def _write(self, data: bytes, skip=None) -> None:
         for c in self.conns:

@@ -9,6 +9,7 @@ from coopgvf.engine.jsbsim_flight import make_aircraft
 from coopgvf.errors import CoopGVFError
 from coopgvf.flight.sitl.aircraft import TestVehicle
 from coopgvf.flight.sitl.kinematic import KinematicVehicle
+from coopgvf.flight.sitl.params import ParamStore
 
 #: Default guided timeouts, s: ArduPilot's (``GUIDED_TIMEOUT``, ``GUID_TIMEOUT``) and PX4's
 #: offboard loss timeout (``COM_OF_LOSS_T``).
@@ -20,9 +21,11 @@ KINEMATIC = ("integrator", "unicycle")
 
 
 def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None,
-                autopilot: str = "ardupilot") -> list:
+                autopilot: str = "ardupilot", params=None, ideal: bool = False) -> list:
     """The test vehicles of the scenario's ``jsbsim``, ``integrator`` and ``unicycle`` agents
-    (``agents``: only those numbers); ``guided_timeout`` None is the firmware's default."""
+    (``agents``: only those numbers); ``guided_timeout`` None is the firmware's default;
+    ``params``: ``(agent, NAME, value)`` set on those vehicles (after the airframe's
+    airspeeds); ``ideal``: the idealised aircraft."""
     from coopgvf.flight.link import ARDUCOPTER, ARDUROVER, PX4
     from coopgvf.model.vehicles import IntegratorModel
 
@@ -37,12 +40,14 @@ def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None
                 continue
             if a.model == "jsbsim":
                 plane = make_aircraft(system, settings, i)
-                tv = TestVehicle(i + 1, plane, armed=armed, guided_timeout=(
+                tv = TestVehicle(i + 1, plane, armed=armed, ideal=ideal, guided_timeout=(
                     ARDUPILOT_TIMEOUT if guided_timeout is None else guided_timeout))
                 out.append(tv)
-                m = models[i]  # DO_CHANGE_SPEED is accepted within the agent's airspeeds
-                tv.speed_limits = (float(m.v_min),
-                                   math.inf if m.v_max is None else float(m.v_max))
+                m = models[i]  # the airframe's airspeeds, as its parameter file sets them
+                v_max = float(m.v_max) if m.v_max is not None else 2 * plane.trim_airspeed
+                tv.params.set("AIRSPEED_MIN", round(float(m.v_min), 1))
+                tv.params.set("AIRSPEED_MAX", round(v_max, 1))
+                tv.params.set("AIRSPEED_CRUISE", round(plane.trim_airspeed, 1))
             elif a.model in KINEMATIC:
                 rover = a.model == "unicycle"
                 modes = PX4 if autopilot == "px4" else ARDUROVER if rover else ARDUCOPTER
@@ -52,6 +57,19 @@ def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None
                     float(headings[i]) if headings is not None else math.nan, system.dim,
                     rate=settings.physics_rate, modes=modes, armed=armed,
                     guided_timeout=default if guided_timeout is None else guided_timeout))
+                kv = out[-1]
+                kv.params = ParamStore(modes.firmware, i + 1)
+                name = "COM_OF_LOSS_T" if modes.px4 else "GUID_TIMEOUT"
+                kv.params.set(name, kv.guided_timeout)
+        by_agent = {tv.sysid: tv for tv in out}
+        for agent, name, value in params or ():
+            tv = by_agent.get(agent)
+            if tv is None:
+                raise CoopGVFError(f"--param {agent}:{name}={value:g}: agent {agent} is not "
+                                   f"served (served: {', '.join(map(str, by_agent))})")
+            tv.params.set(name, value)
+            if name in ("GUID_TIMEOUT", "COM_OF_LOSS_T"):
+                tv.guided_timeout = tv.params[name]
     except BaseException:
         for tv in out:
             tv.close()
