@@ -193,14 +193,16 @@ def theta_packet(fleet: FakeFleet, agent: int, theta: float, thetadot: float,
 
 def check_commands(sent, vehicles, guided: set[int]) -> dict[str, int]:
     """Every message ``fly`` sent is finite and within the clamps (``vehicles``: the agents'
-    models by system id), and only vehicles in ``guided`` got guidance; the counts by type."""
+    models by system id), and only vehicles in ``guided`` got guidance; the counts by type.
+    Beside the guidance, fly says what a ground station says: its HEARTBEAT, the telemetry
+    rates it asks for (``SET_MESSAGE_INTERVAL``) and the parameters it reads."""
     counts: dict[str, int] = {}
-    gamma_max = math.asin(0.5)
+    pitch_max = math.radians(25.0)  # the flight-path angle and the angle of attack
     for _, msg in sent:
         kind = msg.get_type()
         counts[kind] = counts.get(kind, 0) + 1
         assert kind in ("SET_ATTITUDE_TARGET", "COMMAND_LONG", "DEBUG_FLOAT_ARRAY",
-                        "SET_POSITION_TARGET_LOCAL_NED"), kind
+                        "SET_POSITION_TARGET_LOCAL_NED", "HEARTBEAT", "PARAM_REQUEST_READ"), kind
         if kind == "SET_ATTITUDE_TARGET":
             assert msg.target_system in guided, msg
             q = list(msg.q)
@@ -209,7 +211,8 @@ def check_commands(sent, vehicles, guided: set[int]) -> dict[str, int]:
             roll, pitch = roll_pitch(q)
             model = vehicles[msg.target_system]
             assert abs(roll) <= model.bank_max + 1e-6, (roll, msg)
-            assert abs(pitch) <= gamma_max + 1e-6, (pitch, msg)
+            assert abs(pitch) <= pitch_max + 1e-6, (pitch, msg)
+            assert 0.0 <= msg.thrust <= 1.0, msg
         elif kind == "COMMAND_LONG" and msg.command == ml.MAV_CMD_DO_CHANGE_SPEED:
             assert msg.target_system in guided, msg
             model = vehicles[msg.target_system]
@@ -217,6 +220,10 @@ def check_commands(sent, vehicles, guided: set[int]) -> dict[str, int]:
             assert model.v_min - 1e-6 <= msg.param2 <= model.v_max + 1e-6, msg
         elif kind == "DEBUG_FLOAT_ARRAY":
             assert all(math.isfinite(c) for c in msg.data[:3]), msg
+        elif kind == "COMMAND_LONG" and msg.command == ml.MAV_CMD_SET_MESSAGE_INTERVAL:
+            assert msg.param1 in (30, 33, 74) and 0 < msg.param2 <= 1e6, msg
         elif kind == "COMMAND_LONG":
             assert msg.command == ml.MAV_CMD_DO_SET_MODE, msg
+        elif kind == "HEARTBEAT":
+            assert msg.type == ml.MAV_TYPE_GCS, msg
     return counts

@@ -226,8 +226,8 @@ def test_sigterm_stops_commanding_and_writes_the_logs(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fly"]["status"] == "interrupted"
     assert (out / "results.nc").is_file() and (out / "flight.mcap").is_file()
-    # the vehicles, no longer commanded, went back to CRUISE on their guided timeout
-    assert sitl_err.count("CRUISE (no attitude target for 3 s)") == 4
+    # the vehicles, no longer commanded, loiter in GUIDED after their guided timeout (ArduPlane)
+    assert sitl_err.count("loiters in GUIDED (no attitude target for 3 s)") == 4
 
 
 def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_path):

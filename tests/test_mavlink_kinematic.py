@@ -229,7 +229,8 @@ def test_velocity_setpoints_are_ned_with_the_yaw_rate_of_the_turn():
     assert (ms, sysid, comp, mav_frame, mask) == (1500, 1, 1, ml.MAV_FRAME_LOCAL_NED,
                                                   VELOCITY_MASK)
     assert rest[3:6] == pytest.approx([0.0, 2.0, -1.0], abs=1e-12)
-    assert second[4] == VELOCITY_YAW_RATE_MASK
+    # the rover's in MAV_FRAME_BODY_NED: vx = its speed (ArduRover drives backwards when vx < 0)
+    assert second[3] == ml.MAV_FRAME_BODY_NED and second[4] == VELOCITY_YAW_RATE_MASK
     assert second[8:11] == pytest.approx((3.0, 0.0, 0.0), abs=1e-12)
     assert second[-1] == pytest.approx(-0.3)
     # the masks: velocity used (bits 3-5 clear), yaw rate used only in the second
@@ -435,7 +436,8 @@ def test_px4_vehicles_get_nothing_without_engage(tmp_path):
     summary, err, sitl = _pair(tmp_path, ROVER, 8.0, sitl_args=["--autopilot", "px4"])
     assert set(summary["fly"]["commands"].values()) == {0}
     assert "waiting for OFFBOARD (it is in AUTO.LOITER; --engage requests it)" in err
-    assert "SET_POSITION_TARGET_LOCAL_NED" not in sitl and "COMMAND_LONG" not in sitl
+    # no setpoint and no mode request (fly asks only for the telemetry rates it needs)
+    assert "SET_POSITION_TARGET_LOCAL_NED" not in sitl and "OFFBOARD" not in sitl
 
 
 @pytest.mark.slow

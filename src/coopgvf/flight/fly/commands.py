@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coopgvf.flight.fly.events import say
+from coopgvf.flight.fly.gcs import speed_range
 from coopgvf.flight.fly.vehicle import Vehicle
 from coopgvf.flight.gate import Tally, finite
 from coopgvf.flight.link import quaternion
@@ -20,17 +21,24 @@ from coopgvf.model.flight_dynamics.air_data import command_in_wind
 if TYPE_CHECKING:
     from coopgvf.flight.fly.options import FlyOptions
 
-#: ``SET_ATTITUDE_TARGET.type_mask``: ignore the body rates (bits 0-2) and the thrust (bit 6).
-TYPE_MASK = 0b1000111
+#: ``SET_ATTITUDE_TARGET.type_mask``: ignore the body rates (bits 0-2); the attitude and the
+#: thrust are used (ArduPlane takes the thrust when its bit is clear and TRIM_THROTTLE > 1).
+TYPE_MASK = 0b0000111
 #: ``SET_POSITION_TARGET_LOCAL_NED.type_mask`` of a velocity setpoint: position (bits 0-2),
 #: acceleration (6-8), yaw (10) and yaw rate (11) ignored (integrators: multirotors).
 VELOCITY_MASK = 0b110111000111
 #: The same with the yaw rate used (unicycles: rovers).
 VELOCITY_YAW_RATE_MASK = 0b010111000111
-#: Vehicle seconds between two ``DO_CHANGE_SPEED`` of an aircraft.
-_SPEED_EVERY = 0.2
-#: PX4: wall seconds of streamed setpoints before OFFBOARD is first requested.
-_PX4_STREAM_FIRST = 0.5
+#: Vehicle seconds between two ``DO_CHANGE_SPEED`` of an aircraft, at least (each is said in
+#: a STATUSTEXT by ArduPlane); one is sent only when the airspeed asked changes.
+_SPEED_EVERY = 1.0
+#: Smallest change of the airspeed asked that is sent, m/s.
+_SPEED_STEP = 0.1
+#: PX4: wall seconds of streamed setpoints before OFFBOARD is first requested (PX4 wants more
+#: than 1 s of them at more than 2 Hz).
+_PX4_STREAM_FIRST = 1.5
+#: The fixed-wing attitude target: the angle of attack estimate's time constant, s.
+_ALPHA_TAU = 1.0
 
 
 def setpoint(cmd, vehicle, kind: str, heading: float, dim: int) -> tuple[np.ndarray, float | None]:
@@ -55,14 +63,56 @@ def setpoint(cmd, vehicle, kind: str, heading: float, dim: int) -> tuple[np.ndar
 def send_velocity(conn, ml, v: Vehicle, frame, t: float, velocity, turn_rate) -> None:
     """``SET_POSITION_TARGET_LOCAL_NED`` of a velocity in ``{I}`` (ENU at the origin): turned
     into the NED axes at the vehicle, the turn rate (counter-clockwise, about up) into a yaw
-    rate (clockwise, about down)."""
+    rate (clockwise, about down). A rover's (a turn rate given) goes in ``MAV_FRAME_BODY_NED``
+    as ``vx`` = its speed along its heading: ArduRover takes the direction from the sign of
+    ``vx`` in every frame, so a southward LOCAL_NED velocity would drive it in reverse."""
+    mask = VELOCITY_MASK if turn_rate is None else VELOCITY_YAW_RATE_MASK
+    if turn_rate is not None:
+        speed = math.hypot(float(velocity[0]), float(velocity[1]))
+        conn.mav.set_position_target_local_ned_send(
+            round(t * 1000) % 2**32, v.sysid, 1, ml.MAV_FRAME_BODY_NED, mask, 0.0, 0.0, 0.0,
+            speed, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -float(turn_rate))
+        return
     lat, lon = v.geo
     e, n, u = frame.enu_to_local_vector(lat, lon, velocity)
-    mask = VELOCITY_MASK if turn_rate is None else VELOCITY_YAW_RATE_MASK
     conn.mav.set_position_target_local_ned_send(
         round(t * 1000) % 2**32, v.sysid, 1, ml.MAV_FRAME_LOCAL_NED, mask, 0.0, 0.0, 0.0,
-        float(n), float(e), float(-u), 0.0, 0.0, 0.0, 0.0,
-        0.0 if turn_rate is None else -float(turn_rate))
+        float(n), float(e), float(-u), 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def pitch_and_thrust(v: Vehicle, t: float, air: float, climb: float) -> tuple[float, float]:
+    """The pitch attitude (rad) and thrust (0-1) of an aircraft's attitude target.
+
+    ArduPlane holds the target's pitch as a pitch attitude, so the pitch sent is the
+    flight-path angle asked, ``asin(climb / air)``, plus the angle of attack the aircraft
+    flies, estimated from its telemetry as ``pitch - asin(hdot / V)`` through a first-order
+    filter of :data:`_ALPHA_TAU` (it absorbs the bank's and the speed's effect, and any bias,
+    as an integral of the climb-rate error would). The thrust is coopgvf's own airspeed loop,
+    the inner loop's (:class:`~coopgvf.model.flight_dynamics.autopilot.AutopilotGains`:
+    ``speed_kp``, ``speed_ki``, ``climb_throttle``) from the throttle the vehicle reported
+    (VFR_HUD) at the first command; with the thrust given, ArduPlane's TECS no longer fights
+    the climbs toward the height of the GUIDED entry."""
+    from coopgvf.model.flight_dynamics.autopilot import AutopilotGains
+
+    g = AutopilotGains()
+    v_air = max(float(v.airspeed or air), 1.0)
+    hdot = float(v.pos[2][2])
+    if v.last_cmd_t is None:  # the loop's integral starts at the throttle reported
+        v.thrust_i = 0.5 if v.throttle is None else v.throttle
+    dt = 0.0 if v.last_cmd_t is None else min(max(t - v.last_cmd_t, 0.0), 1.0)
+    v.last_cmd_t = t
+    alpha_now = v.pitch - math.asin(min(max(hdot / v_air, -0.9), 0.9))
+    if v.alpha is None:
+        v.alpha = alpha_now
+    else:
+        v.alpha += (alpha_now - v.alpha) * min(1.0, dt / _ALPHA_TAU)
+    gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
+    pitch = min(max(gamma + v.alpha, -_PITCH_MAX), _PITCH_MAX)
+    e = air - v_air
+    thrust = g.speed_kp * e + g.climb_throttle * climb + v.thrust_i
+    if 0.0 < thrust < 1.0:
+        v.thrust_i += g.speed_ki * e * dt
+    return pitch, min(max(thrust, 0.0), 1.0)
 
 
 def air_command(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float, float, float]:
@@ -79,8 +129,8 @@ def air_command(cmd, vehicle, chi: float, heading: float, vel, w) -> tuple[float
 
 #: Slack of the barrier's comparisons with the clamps (relative).
 _SLACK = 1e-9
-#: Largest flight-path angle sent, rad (the ``asin`` argument is clamped to 0.5).
-_GAMMA_MAX = math.asin(0.5)
+#: Largest pitch attitude sent, rad (the flight-path angle and the angle of attack).
+_PITCH_MAX = math.radians(25.0)
 
 
 def _bound(value: float | None) -> float:
@@ -147,18 +197,23 @@ def command(ml, v: Vehicle, t: float, out, safety, o: FlyOptions, events, frame,
         return
     if v.kind == "fixed-wing":
         air, roll, climb = out
-        gamma = math.asin(min(max(climb / max(air, 1.0), -0.5), 0.5))
-        q = quaternion(-roll, gamma, v.yaw_ned)
-        if not (finite(*q) and abs(gamma) <= _GAMMA_MAX + _SLACK):
+        lo, hi = speed_range(v, vehicle)  # within the airspeeds the vehicle applies
+        air = min(max(air, lo), hi)
+        pitch, thrust = pitch_and_thrust(v, t, air, climb)
+        q = quaternion(-roll, pitch, v.yaw_ned)
+        if not (finite(*q, thrust) and abs(pitch) <= _PITCH_MAX + _SLACK
+                and 0.0 <= thrust <= 1.0):
             tally.refuse(f"agent {v.agent}", "command outside the clamps",
-                         f"the command of t = {t:.2f} s: attitude {q!r}", what="withheld")
+                         f"the command of t = {t:.2f} s: attitude {q!r}, thrust {thrust!r}",
+                         what="withheld")
             return
         conn.mav.set_attitude_target_send(round(t * 1000) % 2**32, v.sysid, 1, TYPE_MASK,
-                                          q, 0.0, 0.0, 0.0, 0.0)
-        if t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
-            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, air, -1,
-                                       0, 0, 0, 0)
-            v.last_speed_cmd = t
+                                          q, 0.0, 0.0, 0.0, thrust)
+        asked = min(max(round(air / _SPEED_STEP) * _SPEED_STEP, lo), hi)
+        if asked != v.speed_sent and t - v.last_speed_cmd >= _SPEED_EVERY - 1e-9:
+            conn.mav.command_long_send(v.sysid, 1, ml.MAV_CMD_DO_CHANGE_SPEED, 0, 0, asked,
+                                       -1, 0, 0, 0, 0)
+            v.last_speed_cmd, v.speed_sent = t, asked
     else:
         send_velocity(conn, ml, v, frame, t, *out)
     done = time.monotonic()

@@ -15,6 +15,7 @@ from coopgvf.engine.communication import Communication
 from coopgvf.engine.jsbsim_flight import TargetTicks
 from coopgvf.errors import CoopGVFError
 from coopgvf.flight.fly.events import Events, say
+from coopgvf.flight.fly.gcs import heartbeat, set_up
 from coopgvf.flight.fly.options import FlyOptions
 from coopgvf.flight.fly.peers import THETA_RATE, PeerBounds, Thetas
 from coopgvf.flight.fly.records import write
@@ -139,7 +140,11 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     try:
         wait_heard(conns, o, by_sysid, tally)
         last_heard = time.monotonic()
+        last_beat = -math.inf
         while not stop.flag:
+            if time.monotonic() - last_beat >= 1.0:  # a ground station's heartbeat, 1 Hz
+                last_beat = time.monotonic()
+                heartbeat(conns, ml)
             # read everything that has arrived, then tick on each vehicle's newest position:
             # a backlog never turns into late commands
             fresh: dict[int, Vehicle] = {}
@@ -152,6 +157,8 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                         if v.raw:
                             fresh[v.agent] = v
             now = time.monotonic()
+            for v in vehicles.values():
+                set_up(v, ml, rate, now, events)
             for v in fresh.values():
                 if not v.raw:
                     continue

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coopgvf.flight.fly.events import say
+from coopgvf.flight.fly.gcs import take_answer
 from coopgvf.flight.fly.peers import PeerBounds, Thetas, take_theta
 from coopgvf.flight.fly.vehicle import Vehicle
 from coopgvf.flight.gate import Tally, telemetry_fault
@@ -67,6 +68,9 @@ def take(msg, by_sysid, vehicles, thetas: Thetas, events, ml, tally: Tally,
         v.attitude = True
     elif kind == "VFR_HUD":
         v.airspeed = float(msg.airspeed)
+        v.throttle = min(max(float(msg.throttle) / 100.0, 0.0), 1.0)
+    elif kind in ("COMMAND_ACK", "PARAM_VALUE"):
+        take_answer(msg, v, ml, tally)
     elif kind == "GLOBAL_POSITION_INT":
         return _position(msg, v, tally, events)
     return v

@@ -51,4 +51,14 @@ class Vehicle:
     last_fresh_wall: float = -math.inf
     rows: dict = field(default_factory=dict)
     conn: Any = None  # the link the vehicle was last heard on
+    params: dict = field(default_factory=dict)  # parameters read from the vehicle (fly.gcs)
+    interval_acks: int = 0  # SET_MESSAGE_INTERVALs accepted since the last request
+    last_setup: float = -math.inf  # wall time of the last request of rates and parameters
+    setup_tries: int = 0
+    setup_given_up: bool = False
+    speed_sent: float | None = None  # the last DO_CHANGE_SPEED's airspeed
+    throttle: float | None = None  # VFR_HUD's throttle, 0-1
+    thrust_i: float = 0.0  # the airspeed loop's integral (fly.commands)
+    alpha: float | None = None  # the angle of attack estimate, rad (fly.commands)
+    last_cmd_t: float | None = None  # vehicle time of the last attitude target
     clock: VehicleClock = field(default_factory=VehicleClock)  # its positions' time_boot_ms

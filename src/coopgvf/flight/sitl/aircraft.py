@@ -100,6 +100,7 @@ class TestVehicle:
                 self.thrust_cmd = min(max(float(thrust), 0.0), 1.0)
                 self.last_thrust = self.plane.t
         self.last_target = self.plane.t
+        self.loitering = False
 
     def change_speed(self, speed_type: int, speed: float) -> None:
         """``MAV_CMD_DO_CHANGE_SPEED`` (``Plane::do_change_speed``): an airspeed applied only
@@ -151,8 +152,10 @@ class TestVehicle:
                 pos, chi, _ = self._state()
                 if not self.loitering:
                     self.loitering = True
+                    why = (f"no attitude target for {self.guided_timeout:g} s"
+                           if self.last_target > -math.inf else "no attitude target yet")
                     self.events.append(f"t = {t:.2f} s: vehicle {self.sysid} loiters in GUIDED "
-                                       f"(no attitude target for {self.guided_timeout:g} s)")
+                                       f"({why})")
                 roll = self._loiter_roll(pos, chi, math.radians(p["ROLL_LIMIT_DEG"]))
                 climb = max(-2.0, min(2.0, 0.2 * (self.h_dem - pos[2])))
                 return "climb", roll, climb, self.airspeed_cmd
