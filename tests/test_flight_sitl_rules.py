@@ -113,12 +113,12 @@ def test_after_the_guided_timeout_it_stays_guided_and_loiters(scenario):
         tv.set_mode("GUIDED", "test")
         _fly(tv, 0.4, quaternion(0.3, tv.plane.trim_pitch, 0.0))
         assert tv.inner_commands()[0] == "attitude"
-        _fly(tv, 30.0)
+        _fly(tv, 15.0)  # 650 m of flight
         assert tv.mode == "GUIDED" and tv.loitering
         assert "loiters in GUIDED (no attitude target for 0.5 s)" in tv.events[-1]
-        # around the guided point: within a few turn radii of it
+        # around the guided point: within two turn radii of it (190 m at 45 degrees of bank)
         pos = tv.plane.measure().position
-        assert math.hypot(pos[0] - tv.center[0], pos[1] - tv.center[1]) < 600
+        assert math.hypot(pos[0] - tv.center[0], pos[1] - tv.center[1]) < 450
     finally:
         tv.close()
 
@@ -243,3 +243,18 @@ def test_sitl_reports_ardupilotmega_for_its_aircraft(scenario):
         assert tv.heartbeat(ml, ml.MAVLink(None)).autopilot == ml.MAV_AUTOPILOT_ARDUPILOTMEGA
     finally:
         tv.close()
+
+
+@pytest.mark.parametrize(("param", "expected"), [
+    ("1:AIRSPEED_MIN=1e6", "parameter AIRSPEED_MIN must be a number in [5, 100], got 1000000.0"),
+    ("1:NO_SUCH=1", "vehicle 1 has no parameter 'NO_SUCH'"),
+    ("9:AIRSPEED_MIN=20", "--param 9:AIRSPEED_MIN=20: agent 9 is not served"),
+    ("AIRSPEED_MIN=20", "--param: expected AGENT:NAME=VALUE"),
+])
+def test_sitl_param_errors_are_one_line(param, expected, capsys):
+    from coopgvf.cli import main
+
+    code = main(["sitl", "escort-c172", "--mavlink", "udpout:127.0.0.1:9", "--agent", "1",
+                 "--param", param, "--duration", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and expected in err[0], err

@@ -7,6 +7,7 @@ Every process is bounded: ``--duration`` of vehicle time, ``--wait`` on silent l
 from __future__ import annotations
 
 import json
+import re
 import socket
 import subprocess
 import sys
@@ -94,10 +95,26 @@ def test_fly_escort_end_to_end(tmp_path):
     lat = fly["tick_to_send_ms"]
     assert 0 < lat["median"] <= lat["p99"] < 50.0
     assert "GUIDED (requested)" in sitl
+    # against ArduPlane's rules (the default sitl): never left GUIDED, and fly's ground-station
+    # duties: heartbeats, the telemetry rates asked, speed commands only on change (<= 1 Hz)
+    assert sitl.count(" CRUISE (") == sitl.count(" CRUISE (start)") == 4 and "RTL" not in sitl
+    received = sitl.split("sitl: received ", 1)[1].split("\n", 1)[0]
+    counts = {k: int(n) for k, n in re.findall(r"'(\w+)': (\d+)", received)}
+    assert counts["HEARTBEAT"] >= 15  # 1 Hz of wall clock, on a 20 s flight
+    assert counts["PARAM_REQUEST_READ"] >= 8  # AIRSPEED_MIN and _MAX of each aircraft
+    assert counts["COMMAND_LONG"] <= 4 * (3 + 1 + 200)  # rates, GUIDED, <= 1 Hz of speed
     # results.nc holds the usual variables in vehicle time
     from coopgvf.scenario.runner import load_run
 
     result = load_run(tmp_path / "fly")
+    # the height on the path: ArduPlane holds the pitch as an attitude (the mean height error
+    # was -25 m when fly sent the flight-path angle), within 1 % of the path's size
+    last = result.t >= result.t[-1] - 60.0
+    f = result.path.evaluate_with_derivatives(np.asarray(result.theta)[last], 1)[0]
+    dz = np.asarray(result.position_moving)[last][..., 2] - f[..., 2]
+    from coopgvf.engine.flight_measures import path_size
+
+    assert abs(float(dz.mean())) <= 0.01 * path_size(result), dz.mean()
     assert result.t[-1] == pytest.approx(200.0)
     assert np.all(np.diff(result.t) > 0)
     assert result.position.shape[1:] == (4, 3)

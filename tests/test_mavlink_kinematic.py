@@ -412,6 +412,26 @@ def test_multirotors_ardupilot_guided_end_to_end(tmp_path):
 
 
 @pytest.mark.slow
+def test_rovers_ardurover_guided_never_reverse(tmp_path):
+    """The rovers' ellipse heads south half of each lap: ArduRover, which takes the direction
+    from the sign of vx in every frame, would drive a LOCAL_NED velocity setpoint backwards
+    there; fly's BODY_NED setpoints (vx = the speed) drive forwards all the way."""
+    summary, err, sitl = _pair(tmp_path, ROVER, 80.0, fly_args=["--engage"])
+    assert "agent 2: armed and GUIDED, guidance on" in err
+    assert "vehicle 2 GUIDED (requested)" in sitl
+    assert "drives in reverse" not in sitl
+    from coopgvf.scenario.runner import load_run
+
+    result = load_run(tmp_path / "fly")
+    heading = np.asarray(result.extra["heading"][1])
+    t = np.asarray(result.t)
+    assert np.ptp(np.unwrap(heading[t > 20], axis=0), axis=0).min() > 2 * math.pi  # laps
+    assert np.any(np.sin(heading) < -0.9)  # south, heading from east counter-clockwise
+    m = summary["fly"]["metrics"]
+    assert m["path_error_max_pct"] <= 3.0, m
+
+
+@pytest.mark.slow
 def test_rovers_px4_offboard_end_to_end_in_2d(tmp_path):
     # PX4 leaves OFFBOARD 1 s (vehicle time) after the last setpoint: at --speedup 5 that is
     # 0.2 s of wall clock, which a loaded test machine can pause a process for; 3 s here

@@ -29,6 +29,22 @@ def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None
     from coopgvf.flight.link import ARDUCOPTER, ARDUROVER, PX4
     from coopgvf.model.vehicles import IntegratorModel
 
+    def firmware(a) -> str:
+        if a.model == "jsbsim":
+            return "ArduPlane"
+        if autopilot == "px4":
+            return "PX4"
+        return "ArduRover" if a.model == "unicycle" else "ArduCopter"
+
+    served = {i + 1: firmware(a) for i, a in enumerate(scenario.agents)
+              if (agents is None or i + 1 in agents) and a.model in ("jsbsim", *KINEMATIC)}
+    for agent, name, value in params or ():  # checked before any aircraft is built
+        if agent not in served:
+            raise CoopGVFError(f"--param {agent}:{name}={value:g}: agent {agent} is not "
+                               f"served (served: {', '.join(map(str, served))})")
+        why = ParamStore(served[agent], agent).fault(name, value)
+        if why:
+            raise CoopGVFError(f"--param {agent}:{name}={value:g}: {why}")
     system = scenario.build_system()
     settings = scenario.flight_settings()
     models = getattr(system, "vehicles", None) or [IntegratorModel()] * system.n_agents
@@ -63,10 +79,7 @@ def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None
                 kv.params.set(name, kv.guided_timeout)
         by_agent = {tv.sysid: tv for tv in out}
         for agent, name, value in params or ():
-            tv = by_agent.get(agent)
-            if tv is None:
-                raise CoopGVFError(f"--param {agent}:{name}={value:g}: agent {agent} is not "
-                                   f"served (served: {', '.join(map(str, by_agent))})")
+            tv = by_agent[agent]
             tv.params.set(name, value)
             if name in ("GUID_TIMEOUT", "COM_OF_LOSS_T"):
                 tv.guided_timeout = tv.params[name]
