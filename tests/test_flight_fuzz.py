@@ -210,8 +210,10 @@ v_max = 5.0
 """
 
 COMMANDS = st.sampled_from([ml.MAV_CMD_DO_SET_MODE, ml.MAV_CMD_COMPONENT_ARM_DISARM,
-                            ml.MAV_CMD_DO_CHANGE_SPEED, 400, 176, 178, 0, 65535])
-PARAMS = st.one_of(FLOATS, st.sampled_from([0.0, 1.0, 15.0, 4.0, 40.0, 50.0, -1.0, 1.5]))
+                            ml.MAV_CMD_DO_CHANGE_SPEED, ml.MAV_CMD_SET_MESSAGE_INTERVAL, 400,
+                            176, 178, 0, 65535])
+PARAMS = st.one_of(FLOATS, st.sampled_from([0.0, 1.0, 15.0, 4.0, 40.0, 50.0, -1.0, 1.5, 33.0,
+                                            2e4]))
 
 
 @st.composite
@@ -283,9 +285,13 @@ def _valid(command: int, params, aircraft: bool, v_min, v_max) -> bool:
     def integer(p):
         return math.isfinite(p) and p == int(p)
 
-    if command == ml.MAV_CMD_DO_CHANGE_SPEED:
+    if command == ml.MAV_CMD_DO_CHANGE_SPEED:  # well formed: accepted (ArduPlane applies it
+        # only within [AIRSPEED_MIN, AIRSPEED_MAX], and ignores it outside)
         return (aircraft and params[0] in (0.0, 1.0) and math.isfinite(params[1])
-                and v_min <= params[1] <= v_max)
+                and 0.0 <= params[1] <= 350.0)
+    if command == ml.MAV_CMD_SET_MESSAGE_INTERVAL:
+        return params[0] in (30.0, 33.0, 74.0) and math.isfinite(params[1]) and (
+            params[1] >= 0 or params[1] == -1)
     if command == ml.MAV_CMD_COMPONENT_ARM_DISARM:
         return params[0] in (0.0, 1.0)
     if command == ml.MAV_CMD_DO_SET_MODE:

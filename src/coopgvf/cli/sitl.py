@@ -76,6 +76,9 @@ def run(args: argparse.Namespace) -> int:
                     params=[parse_param_option(p) for p in args.param or ()],
                     ideal=args.ideal)
     print(f"sitl: received {summary['received']}", file=sys.stderr)
+    if summary.get("statustexts"):
+        print(f"sitl: {summary['statustexts']} STATUSTEXT sent (ArduPlane's \"Set airspeed\")",
+              file=sys.stderr)
     if summary["refused"]:
         print(f"sitl: refused {summary['refused']}", file=sys.stderr)
     for e in summary["events"]:

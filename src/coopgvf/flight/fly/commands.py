@@ -33,7 +33,7 @@ VELOCITY_YAW_RATE_MASK = 0b010111000111
 #: a STATUSTEXT by ArduPlane); one is sent only when the airspeed asked changes.
 _SPEED_EVERY = 1.0
 #: Smallest change of the airspeed asked that is sent, m/s.
-_SPEED_STEP = 0.1
+_SPEED_STEP = 0.5
 #: PX4: wall seconds of streamed setpoints before OFFBOARD is first requested (PX4 wants more
 #: than 1 s of them at more than 2 Hz).
 _PX4_STREAM_FIRST = 1.5
