@@ -85,11 +85,11 @@ def test_ideal_test_vehicle_falls_back_to_cruise_without_targets():
 
 def test_fly_escort_end_to_end(tmp_path):
     """The issue's command pair, 200 s of vehicle time at 10x, and the MCAP read back."""
-    summary, _err, sitl = _pair(tmp_path, 200.0, fly_args=["--engage"])
+    summary, err, sitl = _pair(tmp_path, 200.0, fly_args=["--engage"])
     fly = summary["fly"]
     m = fly["metrics"]
     assert fly["metrics_last_s"] == 60.0
-    assert m["path_error_max_pct"] <= 3.0, m
+    assert m["path_error_max_pct"] <= 3.0, (m, err[-1500:], sitl[-1500:])
     assert m["coordination_max_pct_lap"] <= 2.0, m
     assert min(fly["commands"].values()) > 2000  # streamed, not a few commands
     lat = fly["tick_to_send_ms"]

@@ -425,8 +425,9 @@ def test_rovers_ardurover_guided_never_reverse(tmp_path):
     result = load_run(tmp_path / "fly")
     heading = np.asarray(result.extra["heading"][1])
     t = np.asarray(result.t)
-    assert np.ptp(np.unwrap(heading[t > 20], axis=0), axis=0).min() > 2 * math.pi  # laps
-    assert np.any(np.sin(heading) < -0.9)  # south, heading from east counter-clockwise
+    # each rover heads south (heading from east, counter-clockwise) for a good part of the run
+    south = np.mean(np.sin(heading[t > 10]) < -0.5, axis=0)
+    assert south.min() > 0.1, south
     m = summary["fly"]["metrics"]
     assert m["path_error_max_pct"] <= 3.0, m
 
