@@ -46,7 +46,8 @@ def test_the_thrust_holds_the_airspeed():
     slow = _aircraft(0.03, 0.0, 42.5, throttle=0.6)
     fast = _aircraft(0.03, 0.0, 43.5, throttle=0.6)
     first = [pitch_and_thrust(v, 0.0, 43.0, 0.0)[1] for v in (slow, fast)]
-    later = [pitch_and_thrust(v, 2.0, 43.0, 0.0)[1] for v in (slow, fast)]
+    for t in (1.0, 2.0):
+        later = [pitch_and_thrust(v, t, 43.0, 0.0)[1] for v in (slow, fast)]
     assert first[1] < 0.6 < first[0] and later[0] > first[0] and later[1] < first[1]
     climbing = _aircraft(0.03, 0.0, 43.0, throttle=0.6)
     assert pitch_and_thrust(climbing, 0.0, 43.0, 2.0)[1] > 0.6  # the climb's power first
