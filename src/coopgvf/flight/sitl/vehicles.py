@@ -61,9 +61,10 @@ def vehicles_of(scenario, guided_timeout: float | None, armed: bool, agents=None
                 out.append(tv)
                 m = models[i]  # the airframe's airspeeds, as its parameter file sets them
                 v_max = float(m.v_max) if m.v_max is not None else 2 * plane.trim_airspeed
-                tv.params.set("AIRSPEED_MIN", round(float(m.v_min), 1))
-                tv.params.set("AIRSPEED_MAX", round(v_max, 1))
-                tv.params.set("AIRSPEED_CRUISE", round(plane.trim_airspeed, 1))
+                for name, value in (("AIRSPEED_MIN", m.v_min), ("AIRSPEED_MAX", v_max),
+                                    ("AIRSPEED_CRUISE", plane.trim_airspeed)):
+                    spec = tv.params.table[name]  # within the parameter's range
+                    tv.params.set(name, min(max(round(float(value), 1), spec.lo), spec.hi))
             elif a.model in KINEMATIC:
                 rover = a.model == "unicycle"
                 modes = PX4 if autopilot == "px4" else ARDUROVER if rover else ARDUCOPTER
