@@ -7,6 +7,7 @@ Every process is bounded: ``--duration`` of vehicle time, ``--wait`` on silent l
 from __future__ import annotations
 
 import json
+import re
 import socket
 import subprocess
 import sys
@@ -64,14 +65,15 @@ def test_quaternion_and_urls():
     assert check_url("/dev/ttyACM0,57600") == "/dev/ttyACM0,57600"
 
 
-def test_test_vehicle_falls_back_to_cruise_without_targets():
+def test_ideal_test_vehicle_falls_back_to_cruise_without_targets():
     from coopgvf.flight.sitl.vehicles import vehicles_of
 
-    (tv, *others) = vehicles_of(load_scenario("escort-c172"), guided_timeout=0.5, armed=True)
+    (tv, *others) = vehicles_of(load_scenario("escort-c172"), guided_timeout=0.5, armed=True,
+                                ideal=True)
     try:
         tv.set_mode("GUIDED", "test")
         tv.on_attitude_target(quaternion(-0.2, 0.0, 0.0))  # 0.2 rad into a left turn
-        assert tv.inner_commands()[0] == pytest.approx(0.2)
+        assert tv.inner_commands()[1] == pytest.approx(0.2)
         for _ in range(round(0.6 / tv.plane.dt)):
             tv.step(*tv.inner_commands())
         assert tv.mode == "CRUISE"
@@ -83,20 +85,36 @@ def test_test_vehicle_falls_back_to_cruise_without_targets():
 
 def test_fly_escort_end_to_end(tmp_path):
     """The issue's command pair, 200 s of vehicle time at 10x, and the MCAP read back."""
-    summary, _err, sitl = _pair(tmp_path, 200.0, fly_args=["--engage"])
+    summary, err, sitl = _pair(tmp_path, 200.0, fly_args=["--engage"])
     fly = summary["fly"]
     m = fly["metrics"]
     assert fly["metrics_last_s"] == 60.0
-    assert m["path_error_max_pct"] <= 3.0, m
+    assert m["path_error_max_pct"] <= 3.0, (m, err[-1500:], sitl[-1500:])
     assert m["coordination_max_pct_lap"] <= 2.0, m
     assert min(fly["commands"].values()) > 2000  # streamed, not a few commands
     lat = fly["tick_to_send_ms"]
     assert 0 < lat["median"] <= lat["p99"] < 50.0
     assert "GUIDED (requested)" in sitl
+    # against ArduPlane's rules (the default sitl): never left GUIDED, and fly's ground-station
+    # duties: heartbeats, the telemetry rates asked, speed commands only on change (<= 1 Hz)
+    assert sitl.count(" CRUISE (") == sitl.count(" CRUISE (start)") == 4 and "RTL" not in sitl
+    received = sitl.split("sitl: received ", 1)[1].split("\n", 1)[0]
+    counts = {k: int(n) for k, n in re.findall(r"'(\w+)': (\d+)", received)}
+    assert counts["HEARTBEAT"] >= 15  # 1 Hz of wall clock, on a 20 s flight
+    assert counts["PARAM_REQUEST_READ"] >= 8  # AIRSPEED_MIN and _MAX of each aircraft
+    assert counts["COMMAND_LONG"] <= 4 * (3 + 1 + 200)  # rates, GUIDED, <= 1 Hz of speed
     # results.nc holds the usual variables in vehicle time
     from coopgvf.scenario.runner import load_run
 
     result = load_run(tmp_path / "fly")
+    # the height on the path: ArduPlane holds the pitch as an attitude (the mean height error
+    # was -25 m when fly sent the flight-path angle), within 1 % of the path's size
+    last = result.t >= result.t[-1] - 60.0
+    f = result.path.evaluate_with_derivatives(np.asarray(result.theta)[last], 1)[0]
+    dz = np.asarray(result.position_moving)[last][..., 2] - f[..., 2]
+    from coopgvf.engine.flight_measures import path_size
+
+    assert abs(float(dz.mean())) <= 0.01 * path_size(result), dz.mean()
     assert result.t[-1] == pytest.approx(200.0)
     assert np.all(np.diff(result.t) > 0)
     assert result.position.shape[1:] == (4, 3)
@@ -225,8 +243,8 @@ def test_sigterm_stops_commanding_and_writes_the_logs(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fly"]["status"] == "interrupted"
     assert (out / "results.nc").is_file() and (out / "flight.mcap").is_file()
-    # the vehicles, no longer commanded, went back to CRUISE on their guided timeout
-    assert sitl_err.count("CRUISE (no attitude target for 3 s)") == 4
+    # the vehicles, no longer commanded, loiter in GUIDED after their guided timeout (ArduPlane)
+    assert sitl_err.count("loiters in GUIDED (no attitude target for 3 s)") == 4
 
 
 def test_one_fly_per_pair_of_vehicles_coordinates_through_theta_messages(tmp_path):
