@@ -298,7 +298,13 @@ def test_write_mcap_from_python_and_arrays_of_other_shapes(tmp_path, dir2d):
     assert len(log["messages"]["/coopgvf/path"]) == 4  # t = 0, 1, 2 and 3 s (the last)
 
 
-def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
+@pytest.mark.parametrize("aviation", [True, False])
+def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d, aviation):
+    """REP 103: ``Rz(yaw) Ry(-pitch) Rx(roll)`` with the roll positive right wing down and the
+    pitch positive nose up; series in aviation's conventions (aircraft runs: the heading from
+    north, clockwise) or in those of before (no ``convention``: the heading of {I}, the roll
+    positive left wing down)."""
+    from coopgvf.model.aviation import FROM_NORTH_CLOCKWISE, NOSE_UP, RIGHT_WING_DOWN
     from coopgvf.scenario.runner import load_run
 
     result = load_run(dir2d)
@@ -306,8 +312,10 @@ def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
     rng = np.random.default_rng(3)
     angles = {k: rng.uniform(-1.0, 1.0, (n_t, 2)) for k in ("heading", "roll", "pitch")}
     angles["heading"][5, 1] = np.nan  # no heading at one sample: identity there
+    conventions = {"heading": FROM_NORTH_CLOCKWISE, "roll": RIGHT_WING_DOWN, "pitch": NOSE_UP}
     for k, v in angles.items():
-        result.extra[k] = (("time", "agent"), v, {"units": "rad"})
+        attrs = {"units": "rad", **({"convention": conventions[k]} if aviation else {})}
+        result.extra[k] = (("time", "agent"), v, attrs)
     log = read_mcap(write_mcap(result, tmp_path / "att.mcap"))
     for i in range(2):
         for k, (_, _, msg) in enumerate(log["messages"][f"/coopgvf/agent_{i + 1}/pose"]):
@@ -315,7 +323,11 @@ def test_agent_attitude_from_heading_roll_and_pitch(tmp_path, dir2d):
             if (k, i) == (5, 1):
                 assert (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 1.0)
                 continue
-            want = rot_zyx([angles["roll"][k, i], angles["pitch"][k, i], angles["heading"][k, i]])
+            roll, pitch, heading = (angles[n][k, i] for n in ("roll", "pitch", "heading"))
+            if aviation:
+                want = rot_zyx([roll, -pitch, math.pi / 2 - heading])
+            else:
+                want = rot_zyx([-roll, -pitch, heading])
             np.testing.assert_allclose(quaternion_matrix(q), want, atol=1e-12)
 
 

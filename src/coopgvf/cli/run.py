@@ -106,7 +106,7 @@ def _print_table(result) -> None:
         table.add_row(f"path errors < {100 * closed['reach_fraction']:g} % of the size after (s)",
                       "never" if reach is None else f"{reach:.3g}")
         if closed["roll_rms_rad"] is not None:
-            table.add_row(f"RMS roll, {window} (rad)", f"{closed['roll_rms_rad']:.3g}")
+            table.add_row(f"RMS roll, {window} (deg)", f"{closed['roll_rms_deg']:.3g}")
     else:  # an open path has no size: the absolute threshold of summary.json
         settle = summary["path_error_below_1e-3_after"]
         table.add_row("path errors < 1e-3 m after (s)",

@@ -39,6 +39,13 @@ from coopgvf.engine.result import SimulationResult
 from coopgvf.engine.system import CooperativeSystem
 from coopgvf.engine.vehicle_system import VehicleSystem
 from coopgvf.errors import CoopGVFError
+from coopgvf.model.aviation import (
+    CLOCKWISE_TURN,
+    FROM_NORTH_CLOCKWISE,
+    NOSE_UP,
+    RIGHT_WING_DOWN,
+    from_north_clockwise,
+)
 from coopgvf.model.controller import Controller, target_rate
 from coopgvf.model.flight_dynamics.air_data import WindEstimator, air_velocity, command_in_wind
 from coopgvf.model.flight_dynamics.airframe import JSBSimAircraft
@@ -54,25 +61,41 @@ __all__ = [
     "simulate_flight_with_log",
 ]
 
-#: Series recorded per agent at every output sample: name -> (units, long name).
-SERIES: dict[str, tuple[str, str]] = {
-    "heading": ("rad", "course of the ground velocity, from x (east), counter-clockwise, "
-                       "unwrapped"),
-    "speed": ("m/s", "ground speed |I Xdot|"),
-    "airspeed": ("m/s", "true airspeed"),
-    "roll": ("rad", "roll angle, positive into a counter-clockwise turn (left wing down; "
-                    "minus JSBSim's phi), as roll_command"),
-    "pitch": ("rad", "pitch angle, positive nose up"),
-    "yaw": ("rad", "heading of the nose, from x (east), counter-clockwise, unwrapped"),
-    "speed_command": ("m/s", "the guidance's speed command (airspeed in calm air)"),
-    "airspeed_command": ("m/s", "airspeed commanded to the autopilot (wind triangle)"),
-    "roll_command": ("rad", "roll commanded to the autopilot, positive into a "
-                            "counter-clockwise turn"),
-    "turn_rate_command": ("rad/s", "the guidance's course-rate command omega"),
-    "climb_rate_command": ("m/s", "the guidance's climb-rate command"),
-    "latitude": ("degrees_north", "WGS84 geodetic latitude"),
-    "longitude": ("degrees_east", "WGS84 longitude"),
-    "altitude": ("m", "height above the WGS84 ellipsoid"),
+#: Series recorded per agent at every output sample: name -> (units, long name, convention).
+#: The angles are in aviation's conventions (:mod:`coopgvf.model.aviation`), the
+#: ``convention`` attribute of each saying which; the recorders hold them in ``{I}``'s
+#: (:data:`TO_AVIATION` converts them once, in :func:`flight_result`).
+SERIES: dict[str, tuple[str, str, str | None]] = {
+    "heading": ("rad", "course of the ground velocity, from north, clockwise",
+                FROM_NORTH_CLOCKWISE),
+    "speed": ("m/s", "ground speed |I Xdot|", None),
+    "airspeed": ("m/s", "true airspeed", None),
+    "roll": ("rad", "roll angle, positive right wing down (JSBSim's phi, MAVLink's "
+                    "ATTITUDE.roll), as roll_command", RIGHT_WING_DOWN),
+    "pitch": ("rad", "pitch angle, positive nose up", NOSE_UP),
+    "yaw": ("rad", "heading of the nose, from north, clockwise", FROM_NORTH_CLOCKWISE),
+    "speed_command": ("m/s", "the guidance's speed command (airspeed in calm air)", None),
+    "airspeed_command": ("m/s", "airspeed commanded to the autopilot (wind triangle)", None),
+    "roll_command": ("rad", "roll commanded to the autopilot, positive right wing down (a "
+                            "right turn)", RIGHT_WING_DOWN),
+    "turn_rate_command": ("rad/s", "the guidance's course-rate command, positive clockwise "
+                                   "seen from above (a right turn; minus the field's omega)",
+                          CLOCKWISE_TURN),
+    "climb_rate_command": ("m/s", "the guidance's climb-rate command", None),
+    "latitude": ("degrees_north", "WGS84 geodetic latitude", None),
+    "longitude": ("degrees_east", "WGS84 longitude", None),
+    "altitude": ("m", "height above the WGS84 ellipsoid", None),
+}
+
+#: The series recorded in ``{I}``'s conventions (the roll and its command positive into a
+#: counter-clockwise turn, headings from east counter-clockwise, the turn rate the field's
+#: omega) and how :func:`flight_result` turns each into aviation's.
+TO_AVIATION = {
+    "heading": from_north_clockwise,
+    "yaw": from_north_clockwise,
+    "roll": np.negative,
+    "roll_command": np.negative,
+    "turn_rate_command": np.negative,
 }
 
 
@@ -323,7 +346,7 @@ def _record(rec, t, meas, zeta, thetas, cmd_rec, w_est) -> None:
     rec["heading"].append([math.atan2(m.velocity[1], m.velocity[0]) for m in meas])
     rec["speed"].append([float(np.linalg.norm(m.velocity)) for m in meas])
     rec["airspeed"].append([m.airspeed for m in meas])
-    rec["roll"].append([-m.roll for m in meas])
+    rec["roll"].append([-m.roll for m in meas])  # {I}'s sign (TO_AVIATION turns it back)
     rec["pitch"].append([m.pitch for m in meas])
     rec["yaw"].append([m.heading for m in meas])
     for j, key in enumerate(("speed_command", "airspeed_command", "roll_command",
@@ -347,15 +370,17 @@ def flight_result(system, s: FlightSettings, rec, status, message, wall,
     result = build_result(plain, t, y, status=status, message=message, nfev=0, wall_time=wall,
                           method=f"jsbsim {s.physics_rate:g} Hz, guidance {s.rate:g} Hz",
                           name=name)
-    for key in ("heading", "yaw"):
-        rec[key] = np.unwrap(np.asarray(rec[key], dtype=float).reshape(len(t), -1), axis=0)
     lat, lon, alt = s.origin.to_geodetic(x)
     series = {k: np.asarray(rec[k], dtype=float).reshape(len(t), -1) for k in SERIES
               if k not in ("latitude", "longitude", "altitude")}
+    for key, convert in TO_AVIATION.items():
+        series[key] = np.asarray(convert(series[key]), dtype=float)
     series.update(latitude=np.asarray(lat), longitude=np.asarray(lon), altitude=np.asarray(alt))
-    for key, (units, long_name) in SERIES.items():
-        result.extra[key] = (("time", "agent"), series[key],
-                             {"units": units, "long_name": long_name})
+    for key, (units, long_name, convention) in SERIES.items():
+        attrs = {"units": units, "long_name": long_name}
+        if convention is not None:
+            attrs["convention"] = convention
+        result.extra[key] = (("time", "agent"), series[key], attrs)
     result.extra["wind_estimate"] = (("time", "agent", "axis"),
                                      np.asarray(rec["w"], dtype=float).reshape(len(t), -1, 3),
                                      {"units": "m/s", "long_name": "the aircraft's own wind "

@@ -131,7 +131,8 @@ def closed_path_measures(result: SimulationResult, *, window: float = 60.0,
         (in ``theta``'s unit), ``coordination_max_pct_lap``, ``reach_s`` (None: never),
         ``roll_rms_rad`` (the roll's RMS over the window: ``extra["roll"]`` for JSBSim,
         ``roll_command`` for the kinematic model, whose roll is its command; None for a run
-        without either, e.g. multirotors, rovers and the kinematic agents).
+        without either, e.g. multirotors, rovers and the kinematic agents), and
+        ``roll_rms_deg``, the same in degrees (what the tables of aircraft show).
     """
     t = np.asarray(result.t, dtype=float)
     last = t >= t[-1] - window
@@ -160,6 +161,8 @@ def closed_path_measures(result: SimulationResult, *, window: float = 60.0,
         "reach_s": reach,
         "reach_fraction": threshold,
         "roll_rms_rad": float(np.sqrt(np.nanmean(roll**2))) if roll is not None else None,
+        "roll_rms_deg": (float(np.degrees(np.sqrt(np.nanmean(roll**2))))
+                         if roll is not None else None),
     }
 
 

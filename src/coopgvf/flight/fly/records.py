@@ -124,7 +124,7 @@ def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, e
         rec["heading"].append([math.atan2(p[2][1], p[2][0]) for p in per])
         rec["speed"].append([float(np.linalg.norm(p[2])) for p in per])
         rec["airspeed"].append([p[5] for p in per])
-        rec["roll"].append([-p[6] for p in per])
+        rec["roll"].append([-p[6] for p in per])  # {I}'s sign, as the JSBSim loop records
         rec["pitch"].append([p[7] for p in per])
         rec["yaw"].append([p[8] for p in per])
         for j, key in enumerate(("speed_command", "airspeed_command", "roll_command",
@@ -138,7 +138,7 @@ def _result_of(scenario, system, vehicles, mine, frame, control, rows, target, e
 #: Series of a kinematic flight per agent: name -> (units, long name).
 KINEMATIC_SERIES: dict[str, tuple[str, str]] = {
     "heading": ("rad", "heading of a rover (from its ATTITUDE yaw), from x (east), "
-                       "counter-clockwise, unwrapped; NaN for a multirotor"),
+                       "counter-clockwise (ENU, REP 103), unwrapped; NaN for a multirotor"),
     "speed": ("m/s", "ground speed |I Xdot| (GLOBAL_POSITION_INT)"),
     "speed_command": ("m/s", "speed of the velocity setpoint sent"),
     "turn_rate_command": ("rad/s", "turn rate sent (minus the setpoint's yaw rate); NaN for a "

@@ -31,10 +31,15 @@ The coordination error is ``theta_i - theta_j - Delta_ij``; the path is publishe
   (``Rigid2D``, ``Rigid3D``), where ``{P}`` is exactly the target's pose; a 2-D run is
   published in the plane ``z = 0``.
 - Orientations: the target's from its attitude (2-D: the heading about ``z``; 3-D: the Z-Y-X
-  roll, pitch, yaw of :mod:`coopgvf.model.rotations`). An agent's from the ``heading`` series of a
-  vehicle run (yaw only: the kinematic models hold no roll or pitch state), with ``roll`` and
-  ``pitch`` series (rad) used too when the run stores them; identity at the samples where the
-  run stores no finite heading (single-integrator agents: identity throughout).
+  roll, pitch, yaw of :mod:`coopgvf.model.rotations`). An agent's by REP 103, its body axes
+  FLU (x forward, y left, z up) in the ENU ``map``: from the ``yaw`` series of an aircraft
+  run (the nose's heading) or the ``heading`` series of a vehicle run (yaw only: the
+  kinematic models hold no roll or pitch state), with the ``roll`` (positive right wing down:
+  a positive rotation about body x) and ``pitch`` (positive nose up: a negative rotation
+  about FLU y) series used too when the run stores them, each read in the convention its
+  ``convention`` attribute names (aircraft runs store aviation's, :mod:`coopgvf.model.aviation`;
+  the yaw is turned into ENU's, from east counter-clockwise); identity at the samples where
+  the run stores no finite heading (single-integrator agents: identity throughout).
 - Extra series: every ``(time, agent)`` array of ``result.extra`` (the vehicles' headings,
   speeds, commands and demands, in their ``results.nc`` units) is one ``Float64`` topic per
   agent; an extra with other dimensions after ``time`` is one ``std_msgs/msg/Float64MultiArray``
@@ -253,22 +258,33 @@ def _quaternions_zyx(roll, pitch, yaw) -> NDArray[np.float64]:
 
 
 def _agent_attitude(result: SimulationResult) -> NDArray[np.float64]:
-    """``(n_t, N, 4)`` agent quaternions (see the module's notes)."""
+    """``(n_t, N, 4)`` agent quaternions by REP 103 (see the module's notes).
+
+    The body frame is FLU (x forward, y left, z up) in the ENU ``map``: the quaternion is that
+    of ``Rz(yaw) Ry(-pitch) Rx(roll)`` with the yaw from east counter-clockwise, the pitch
+    positive nose up (a negative rotation about FLU y) and the roll positive right wing down
+    (a positive rotation about FLU x). The series are read in the convention their
+    ``convention`` attribute names (:mod:`coopgvf.model.aviation`).
+    """
+    from coopgvf.model.aviation import enu_yaw, roll_right_wing_down
+
     shape = (len(result.t), result.n_agents)
 
-    def series(name):
+    def series(name, convert=None):
         item = result.extra.get(name)
         if item is None or tuple(item[0]) != ("time", "agent"):
             return None
-        return np.asarray(item[1], dtype=float).reshape(shape)
+        values = np.asarray(item[1], dtype=float).reshape(shape)
+        attrs = item[2] if len(item) > 2 else {}
+        return values if convert is None else convert(values, attrs)
 
-    yaw = series("heading")
+    yaw = series("yaw", enu_yaw)  # the nose's heading; else the vehicle's own heading
     if yaw is None:
-        yaw = series("yaw")
+        yaw = series("heading", enu_yaw)
     if yaw is None:
         return np.broadcast_to(np.array([0.0, 0.0, 0.0, 1.0]), shape + (4,))
-    roll, pitch = series("roll"), series("pitch")
-    return _quaternions_zyx(0.0 if roll is None else roll, 0.0 if pitch is None else pitch, yaw)
+    roll, pitch = series("roll", roll_right_wing_down), series("pitch")
+    return _quaternions_zyx(0.0 if roll is None else roll, 0.0 if pitch is None else -pitch, yaw)
 
 
 def _target_attitude(result: SimulationResult) -> NDArray[np.float64]:

@@ -455,10 +455,18 @@ def plot_flight(result: SimulationResult) -> Figure:
     (:mod:`coopgvf.model.flight_dynamics`).
 
     Four panels against time, one colour per agent: roll (solid) and its command (dotted),
-    pitch, airspeed and its command, altitude above the WGS84 ellipsoid; in wind or
-    turbulence, a fifth with the speed of each aircraft's wind estimate.
+    positive right wing down, and pitch, positive nose up, in degrees (aviation's conventions,
+    :mod:`coopgvf.model.aviation`), airspeed and its command, altitude above the WGS84
+    ellipsoid; in wind or turbulence, a fifth with the speed of each aircraft's wind estimate.
     """
+    from coopgvf.model.aviation import roll_right_wing_down
+
     ex = {k: v[1] for k, v in result.extra.items()}
+    for key in ("roll", "roll_command"):  # aviation's sign, also for runs written before
+        if key in result.extra:
+            attrs = result.extra[key][2] if len(result.extra[key]) > 2 else {}
+            ex[key] = np.degrees(roll_right_wing_down(ex[key], attrs))
+    ex["pitch"] = np.degrees(ex["pitch"])
     t = result.t
     windy = "wind_estimate" in ex and (
         any(float(w) != 0.0 for w in result.attrs.get("wind", ()))
@@ -467,7 +475,8 @@ def plot_flight(result: SimulationResult) -> Figure:
     fig = Figure(figsize=(9.0, 2.0 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True)
     colours = agent_colors(result.n_agents)
-    panels = [("roll", "roll_command", "roll (rad)"), ("pitch", None, "pitch (rad)"),
+    panels = [("roll", "roll_command", "roll (deg, right wing down)"),
+              ("pitch", None, "pitch (deg, nose up)"),
               ("airspeed", "airspeed_command", "airspeed (m/s)"),
               ("altitude", None, "altitude (m)")]
     labels = [f"agent {i + 1}" for i in range(result.n_agents)]
