@@ -6,7 +6,9 @@ agent of a scenario is one JSBSim aircraft (:class:`~coopgvf.model.flight_dynami
 JSBSimAircraft`) flown by the PID inner loops of :mod:`coopgvf.model.flight_dynamics.autopilot`,
 and is
 seen on the link as system id = its agent number, component 1, ``MAV_TYPE_FIXED_WING``,
-``MAV_AUTOPILOT_GENERIC``, with ArduPlane's mode numbers (:data:`~.link.ARDUPLANE`). Every
+``MAV_AUTOPILOT_ARDUPILOTMEGA`` (as ArduPlane: other clients, MAVSDK and MAVProxy, read
+ArduPlane's modes only then), with ArduPlane's mode numbers (:data:`~.link.ARDUPLANE`), each
+vehicle numbering its own packets (``transport``). Every
 ``integrator`` and ``unicycle`` agent is a :class:`KinematicVehicle` (a multirotor, a rover)
 that takes velocity setpoints, with ArduCopter's or ArduRover's modes, or PX4's
 (``--autopilot px4``); see that class.

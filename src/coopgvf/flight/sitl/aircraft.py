@@ -107,7 +107,9 @@ class TestVehicle:
         return telemetry(mav, self, frame, hud)
 
     def heartbeat(self, ml, mav):
-        return heartbeat(ml, mav, self, ml.MAV_TYPE_FIXED_WING, ml.MAV_AUTOPILOT_GENERIC)
+        # MAV_AUTOPILOT_ARDUPILOTMEGA, as ArduPlane reports: independent clients (MAVSDK,
+        # MAVProxy) read its custom_mode as ArduPlane's modes only then
+        return heartbeat(ml, mav, self, ml.MAV_TYPE_FIXED_WING, ml.MAV_AUTOPILOT_ARDUPILOTMEGA)
 
     def close(self) -> None:
         self.plane.close()

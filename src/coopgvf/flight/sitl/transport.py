@@ -38,6 +38,8 @@ class Link:
         self.rng = np.random.default_rng(seed)
         self.sent = self.dropped = 0
         self.pending: list[bytes] = []
+        #: the next sequence number of each vehicle (system id)
+        self.seq: dict[int, int] = {}
         self.received: dict[str, int] = {}
         self.readers = [Receiver(c) for c in self.conns]
 
@@ -45,13 +47,17 @@ class Link:
         if vehicle.t >= self.mute.get(vehicle.sysid, math.inf):
             return
         self.sent += 1
+        # each vehicle numbers its own packets, as every autopilot does (a receiver counts
+        # the gaps of each system's sequence as lost packets); a packet lost by --loss still
+        # took its number
+        seq = self.seq.get(vehicle.sysid, 0)
+        self.seq[vehicle.sysid] = (seq + 1) % 256
         if self.loss and self.rng.random() < self.loss:
             self.dropped += 1
             return
         mav = self.conn.mav
-        mav.srcSystem, mav.srcComponent = vehicle.sysid, 1
+        mav.srcSystem, mav.srcComponent, mav.seq = vehicle.sysid, 1, seq
         self.pending.append(bytes(msg.pack(mav)))
-        mav.seq = (mav.seq + 1) % 256
 
     def _write(self, data: bytes, skip=None) -> None:
         for c in self.conns:
