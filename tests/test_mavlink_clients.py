@@ -172,7 +172,8 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
         time.sleep(4.0)  # both listen before the vehicles talk
         sitl = subprocess.run(
             [*PY, "sitl", "escort-c172", "--mavlink", f"udpout:127.0.0.1:{master}",
-             "--speedup", str(SPEEDUP), "--rate", str(RATE), "--duration", "202"],
+             "--speedup", str(SPEEDUP), "--rate", str(RATE), "--duration", "202",
+             "--guided-timeout", str(3.0 * SPEEDUP)],
             capture_output=True, text=True, timeout=202 / SPEEDUP * 3 + 60)
         _, fly_err = fly.communicate(timeout=120)
         time.sleep(6.0)  # one more link report after the last packet
@@ -183,12 +184,29 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
     assert fly.returncode == 0, fly_err
     summary = json.loads((out / "summary.json").read_text())
     m = summary["fly"]["metrics"]
-    assert m["path_error_max_pct"] <= 3.0, (m, fly_err, sitl.stderr)
-    assert m["coordination_max_pct_lap"] <= 2.0, (m, fly_err, sitl.stderr)
-    assert "left GUIDED" not in fly_err, fly_err
+    reports = _link_lines(proxy_out)
+    why = (f"{sitl.stderr.splitlines()[0]}; fly commands {summary['fly']['commands']}; "
+           f"MAVProxy {reports[-1:]}; {m}; {fly_err}; {sitl.stderr}")
+    assert m["path_error_max_pct"] <= 3.0, why
+    assert m["coordination_max_pct_lap"] <= 2.0, why
+    assert "left GUIDED" not in fly_err, why
+    # fly's results.nc in aviation's conventions: the course is the bearing of the track, the
+    # escort's right turns a positive roll
+    import xarray as xr
+
+    from coopgvf.model.aviation import FROM_NORTH_CLOCKWISE, RIGHT_WING_DOWN
+
+    with xr.open_dataset(out / "results.nc", engine="netcdf4") as ds:
+        ds = ds.load()
+    assert ds["heading"].attrs["convention"] == FROM_NORTH_CLOCKWISE
+    assert ds["roll"].attrs["convention"] == RIGHT_WING_DOWN
+    x, t = ds["position"].values, ds["time"].values
+    v = (x[2:] - x[:-2]) / (t[2:] - t[:-2])[:, None, None]
+    off = np.angle(np.exp(1j * (ds["heading"].values[1:-1] - np.arctan2(v[..., 0], v[..., 1]))))
+    assert np.percentile(np.abs(off), 95) < 0.05
+    assert np.mean(ds["roll"].values[t > 60]) > math.radians(8)
     # MAVProxy's link statistics: every packet the vehicles sent arrived, none counted lost
     # (with one sequence counter for the four vehicles it counted 75 % lost)
-    reports = _link_lines(proxy_out)
     assert reports, proxy_out[-2000:]
     packets, lost, pct = reports[-1]
     sent = int(re.search(r"; (\d+) packets, 0 dropped", sitl.stdout).group(1))
@@ -203,11 +221,17 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
     assert received >= 0.5 * commands
 
 
+#: The test vehicles' guided timeout is ArduPlane's 3 s of the wall clock (``--guided-timeout
+#: 3 * SPEEDUP`` of vehicle time): MAVProxy is a real-time program, and at 4-5 times real
+#: time the vehicles' default 3 s is 0.6-0.75 s of wall clock, which a loaded machine's
+#: scheduler takes from one of the three processes now and then (each of three runs at 5 times
+#: under ``nice -n 10`` at a load of 6 lost a vehicle to it; docs/mavlink.md).
 #: the vehicle time per wall second through MAVProxy, and the telemetry rate (vehicle time):
 #: MAVProxy forwards one datagram per loop, so the whole flight at 10 times real time and
-#: 50 Hz lost half of the vehicles' packets before it (measured); 5 times and 10 Hz is what
-#: it routes whole, within the test's budget (200 s of flight in 40 s)
-SPEEDUP = 5
+#: 50 Hz lost half of the vehicles' packets before it (measured); 4-5 times and 10 Hz is what
+#: it routes whole (200 s of flight in 50 s; at 5 times, fly itself fell behind the telemetry
+#: under nice -n 10 at a load of 6, commanding at 5 Hz, and ended at 3.2 % of the path's size)
+SPEEDUP = 4
 RATE = 10
 #: the theta broadcast (Hz of vehicle time): the agents of one fly know each other's theta at
 #: every tick, so the broadcast is only for fly processes elsewhere; 2 Hz instead of 10 takes
