@@ -530,6 +530,12 @@ def test_vehicle_figure(unicycle_run, fixed_wing_run, tmp_path):
         fig = plot_vehicle_result(res)
         fig.savefig(tmp_path / f"{res.name}.png", dpi=50)
         assert (tmp_path / f"{res.name}.png").stat().st_size > 1000
+    # an aircraft's roll in degrees, positive right wing down: minus the model's roll command
+    # (positive into a counter-clockwise turn, in {I})
+    roll_axes = plot_vehicle_result(fixed_wing_run).axes[3]
+    assert roll_axes.get_ylabel() == "roll command (deg, right wing down)"
+    np.testing.assert_allclose(roll_axes.get_lines()[0].get_ydata(),
+                               -np.degrees(fixed_wing_run.extra["roll_command"][1][:, 0]))
 
 
 def test_aircraft_target_with_vehicles_runs_on_both_engines():

@@ -37,7 +37,10 @@ def plot_vehicle_result(result: SimulationResult, *, every: float | None = None,
 
     t = result.t
     n = result.dim
+    from coopgvf.model.aviation import roll_right_wing_down
+
     extra = {k: v[1] for k, v in result.extra.items()}
+    attrs = {k: (v[2] if len(v) > 2 else {}) for k, v in result.extra.items()}
     heading = extra.get("heading")
     fig = plt.figure(figsize=(12, 8), layout="constrained")
     grid = fig.add_gridspec(3, 2, width_ratios=[1.3, 1])
@@ -91,8 +94,10 @@ def plot_vehicle_result(result: SimulationResult, *, every: float | None = None,
     a2.grid(True, alpha=0.3)
     a3 = fig.add_subplot(grid[2, 1], sharex=a1)
     if n == 3 and "roll_command" in extra:
-        a3.plot(t, np.degrees(extra["roll_command"]))
-        a3.set_ylabel("roll command (deg)")
+        # aviation's sign for aircraft: positive right wing down (coopgvf.model.aviation)
+        a3.plot(t, np.degrees(roll_right_wing_down(extra["roll_command"],
+                                                   attrs["roll_command"])))
+        a3.set_ylabel("roll command (deg, right wing down)")
     elif "turn_rate_command" in extra:
         a3.plot(t, extra["turn_rate_command"])
         a3.set_ylabel("turn rate command (rad/s)")
