@@ -105,7 +105,7 @@ def modes_of(autopilot: int, mav_type: int) -> Modes | None:
     """The mode table of a vehicle from its ``HEARTBEAT``'s ``autopilot`` and ``type``.
 
     ``MAV_AUTOPILOT_PX4`` (12) gives :data:`PX4`; ``MAV_AUTOPILOT_ARDUPILOTMEGA`` (3), and
-    ``MAV_AUTOPILOT_GENERIC`` (0) as the JSBSim test vehicles report, give ArduPlane,
+    ``MAV_AUTOPILOT_GENERIC`` (0), as ``sitl --ideal``'s aircraft report, give ArduPlane,
     ArduRover or ArduCopter by the vehicle type; anything else None.
 
     Examples
