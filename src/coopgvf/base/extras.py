@@ -10,6 +10,7 @@ flight     jsbsim, pymavlink, pymap3d            JSBSim aircraft, ``fly``, ``sit
 sweep      dask[distributed]                     ``sweep`` (a Dask cluster)
 video      imageio-ffmpeg                        ``animate`` to MP4
 export     rosbags                               ``export`` (MCAP of ROS 2 messages)
+view       plotly                                ``view`` (plotly.js, put inside the page)
 docs       mkdocs, mkdocstrings[python]          ``make docs`` (the site)
 test       all of the above and the test tools   ``make test``
 ========== ===================================== ============================================
@@ -35,6 +36,7 @@ EXTRAS = {
     "distributed": "sweep",
     "imageio_ffmpeg": "video",
     "rosbags": "export",
+    "plotly": "view",
     "mkdocs": "docs",
     "mkdocstrings": "docs",
 }
