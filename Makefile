@@ -5,7 +5,8 @@
 #   make test-fast  the linters and the tests outside the slow tiers (the inner loop)
 #   make figures  regenerate the paper's figures and animations under docs/figures
 #   make docs   set up .venv with the docs extra and build the site into site/ (strict)
-#   make pages  write the generated reference pages (docs/scenario-reference.md, docs/cli.md)
+#   make pages  write the generated reference pages (docs/scenario-reference.md, docs/cli.md,
+#               docs/api.md's tables of names; it installs the docs extra, whose griffe reads them)
 # `make run` installs the base package only (what the paper's cases need, figures included);
 # `make test` installs every extra (pyproject.toml: flight, sweep, video, export, docs, test).
 PYTHON ?= python3
@@ -77,7 +78,7 @@ figures: $(STAMP)
 	cp out/paper-3d/figures/summary.png docs/figures/paper-3d-summary.png
 	cp out/docs-figures/*.gif out/docs-figures/*.png docs/figures/
 
-pages: $(STAMP)
+pages: $(DSTAMP)
 	$(BIN)/python docs/gen_pages.py
 
 docs: $(DSTAMP)

@@ -24,6 +24,7 @@ nav:
   - Vehicles and the controller API: vehicles.md
   - Real dynamics (JSBSim): real-dynamics.md
   - Imperfect communication: communication.md
+  - The interactive view: view.md
   - ROS 2 logs (MCAP): export.md
   - The theta exchange over MAVLink: mavlink-theta.md
   - Flying vehicles over MAVLink (fly, sitl): mavlink.md
@@ -34,7 +35,9 @@ nav:
 # The hook and the griffe extension are code, not pages.
 exclude_docs: |
   gen_pages.py
+  gen_api.py
   griffe_roles.py
+  view_screenshots.py
   __pycache__/
 
 # Pages and links are checked: a page missing from docs/, a broken link or anchor fails the

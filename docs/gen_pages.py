@@ -22,7 +22,9 @@ Registered in ``mkdocs.yml`` (``hooks: [docs/gen_pages.py]``); also importable o
 ``scenario_reference()`` and ``cli_reference()`` return the Markdown. The generated content is
 also committed in the pages, between the marker and :data:`END`, so that they read whole in the
 repository: ``python docs/gen_pages.py`` (``make pages``) writes it, ``--check`` only says
-whether it is out of date (``tests/test_generated_pages.py`` fails when it is).
+whether it is out of date (``tests/test_generated_pages.py`` fails when it is). The same
+command writes the tables of names of ``api.md`` (docs/gen_api.py), and the hook gives the
+site its mkdocstrings directives instead.
 """
 
 from __future__ import annotations
@@ -762,18 +764,38 @@ def fill(markdown: str, src: str) -> str:
     return f"{head}{marker}\n\n{GENERATORS[src]().strip()}\n\n{END}{tail}"
 
 
+#: The API page, whose directives come with generated blocks (docs/gen_api.py).
+API_PAGE = "api.md"
+
+
+def gen_api():
+    """docs/gen_api.py as a module (it sits beside this hook, which mkdocs loads by path)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    if "coopgvf_gen_api" not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            "coopgvf_gen_api", Path(__file__).resolve().with_name("gen_api.py"))
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules["coopgvf_gen_api"] = module
+    return sys.modules["coopgvf_gen_api"]
+
+
 def write_pages(docs: str | None = None, *, check: bool = False) -> list[str]:
-    """Write the generated content into the pages of :data:`GENERATED` in ``docs`` (this
-    folder by default), so that they read whole in the repository too; with ``check``, write
-    nothing. Returns the pages that were (or, with ``check``, would be) changed."""
+    """Write the generated content into the pages of :data:`GENERATED` and :data:`API_PAGE`
+    in ``docs`` (this folder by default), so that they read whole in the repository too; with
+    ``check``, write nothing. Returns the pages that were (or, with ``check``, would be)
+    changed."""
     from pathlib import Path
 
     folder = Path(docs) if docs is not None else Path(__file__).resolve().parent
     stale = []
-    for src in GENERATED:
+    for src in [*GENERATED, API_PAGE]:
         page = folder / src
         text = page.read_text(encoding="utf-8")
-        new = fill(text, src)
+        new = gen_api().fill_api(text) if src == API_PAGE else fill(text, src)
         if new != text:
             stale.append(src)
             if not check:
@@ -785,6 +807,8 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
     """Put the generated Markdown of a generated page in place (fresh, whatever the committed
     page holds; tests/test_generated_pages.py checks that the committed one is up to date)."""
     src = page.file.src_uri
+    if src == API_PAGE:  # the directives for mkdocstrings, without the blocks for the repository
+        return gen_api().site_api(markdown)
     if src not in GENERATED:
         return markdown
     try:  # the site shows the content without the markers around it

@@ -27,6 +27,7 @@ def test_committed_pages_hold_the_generated_content(gen_pages):
 
 
 def test_a_stale_page_is_found_and_rewritten(gen_pages, tmp_path):
+    (tmp_path / "api.md").write_text((DOCS / "api.md").read_text("utf-8"), encoding="utf-8")
     for src in gen_pages.GENERATED:
         text = (DOCS / src).read_text(encoding="utf-8")
         marker = gen_pages.GENERATED[src]
@@ -48,3 +49,27 @@ def test_no_reference_to_the_notes_outside_the_repository():
     found = [f"{p.relative_to(root)}" for p in files
              if p.name != "test_generated_pages.py" and "math.md" in p.read_text("utf-8")]
     assert found == [], "cite docs/theory.md's sections instead"
+
+
+def test_the_api_page_reads_in_the_repository_and_renders_on_the_site(gen_pages, tmp_path):
+    api = gen_pages.gen_api()
+    text = (DOCS / "api.md").read_text(encoding="utf-8")
+    directives = api._DIRECTIVE.findall(text)
+    assert len(directives) > 50 and text.count(api.BEGIN) == text.count(api.END) == len(
+        directives)  # one generated block after each directive
+    assert "\n::: " not in text  # no bare directive, which the repository would show as text
+    assert "| `write_view` | function | Write the interactive view of ``result`` to the HTML " \
+           "file ``out``. |" in text
+    site = api.site_api(text)
+    assert api.BEGIN not in site and "<!-- :::" not in site
+    assert site.count("\n::: coopgvf") == len(directives)
+    assert "::: coopgvf.outputs.view\n    options:\n" in site
+    # a stale block (a summary changed by hand) and a missing one are found and written anew
+    stale = text.replace("| `write_view` | function | Write", "| `write_view` | function | W", 1)
+    stale = api._BLOCK.sub("", stale, count=3)
+    (tmp_path / "api.md").write_text(stale, encoding="utf-8")
+    for src in gen_pages.GENERATED:
+        (tmp_path / src).write_text((DOCS / src).read_text("utf-8"), encoding="utf-8")
+    assert gen_pages.write_pages(str(tmp_path), check=True) == ["api.md"]
+    assert gen_pages.write_pages(str(tmp_path)) == ["api.md"]
+    assert (tmp_path / "api.md").read_text(encoding="utf-8") == text

@@ -1,4 +1,4 @@
-"""``coopgvf view``: a saved run as one self-contained, interactive 3-D HTML page.
+"""``coopgvf view``: a saved run as one offline, interactive HTML page (plotly.js inside).
 
 The run's folder is read here (:func:`coopgvf.scenario.runner.load_run`, which rebuilds the
 path and the transformation from the stored scenario) and the result handed to
@@ -16,7 +16,8 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add ``coopgvf view`` and its arguments."""
     w = subparsers.add_parser("view",
-                              help="write an interactive 3-D view of a run as one HTML file")
+                              help="write an interactive view of a run (plotly) as one offline "
+                                   "HTML file")
     w.add_argument("directory", metavar="DIR", help="output directory of a run")
     w.add_argument("--out", metavar="FILE", help="file to write (default DIR/view.html)")
 
