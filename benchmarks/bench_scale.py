@@ -6,7 +6,8 @@ Run on demand (not part of the test suite)::
     .venv/bin/python benchmarks/bench_scale.py            # N = 10 ... 100,000, 3 repeats
     .venv/bin/python benchmarks/bench_scale.py --quick    # N up to 10,000, 2 repeats
 
-It builds ``../shared/bench/limit2d.c`` with ``gcc -O3 -march=native`` in a temporary
+It builds ``benchmarks/limit2d.c`` (the project's C yardstick: ring-2d hand-coded, RK4, nothing
+stored; see its header) with ``gcc -O3 -march=native`` in a temporary
 directory and, for each N, measures side by side (the three commands one after the other,
 repeated ``--repeat`` times, medians reported):
 
@@ -43,16 +44,16 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-#: ``../shared/bench/limit2d.c`` beside the main checkout (a worktree lies one level deeper)
-C_SOURCES = [base / "shared" / "bench" / "limit2d.c" for base in (ROOT.parent, ROOT.parent.parent)]
+#: The C yardstick, the project's own (benchmarks/limit2d.c)
+C_SOURCE = HERE / "limit2d.c"
 COOPGVF = [sys.executable, "-m", "coopgvf.cli"]
 
 
 def build_c(directory: Path) -> Path | None:
     gcc = shutil.which("gcc")
-    source = next((c for c in C_SOURCES if c.is_file()), None)
-    if gcc is None or source is None:
-        print("gcc or the C yardstick is missing: C columns skipped")
+    source = C_SOURCE
+    if gcc is None:
+        print("no gcc: the C columns are skipped")
         return None
     exe = directory / "limit2d"
     subprocess.run([gcc, "-O3", "-march=native", "-o", str(exe), str(source), "-lm"],

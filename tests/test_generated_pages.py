@@ -49,8 +49,13 @@ def test_no_reference_to_the_notes_outside_the_repository():
     found = [f"{p.relative_to(root)}" for p in files
              if p.name != "test_generated_pages.py" and "math.md" in p.read_text("utf-8")]
     assert found == [], "cite docs/theory.md's sections instead"
+    files += [root / "benchmarks" / "RESULTS.md", *(root / "benchmarks").glob("*.c")]
+    outside = [f"{p.relative_to(root)}" for p in files
+               if p.name != "test_generated_pages.py" and "shared/bench" in p.read_text("utf-8")]
+    assert outside == [], "the C yardstick is benchmarks/limit2d.c"
 
 
+@pytest.mark.slow  # griffe reads every module: about 4 s
 def test_the_api_page_reads_in_the_repository_and_renders_on_the_site(gen_pages, tmp_path):
     api = gen_pages.gen_api()
     text = (DOCS / "api.md").read_text(encoding="utf-8")
@@ -73,3 +78,23 @@ def test_the_api_page_reads_in_the_repository_and_renders_on_the_site(gen_pages,
     assert gen_pages.write_pages(str(tmp_path), check=True) == ["api.md"]
     assert gen_pages.write_pages(str(tmp_path)) == ["api.md"]
     assert (tmp_path / "api.md").read_text(encoding="utf-8") == text
+
+
+def test_the_c_yardstick_is_the_projects_own_and_solves_the_problem(tmp_path):
+    import shutil
+    import subprocess
+
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("no gcc to build benchmarks/limit2d.c")
+    exe = tmp_path / "limit2d"
+    subprocess.run([gcc, "-O2", "-Wall", "-Werror", "-o", str(exe),
+                    str(DOCS.parent / "benchmarks" / "limit2d.c"), "-lm"], check=True)
+    out = subprocess.run([str(exe), "6", "3000", "0.01"], capture_output=True, text=True,
+                         check=True, timeout=60).stdout
+    fields = dict(f.split("=") for f in out.split())
+    assert fields["N"] == "6" and fields["steps"] == "3000"
+    # ring-2d with 6 agents after 30 s: on the path and in formation, as coopgvf's runs are
+    assert float(fields["max_path_err"]) < 1e-5 and float(fields["max_coord_err"]) < 1e-5
+    bad = subprocess.run([str(exe), "1", "1", "1"], capture_output=True, text=True, check=False)
+    assert bad.returncode == 2 and bad.stderr.startswith("usage: limit2d N STEPS DT")
