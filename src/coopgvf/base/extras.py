@@ -11,6 +11,7 @@ sweep      dask[distributed]                     ``sweep`` (a Dask cluster)
 video      imageio-ffmpeg                        ``animate`` to MP4
 export     rosbags                               ``export`` (MCAP of ROS 2 messages)
 view       plotly                                ``view`` (plotly.js, put inside the page)
+live       foxglove-sdk                          ``fly`` / ``sitl --foxglove`` (live stream)
 docs       mkdocs, mkdocstrings[python]          ``make docs`` (the site)
 test       all of the above and the test tools   ``make test``
 ========== ===================================== ============================================
@@ -37,6 +38,7 @@ EXTRAS = {
     "imageio_ffmpeg": "video",
     "rosbags": "export",
     "plotly": "view",
+    "foxglove": "live",
     "mkdocs": "docs",
     "mkdocstrings": "docs",
 }

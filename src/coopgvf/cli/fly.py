@@ -27,6 +27,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="give up when no vehicle is heard for this long (wall s)")
     fl.add_argument("--out", metavar="DIR", help="output directory (default out/<name>-fly)")
     fl.add_argument("--force", action="store_true", help="replace results already in DIR")
+    fl.add_argument("--foxglove", metavar="[HOST:]PORT",
+                    help="stream the flight live to Foxglove over its WebSocket protocol on this "
+                         "address (host 127.0.0.1 unless given; needs coopgvf[live])")
     fl.add_argument("--signing-key", metavar="FILE",
                     help="MAVLink 2 signing: sign all sent, refuse unsigned or wrongly signed "
                     "(FILE: 64 hex digits or a passphrase)")
@@ -49,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
         tuple(args.mavlink), engage=args.engage, agents=_agents(args.agent),
         duration=args.duration, telemetry_timeout=args.telemetry_timeout, wait=args.wait,
         out=out, force=args.force,
-        signing_key=Path(args.signing_key) if args.signing_key else None))
+        signing_key=Path(args.signing_key) if args.signing_key else None,
+        foxglove=getattr(args, "foxglove", None)))
     f = summary["fly"]
     m = summary.get("fly", {}).get("metrics")
     line = f"fly: {f['status']}; commands {f['commands']}"

@@ -35,6 +35,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
     si.add_argument("--agent", type=int, action="append", metavar="N",
                     help="serve only agent N (repeatable; default every agent it can serve)")
+    si.add_argument("--foxglove", metavar="[HOST:]PORT",
+                    help="stream the flight live to Foxglove over its WebSocket protocol on this "
+                         "address (host 127.0.0.1 unless given; needs coopgvf[live])")
     si.add_argument("--signing-key", metavar="FILE",
                     help="MAVLink 2 signing: sign all sent, refuse unsigned or wrongly signed "
                     "(FILE: 64 hex digits or a passphrase)")
@@ -64,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
                     seed=args.seed, mute=_parse_mute(args.mute), armed=not args.disarmed,
                     agents=set(args.agent) if args.agent else None,
                     autopilot=getattr(args, "autopilot", "ardupilot"),
-                    signing_key=args.signing_key)
+                    signing_key=args.signing_key, foxglove=getattr(args, "foxglove", None))
     print(f"sitl: received {summary['received']}", file=sys.stderr)
     if summary["refused"]:
         print(f"sitl: refused {summary['refused']}", file=sys.stderr)

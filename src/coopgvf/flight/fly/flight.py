@@ -136,7 +136,12 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
     readers = [Receiver(c, limit=64) for c in conns]
     status = "success"
     wall0 = time.monotonic()
+    live = None  # --foxglove: the flight streamed live (coopgvf.flight.live)
     try:
+        if o.foxglove is not None:
+            from coopgvf.flight.live import LiveStream
+
+            live = LiveStream(o.foxglove, system, scenario.name, mine)
         wait_heard(conns, o, by_sysid, tally)
         last_heard = time.monotonic()
         while not stop.flag:
@@ -172,6 +177,8 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
                         v.attitude or v.kind == "integrator"):
                     ticks(conns, ml, v, vp[v.agent], times, target, thetas, theta_every,
                           every_out, safety, o, events, latencies, frame, dim, track, tally)
+                    if live is not None:
+                        live.fly_rows(v, target)
             done = [v.tick >= len(times) or bool(v.refused) for v in vehicles.values()]
             if all(done) or (any(done) and all(d or v.stale for d, v in
                                                zip(done, vehicles.values(), strict=True))):
@@ -186,6 +193,8 @@ def fly(scenario, options: FlyOptions) -> dict[str, Any]:
             signal.signal(s, h)
         for c in conns:
             c.close()
+        if live is not None:
+            live.close()
     if stop.flag:
         status = "interrupted"
         say(events, f"{stop.why}: stopped commanding")

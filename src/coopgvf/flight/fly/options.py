@@ -21,4 +21,5 @@ class FlyOptions:
     source_system: int = 255
     source_component: int = 190
     signing_key: Path | None = None  # MAVLink 2 signing: the key file (flight.signing)
+    foxglove: str | None = None  # [HOST:]PORT: the flight streamed live (flight.live)
 

@@ -22,7 +22,7 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
           rate: float = 50.0, guided_timeout: float | None = None, loss: float = 0.0,
           seed: int = 0, mute: dict[int, float] | None = None, armed: bool = True,
           agents=None, autopilot: str = "ardupilot",
-          signing_key=None) -> dict[str, Any]:
+          signing_key=None, foxglove: str | None = None) -> dict[str, Any]:
     """Serve the scenario's JSBSim and kinematic agents on ``url`` (one or several links) for
     ``duration`` s of vehicle time.
 
@@ -32,7 +32,8 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
     (``"ardupilot"`` or ``"px4"``) is the firmware the kinematic vehicles report (the JSBSim
     aircraft use ArduPlane's numbers). With ``signing_key`` (a key file,
     :func:`~coopgvf.flight.signing.read_key`) every packet sent is signed and every packet
-    received unsigned or wrongly signed is refused.
+    received unsigned or wrongly signed is refused. With ``foxglove`` (``[HOST:]PORT``) the
+    vehicles' poses are streamed live at the telemetry rate (:mod:`coopgvf.flight.live`).
     Returns a summary: vehicles, flown time, wall time, packets sent and dropped, events.
     """
     if autopilot not in AUTOPILOTS:
@@ -65,7 +66,13 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         key = read_key(signing_key)
     vehicles = vehicles_of(scenario, guided_timeout, armed, agents, autopilot)
     conns = []
+    live = None
     try:
+        if foxglove is not None:
+            from coopgvf.flight.live import LiveStream
+
+            live = LiveStream(foxglove, scenario.build_system(), scenario.name,
+                              [tv.sysid for tv in vehicles], target=False)
         for u in [url] if isinstance(url, str) else url:
             conns.append(open_link(u, source_system=vehicles[0].sysid, source_component=1))
         from coopgvf.flight.link import mavutil
@@ -102,6 +109,8 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
                     for msg in tv.telemetry(mav, frame, k % every_hud == 0):
                         link.send(tv, msg)
                     tv.outer()
+                if live is not None:
+                    live.sitl_vehicles(vehicles)
             else:  # and at every step in the guided mode
                 for tv in vehicles:
                     if tv.mode == tv.modes.guided:
@@ -123,3 +132,5 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
             c.close()
         for tv in vehicles:
             tv.close()
+        if live is not None:
+            live.close()
