@@ -290,3 +290,17 @@ def test_fly_and_sitl_stream_live(tmp_path):
         assert errors[round(float(t[k]) * 1e9)] == pytest.approx(coordination[k], abs=1e-9)
     targets = [lt for lt, _ in fly_client.of("/coopgvf/target/pose")]
     assert len(targets) == len(set(targets)) >= len(t)  # once per time
+
+
+@pytest.mark.parametrize("command", ["fly", "sitl"])
+def test_a_bad_address_is_refused_before_anything(command, tmp_path, capsys):
+    from coopgvf.cli import main
+
+    out = tmp_path / "o"
+    args = [command, "paper-2d", "--mavlink", "udpin:127.0.0.1:14999", "--foxglove",
+            "host:99999"] + (["--out", str(out)] if command == "fly" else [])
+    assert main(args) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "coopgvf: error: argument --foxglove: must be [HOST:]PORT with a port 0-65535, got "
+        f"'host:99999' (see 'coopgvf {command} --help')"]
+    assert not out.exists()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "foxglove_address", "run"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="give up when no vehicle is heard for this long (wall s)")
     fl.add_argument("--out", metavar="DIR", help="output directory (default out/<name>-fly)")
     fl.add_argument("--force", action="store_true", help="replace results already in DIR")
-    fl.add_argument("--foxglove", metavar="[HOST:]PORT",
+    fl.add_argument("--foxglove", metavar="[HOST:]PORT", type=foxglove_address,
                     help="stream the flight live to Foxglove over its WebSocket protocol on this "
                          "address (host 127.0.0.1 unless given; needs coopgvf[live])")
     fl.add_argument("--signing-key", metavar="FILE",
@@ -39,6 +39,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _agents(items) -> tuple[int, ...] | None:
     return None if not items else tuple(sorted(set(int(a) for a in items)))
+
+
+def foxglove_address(text: str) -> str:
+    """``--foxglove``'s value, checked while the command line is read (before anything is
+    opened or written): ``[HOST:]PORT``."""
+    from coopgvf.errors import CoopGVFError
+    from coopgvf.flight.live import parse_address
+
+    try:
+        parse_address(text)
+    except CoopGVFError as err:  # argparse names the option itself
+        raise argparse.ArgumentTypeError(str(err).removeprefix("--foxglove ")) from None
+    return text
 
 
 def run(args: argparse.Namespace) -> int:

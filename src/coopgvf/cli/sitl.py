@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from coopgvf.cli.fly import foxglove_address
 from coopgvf.errors import CoopGVFError
 
 __all__ = ["add_parser", "run"]
@@ -35,7 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
     si.add_argument("--agent", type=int, action="append", metavar="N",
                     help="serve only agent N (repeatable; default every agent it can serve)")
-    si.add_argument("--foxglove", metavar="[HOST:]PORT",
+    si.add_argument("--foxglove", metavar="[HOST:]PORT", type=foxglove_address,
                     help="stream the flight live to Foxglove over its WebSocket protocol on this "
                          "address (host 127.0.0.1 unless given; needs coopgvf[live])")
     si.add_argument("--signing-key", metavar="FILE",
