@@ -299,7 +299,9 @@ def test_a_bad_address_is_refused_before_anything(command, tmp_path, capsys):
     out = tmp_path / "o"
     args = [command, "paper-2d", "--mavlink", "udpin:127.0.0.1:14999", "--foxglove",
             "host:99999"] + (["--out", str(out)] if command == "fly" else [])
-    assert main(args) == 2
+    with pytest.raises(SystemExit) as exit_:  # argparse's exit, at the command line
+        main(args)
+    assert exit_.value.code == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         "coopgvf: error: argument --foxglove: must be [HOST:]PORT with a port 0-65535, got "
         f"'host:99999' (see 'coopgvf {command} --help')"]
