@@ -309,6 +309,23 @@ def test_page_in_headless_chromium(pages, dim):
             shot, busy_png = _non_background(base64.b64decode(png.split(",", 1)[1]))
             assert shot.shape[:2] == (700, 900) and busy_png > 10000
             if dim == 2:  # keys and legend once: 3-D frames are slow in WebGL without a GPU
+                # hover on agent 1 in {P}: its number, the time, its position and errors
+                xy = page.evaluate("""() => { const gd = document.getElementById('view');
+                    const i = gd.data.findIndex(t => t.name === 'agent 1'
+                        && t.mode === 'markers' && t.xaxis === 'x2');
+                    const xa = gd._fullLayout.xaxis2, ya = gd._fullLayout.yaxis2;
+                    return [xa._offset + xa.l2p(gd.data[i].x[0]),
+                            ya._offset + ya.l2p(gd.data[i].y[0])]; }""")
+                box = view.bounding_box()
+                page.mouse.move(box["x"] + xy[0], box["y"] + xy[1])
+                page.wait_for_function("""document.querySelectorAll(
+                    '.hoverlayer .hovertext').length > 0""", timeout=5000)
+                label = page.evaluate("""() => Array.from(document.querySelectorAll(
+                    '.hoverlayer .hovertext')).map(e => e.textContent).join(' ')""")
+                for part in ("agent 1", "t = ", "x = ", "y = ", "path error = ",
+                             "coordination error = ", "theta = "):
+                    assert part in label, label
+                page.mouse.move(box["x"] + 5, box["y"] + 5)
                 # the space bar plays too
                 page.keyboard.press("Space")
                 page.wait_for_function(f"{slider} > {stopped}", timeout=30000)
