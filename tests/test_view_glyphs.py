@@ -85,3 +85,16 @@ def test_series_are_read_by_their_names_and_conventions(value, bank):
     np.testing.assert_allclose(heading, np.pi / 2 - value)
     np.testing.assert_allclose(roll, bank)
     assert np.all(pitch == 0)  # the motion's: the circle is level
+    # a roll command without a long name has the guidance's sign; degrees become radians
+    plain = dataclasses.replace(math_convention, extra={
+        "roll_command": (dims, banked, {"units": "rad"}),
+        "heading": (dims, np.degrees(const), {"units": "degree",
+                                              "long_name": "heading, from north, clockwise "
+                                                           "(not from x counter-clockwise)"}),
+        "roll": (dims, banked, {"long_name": "positive right wing down (left wing down is "
+                                             "negative)"})})
+    heading, _, roll = agent_attitude(plain, [0, 100], [0])
+    np.testing.assert_allclose(heading, np.pi / 2 - value)
+    np.testing.assert_allclose(roll, bank)  # "roll" before "roll_command"
+    del plain.extra["roll"]
+    np.testing.assert_allclose(agent_attitude(plain, [0], [0])[2], -bank)

@@ -55,11 +55,22 @@ def _series(result: SimulationResult, name: str, rows: NDArray, cols: NDArray
     if not np.any(np.isfinite(values)):
         return None
     attrs = entry[2] if len(entry) > 2 else {}
+    if str(attrs.get("units", "rad")).lower().startswith("deg"):
+        values = np.radians(values)
     return values, str(attrs.get("long_name", "")).lower()
 
 
 def _from_north_clockwise(long_name: str) -> bool:
+    """Whether a heading's long name says it is measured from north, clockwise (aviation)."""
     return "north" in long_name and "clockwise" in long_name.replace("counter-clockwise", "")
+
+
+def _right_wing_down(long_name: str) -> bool:
+    """Whether a roll's long name says it is positive right wing down (the first of "right
+    wing down" and "left wing down" it names); without either, the guidance's sign (positive
+    into a counter-clockwise turn, left wing down) of coopgvf's ``roll_command``."""
+    right, left = long_name.find("right wing down"), long_name.find("left wing down")
+    return right >= 0 and (left < 0 or right < left)
 
 
 def agent_attitude(
@@ -92,8 +103,7 @@ def agent_attitude(
     found = _series(result, "roll", rows, cols) or _series(result, "roll_command", rows, cols)
     if found is not None:
         values, long_name = found
-        left_down = "left wing down" in long_name or "counter-clockwise turn" in long_name
-        roll = -values if left_down else values
+        roll = values if _right_wing_down(long_name) else -values
     clean = [np.where(np.isfinite(a), a, 0.0) for a in (heading, pitch, roll)]
     return clean[0], clean[1], clean[2]
 
