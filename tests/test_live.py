@@ -112,10 +112,11 @@ def test_a_stream_is_subscribed_and_decoded():
     try:
         assert client.connected.wait(10)
         deadline = time.monotonic() + 10
-        while len(client.channels) < 8 and time.monotonic() < deadline:
+        while len(client.channels) < 9 and time.monotonic() < deadline:
             time.sleep(0.05)
         assert client.topics() == {
             "/coopgvf/run_info", "/coopgvf/target/pose", "/coopgvf/edge_1_2/coordination_error",
+            "/coopgvf/path",
             *(f"/coopgvf/agent_{a}/{n}" for a in (1, 2) for n in ("pose", "theta",
                                                                   "path_error"))}
         schemas = {c["topic"]: c["schemaName"] for c in client.channels.values()}
@@ -131,8 +132,9 @@ def test_a_stream_is_subscribed_and_decoded():
                 live.agent(a, t, x, v, th, zeta)
                 sent.append((a, t, x, v, th))
             live.target(t, zeta)
+        live.target(1.2, zeta)  # a second later: the path again
         deadline = time.monotonic() + 10
-        while len(client.messages) < 5 * (2 * 3 + 2) and time.monotonic() < deadline:
+        while len(client.messages) < 5 * (2 * 3 + 2) + 3 and time.monotonic() < deadline:
             time.sleep(0.05)
     finally:
         client.stop()
@@ -161,6 +163,14 @@ def test_a_stream_is_subscribed_and_decoded():
         assert c == pytest.approx(th1 - th2 - float(form.offsets[0]))
         (target,) = [m for lt, m in client.of("/coopgvf/target/pose") if lt == ns]
         assert target["pose"]["position"]["x"] == pytest.approx(zeta[0])
+    # the path in {I}, at most once a second: carried back into {P}, the points of f(theta)
+    paths = client.of("/coopgvf/path")
+    assert [lt for lt, _ in paths] == [0, 1_200_000_000]
+    for lt, m in paths:
+        pts = np.array([[q["position"]["x"], q["position"]["y"]] for q in m["poses"]])
+        back = system.transform.forward(pts, zeta, lt / 1e9)
+        theta = np.linspace(0, path.period, len(pts))
+        np.testing.assert_allclose(back, path.evaluate(theta), atol=1e-9)
 
 
 def test_a_taken_address_is_one_line(tmp_path):
@@ -290,6 +300,8 @@ def test_fly_and_sitl_stream_live(tmp_path):
         assert errors[round(float(t[k]) * 1e9)] == pytest.approx(coordination[k], abs=1e-9)
     targets = [lt for lt, _ in fly_client.of("/coopgvf/target/pose")]
     assert len(targets) == len(set(targets)) >= len(t)  # once per time
+    paths = [lt for lt, _ in fly_client.of("/coopgvf/path")]
+    assert len(paths) >= 4 and min(np.diff(paths)) >= 1_000_000_000  # at most 1 Hz
 
 
 @pytest.mark.parametrize("command", ["fly", "sitl"])

@@ -14,6 +14,7 @@ topic                                     schema (JSON)           from
 ``/coopgvf/agent_i/path_error``           ``coopgvf.Float64``     fly
 ``/coopgvf/edge_i_j/coordination_error``  ``coopgvf.Float64``     fly (both ends flown here)
 ``/coopgvf/target/pose``                  ``foxglove.PoseInFrame``  fly
+``/coopgvf/path``                         ``foxglove.PosesInFrame``  fly, at most 1 Hz
 ========================================  ======================  ==========================
 
 Messages are JSON: a pose is ``{"timestamp": {"sec", "nsec"}, "frame_id": "map", "pose":
@@ -23,8 +24,11 @@ oriented along the direction of motion (the course, about ``z``: the same for ev
 and every convention of its attitude); a number is ``{"data": x}`` (as ``std_msgs/msg/Float64``
 in the log, so that a plot of ``/coopgvf/agent_1/theta.data`` serves both). Stamps and log
 times are the vehicle time ``t`` in nanoseconds (``round(t * 1e9)``, as ``flight.mcap``'s
-default start). Nothing received from a client changes the flight: the server advertises no
-client publishing, parameters or services.
+default start). The path is :data:`PATH_SAMPLES` points of ``f(theta)`` (one period of a
+closed path, else theta within 1 of the agents' latest) mapped into ``{I}`` at the time,
+published at most once a second of vehicle time (orientations identity). Nothing received
+from a client changes the flight: the server advertises no client publishing, parameters or
+services.
 """
 
 from __future__ import annotations
@@ -37,7 +41,10 @@ import numpy as np
 
 from coopgvf.errors import CoopGVFError
 
-__all__ = ["FLOAT64", "LiveStream", "parse_address", "pose_message"]
+__all__ = ["FLOAT64", "PATH_SAMPLES", "LiveStream", "parse_address", "pose_message"]
+
+#: Points of the path published on ``/coopgvf/path``.
+PATH_SAMPLES = 120
 
 #: The JSON schema of a number, as ``std_msgs/msg/Float64``.
 FLOAT64 = {"type": "object", "properties": {"data": {"type": "number"}}}
@@ -52,6 +59,16 @@ _POSE_IN_FRAME = {
             "position": _VECTOR,
             "orientation": {"type": "object",
                             "properties": {c: {"type": "number"} for c in "xyzw"}}}},
+    },
+}
+
+
+_POSES_IN_FRAME = {
+    "type": "object",
+    "properties": {
+        "timestamp": _POSE_IN_FRAME["properties"]["timestamp"],
+        "frame_id": {"type": "string"},
+        "poses": {"type": "array", "items": _POSE_IN_FRAME["properties"]["pose"]},
     },
 }
 
@@ -139,8 +156,10 @@ class LiveStream:
             if target:  # fly: theta and the errors too
                 for name in ("theta", "path_error"):
                     self._channel(f"/coopgvf/agent_{a}/{name}", FLOAT64, "coopgvf.Float64")
+        self._path_ns = None
         if target:
             self._channel("/coopgvf/target/pose", _POSE_IN_FRAME, "foxglove.PoseInFrame")
+            self._channel("/coopgvf/path", _POSES_IN_FRAME, "foxglove.PosesInFrame")
             for i, j in (system.formation.edges if system.formation is not None else ()):
                 if i in mine and j in mine:
                     self._channel(f"/coopgvf/edge_{i}_{j}/coordination_error", FLOAT64,
@@ -209,6 +228,33 @@ class LiveStream:
         yaw = float(z[dim]) if dim == 2 else float(z[dim + 2])
         self._log("/coopgvf/target/pose", _POSE_IN_FRAME, "foxglove.PoseInFrame",
                   pose_message(t, z[:dim], yaw), t)
+        ns = round(t * 1e9)
+        if self._path_ns is None or ns - self._path_ns >= 1_000_000_000:
+            points = self.path_inertial(t, z)
+            if points is not None:
+                self._path_ns = ns
+                poses = [pose_message(t, p, 0.0)["pose"] for p in points]
+                self._log("/coopgvf/path", _POSES_IN_FRAME, "foxglove.PosesInFrame",
+                          {"timestamp": _stamp(t)[1], "frame_id": "map", "poses": poses}, t)
+
+    def path_inertial(self, t: float, zeta) -> np.ndarray | None:
+        """:data:`PATH_SAMPLES` points of the path in ``{I}`` at ``t`` (None when it cannot be
+        mapped there, or no theta is known yet for a path that is not closed)."""
+        path, s = self.system.field.path, self.system
+        period = getattr(path, "period", None)
+        if period is not None and math.isfinite(period) and period > 0:
+            theta = np.linspace(0.0, float(period), PATH_SAMPLES)
+        else:
+            latest = [d[max(d)] for d in self._thetas.values() if d]
+            if not latest:
+                return None
+            theta = np.linspace(min(latest) - 1.0, max(latest) + 1.0, PATH_SAMPLES)
+        try:
+            pts = np.asarray(path.evaluate(theta), dtype=float).reshape(PATH_SAMPLES, -1)
+            out = np.asarray(s.transform.inverse(pts, np.asarray(zeta, dtype=float), t))
+        except (CoopGVFError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+            return None
+        return out if np.all(np.isfinite(out)) else None
 
     def fly_rows(self, vehicle, target) -> None:
         """The rows a ``coopgvf fly`` vehicle recorded since the last call (its ``rows``:
@@ -235,7 +281,12 @@ class LiveStream:
                 self.agent(tv.sysid, float(tv.t), tv.p, tv.vel)
 
     def close(self) -> None:
-        """Stop the server (clients are disconnected) and close the channels."""
+        """Stop the server (clients are disconnected) and close the channels, a quarter of a
+        second after the last message: the server sends from its own thread, and what it has
+        not sent when it stops is lost (the flight's last sample)."""
+        import time
+
+        time.sleep(0.25)
         for channel in self._channels.values():
             channel.close()
         self.server.stop()
