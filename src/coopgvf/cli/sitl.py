@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from coopgvf.cli.fly import foxglove_address
 from coopgvf.errors import CoopGVFError
 
 __all__ = ["add_parser", "run"]
@@ -42,6 +43,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     si.add_argument("--disarmed", action="store_true", help="start the vehicles disarmed")
     si.add_argument("--agent", type=int, action="append", metavar="N",
                     help="serve only agent N (repeatable; default every agent it can serve)")
+    si.add_argument("--foxglove", metavar="[HOST:]PORT", type=foxglove_address,
+                    help="stream the flight live to Foxglove over its WebSocket protocol on this "
+                         "address (host 127.0.0.1 unless given; needs coopgvf[live])")
     si.add_argument("--signing-key", metavar="FILE",
                     help="MAVLink 2 signing: sign all sent, refuse unsigned or wrongly signed "
                     "(FILE: 64 hex digits or a passphrase)")
@@ -74,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
                     autopilot=getattr(args, "autopilot", "ardupilot"),
                     signing_key=args.signing_key,
                     params=[parse_param_option(p) for p in args.param or ()],
-                    ideal=args.ideal)
+                    ideal=args.ideal, foxglove=getattr(args, "foxglove", None))
     print(f"sitl: received {summary['received']}", file=sys.stderr)
     if summary.get("statustexts"):
         print(f"sitl: {summary['statustexts']} STATUSTEXT sent (ArduPlane's \"Set airspeed\")",

@@ -23,7 +23,8 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
           rate: float = DEFAULT_RATE, guided_timeout: float | None = None, loss: float = 0.0,
           seed: int = 0, mute: dict[int, float] | None = None, armed: bool = True,
           agents=None, autopilot: str = "ardupilot",
-          signing_key=None, params=None, ideal: bool = False) -> dict[str, Any]:
+          signing_key=None, params=None, ideal: bool = False,
+          foxglove: str | None = None) -> dict[str, Any]:
     """Serve the scenario's JSBSim and kinematic agents on ``url`` (one or several links) for
     ``duration`` s of vehicle time.
 
@@ -36,7 +37,9 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
     received unsigned or wrongly signed is refused. ``rate`` is the default rate of the
     streamed telemetry (``MAV_CMD_SET_MESSAGE_INTERVAL`` changes it per vehicle and message);
     ``params`` the ``(agent, NAME, value)`` set before the start (``--param``); ``ideal`` the
-    idealised aircraft (see :class:`~coopgvf.flight.sitl.TestVehicle`).
+    idealised aircraft (see :class:`~coopgvf.flight.sitl.TestVehicle`). With ``foxglove``
+    (``[HOST:]PORT``) the vehicles' poses are streamed live at the default telemetry rate
+    (:mod:`coopgvf.flight.live`).
     Returns a summary: vehicles, flown time, wall time, packets sent and dropped, events.
     """
     if autopilot not in AUTOPILOTS:
@@ -70,7 +73,13 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
     vehicles = vehicles_of(scenario, guided_timeout, armed, agents, autopilot, params=params,
                            ideal=ideal)
     conns = []
+    live = None
     try:
+        if foxglove is not None:
+            from coopgvf.flight.live import LiveStream
+
+            live = LiveStream(foxglove, scenario.build_system(), scenario.name,
+                              [tv.sysid for tv in vehicles], target=False)
         for u in [url] if isinstance(url, str) else url:
             conns.append(open_link(u, source_system=vehicles[0].sysid, source_component=1))
         from coopgvf.flight.link import mavutil
@@ -89,6 +98,7 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
         n_steps = round(t_end / dt)
         every_outer = max(1, round(1.0 / OUTER_RATE / dt))
         every_hb = max(1, round(1.0 / dt))
+        every_live = max(1, round(1.0 / rate / dt))
         for tv in vehicles:
             tv.streams = Streams(rate, dt)
         wall0 = time.monotonic()
@@ -116,6 +126,8 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
                     tv.texts.clear()
                 if k % every_outer == 0 or tv.mode == tv.modes.guided:
                     tv.outer()  # at every step in the guided mode
+            if live is not None and k % every_live == 0:  # at the default telemetry rate
+                live.sitl_vehicles(vehicles)
             link.flush()
             for tv in vehicles:
                 tv.advance()
@@ -134,3 +146,5 @@ def serve(scenario, url: str | list[str], *, speedup: float = 1.0, duration: flo
             c.close()
         for tv in vehicles:
             tv.close()
+        if live is not None:
+            live.close()
