@@ -146,10 +146,10 @@ def small(repeat, tmp):
 def batch(exe, n_runs, repeat, steps=1500, dt=0.01):
     import numpy as np
 
-    from coopgvf.scenario import load_scenario
     from coopgvf.engine.simulate import simulate_batch
     from coopgvf.engine.solvers import RK4
     from coopgvf.engine.system import CooperativeSystem
+    from coopgvf.scenario import load_scenario
 
     base = load_scenario("paper-2d").build_system()
     rng = np.random.default_rng(0)

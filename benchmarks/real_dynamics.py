@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from coopgvf.engine.flight_measures import flight_metrics
-from coopgvf.scenario.runner import run_jsbsim, run
 from coopgvf.scenario import load_scenario
 from coopgvf.scenario.environment import kinematic_twin
+from coopgvf.scenario.runner import run, run_jsbsim
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
