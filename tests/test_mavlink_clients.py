@@ -166,7 +166,7 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
     fly = subprocess.Popen(
         [*PY, "fly", "escort-c172", "--mavlink", f"udpin:127.0.0.1:{out_port}", "--engage",
          "--duration", "200", "--wait", "15", "--out", str(out), "--set",
-         f"communication.rate={THETA_RATE}"],
+         f"communication.rate={THETA_RATE}", "--set", f"control.rate={CONTROL_RATE}"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         time.sleep(4.0)  # both listen before the vehicles talk
@@ -190,6 +190,15 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
     assert m["path_error_max_pct"] <= 3.0, why
     assert m["coordination_max_pct_lap"] <= 2.0, why
     assert "left GUIDED" not in fly_err, why
+    # the height on the path (ArduPlane's pitch attitude), within 1 % of the path's size
+    from coopgvf.engine.flight_measures import path_size
+    from coopgvf.scenario.runner import load_run
+
+    result = load_run(out)
+    last = result.t >= result.t[-1] - 60.0
+    f = result.path.evaluate_with_derivatives(np.asarray(result.theta)[last], 1)[0]
+    dz = np.asarray(result.position_moving)[last][..., 2] - f[..., 2]
+    assert abs(float(dz.mean())) <= 0.01 * path_size(result), (dz.mean(), why)
     # fly's results.nc in aviation's conventions: the course is the bearing of the track, the
     # escort's right turns a positive roll
     import xarray as xr
@@ -226,13 +235,15 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
 #: time the vehicles' default 3 s is 0.6-0.75 s of wall clock, which a loaded machine's
 #: scheduler takes from one of the three processes now and then (each of three runs at 5 times
 #: under ``nice -n 10`` at a load of 6 lost a vehicle to it; docs/mavlink.md).
-#: the vehicle time per wall second through MAVProxy, and the telemetry rate (vehicle time):
-#: MAVProxy forwards one datagram per loop, so the whole flight at 10 times real time and
-#: 50 Hz lost half of the vehicles' packets before it (measured); 4-5 times and 10 Hz is what
-#: it routes whole (200 s of flight in 50 s; at 5 times, fly itself fell behind the telemetry
-#: under nice -n 10 at a load of 6, commanding at 5 Hz, and ended at 3.2 % of the path's size)
-SPEEDUP = 4
+#: the vehicle time per wall second through MAVProxy (the issue's 10 times real time), the
+#: telemetry rate and fly's control rate (vehicle time): MAVProxy forwards one datagram per
+#: loop, so at 10 times and fly's 50 Hz (2,000 attitude targets a wall second for four
+#: aircraft) it delayed and dropped enough that the path error reached 5.6 % (measured,
+#: idle); at 10 Hz it routes the flight whole: 0.51 % of the path's size, 0.058 % of a lap,
+#: mean height error -0.011 %, against 0.49 %, 0.057 %, -0.009 % without it (docs/mavlink.md)
+SPEEDUP = 10
 RATE = 10
+CONTROL_RATE = 10.0
 #: the theta broadcast (Hz of vehicle time): the agents of one fly know each other's theta at
 #: every tick, so the broadcast is only for fly processes elsewhere; 2 Hz instead of 10 takes
 #: 40 % of the datagrams off MAVProxy's uplink
