@@ -258,3 +258,43 @@ def test_sitl_param_errors_are_one_line(param, expected, capsys):
                  "--param", param, "--duration", "1"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and expected in err[0], err
+
+
+def test_guided_change_altitude_moves_tecs_height_demand_and_the_aircraft_follows(scenario):
+    """ArduPlane's ``MAV_CMD_GUIDED_CHANGE_ALTITUDE`` (COMMAND_INT): TECS's height demand
+    slews to the new height at the given rate, the throttle follows it while the attitude is
+    forced at the trim pitch; denied for a height of 0 and another frame, failed outside
+    GUIDED, and a non-finite height refused by the gate; the speed command denied outside the
+    airspeed limits."""
+    from coopgvf.flight.sitl.commands import handle
+
+    mu = mavutil()
+    tv = _plane(scenario)
+    conn = _Conn()
+    link = Link([conn], 0.0, 0, {})
+
+    def command_int(command, frame, z, p1=0.0, p2=0.0, p3=0.0):
+        conn.written.clear()
+        handle(mu, link, {1: tv}, ml.MAVLink_command_int_message(
+            1, 1, frame, command, 0, 0, p1, p2, p3, 0.0, 0, 0, z))
+        link.flush()
+        (ack,) = [m for m in _decoded(conn) if m.get_type() == "COMMAND_ACK"]
+        return ack.result
+
+    try:
+        assert command_int(43001, 3, 700.0) == ml.MAV_RESULT_FAILED  # not in GUIDED yet
+        tv.set_mode("GUIDED", "test")
+        z0 = tv.h_dem
+        assert command_int(43001, 3, 0.0) == ml.MAV_RESULT_DENIED
+        assert command_int(43001, 6, z0 + 40.0) == ml.MAV_RESULT_DENIED
+        assert command_int(43001, 3, float("nan")) == ml.MAV_RESULT_DENIED
+        assert tv.alt_target is None and link.tally.as_dict()["refused"]
+        assert command_int(43000, 0, 0.0, 0.0, 500.0) == ml.MAV_RESULT_DENIED
+        assert command_int(43001, 3, z0 + 40.0, p3=4.0) == ml.MAV_RESULT_ACCEPTED
+        _fly(tv, 5.0, quaternion(0.0, tv.plane.trim_pitch, 0.0))
+        assert tv.h_dem == pytest.approx(z0 + 20.0, abs=0.1)  # 4 m/s for 5 s
+        _fly(tv, 25.0, quaternion(0.0, tv.plane.trim_pitch + math.radians(3), 0.0))
+        assert tv.h_dem == pytest.approx(z0 + 40.0)
+        assert float(tv.plane.measure().position[2]) > z0 + 25.0  # it climbed towards it
+    finally:
+        tv.close()

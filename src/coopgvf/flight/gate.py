@@ -204,7 +204,9 @@ def command_fault(msg, ml, speed_limits: tuple[float, float] | None) -> str:
     be changed) and a throttle (``param3``) of -1 (unchanged) or 0-100. The parameters a
     command does not use are not read. ``SET_ATTITUDE_TARGET``: a finite quaternion of norm
     within 1 % of 1. ``SET_POSITION_TARGET_LOCAL_NED``: finite velocities, each at most
-    :data:`MAX_SPEED`, and a finite yaw rate.
+    :data:`MAX_SPEED`, and a finite yaw rate. ``COMMAND_INT`` ``MAV_CMD_GUIDED_CHANGE_SPEED``
+    and ``_ALTITUDE``: finite parameters, a height ``z`` within 100 km, a rate ``param3``
+    within 1,000.
     """
     kind = msg.get_type()
     if kind == "COMMAND_LONG":
@@ -226,6 +228,13 @@ def command_fault(msg, ml, speed_limits: tuple[float, float] | None) -> str:
                 return f"DO_CHANGE_SPEED to {p2!r} m/s, outside [{lo:g}, {hi:g}] m/s"
             if not (finite(p3) and (float(p3) == -1.0 or 0.0 <= float(p3) <= 100.0)):
                 return f"DO_CHANGE_SPEED with throttle {p3!r} (-1 or 0-100 expected)"
+        return ""
+    if kind == "COMMAND_INT":
+        if msg.command in (43000, 43001):  # ArduPilot's GUIDED_CHANGE_SPEED, _ALTITUDE
+            values = (msg.param1, msg.param2, msg.param3, msg.z)
+            if not finite(*values) or abs(float(msg.z)) > 1e5 or abs(float(msg.param3)) > 1e3:
+                return (f"COMMAND_INT {msg.command} with param1-3, z = {values!r} (finite, |z| "
+                        "at most 1e5 m, |param3| at most 1e3 expected)")
         return ""
     if kind == "SET_ATTITUDE_TARGET":
         q = list(msg.q)

@@ -43,6 +43,10 @@ class TestVehicle:
         self.last_target = self.last_thrust = -math.inf
         self.last_gcs = 0.0  # vehicle time of the last HEARTBEAT of SYSID_MYGCS (0: none)
         self.h_dem = 0.0
+        #: a guided altitude command (``MAV_CMD_GUIDED_CHANGE_ALTITUDE``): TECS's height demand
+        #: slews to ``alt_target`` at ``alt_rate`` m/s (0: at once)
+        self.alt_target: float | None = None
+        self.alt_rate = 0.0
         self.center = np.zeros(2)  # the guided point of the loiter
         self.loitering = False
         #: texts for the ground station (STATUSTEXT), sent and emptied by the server
@@ -75,6 +79,7 @@ class TestVehicle:
             self.center = np.array(pos[:2], dtype=float)
             self.loitering = False
             self.h_dem = float(pos[2])
+            self.alt_target = None
             self.airspeed_cmd = (self.plane.trim_airspeed if self.ideal
                                  else self.params["AIRSPEED_CRUISE"])
 
@@ -117,6 +122,55 @@ class TestVehicle:
             self.texts.append(f"Set airspeed {int(speed)} m/s")
         elif speed_type == 1:
             self.texts.append(f"Set groundspeed {int(speed)}")
+
+    def guided_slew(self, command: int, frame: int, z: float, param1: float, param2: float,
+                    param3: float) -> str:
+        """ArduPlane's guided slew commands (``COMMAND_INT``; ``ArduPlane/GCS_Mavlink.cpp``,
+        ``handle_command_int_guided_slew_commands``): the ``MAV_RESULT`` name of the answer.
+
+        ``MAV_CMD_GUIDED_CHANGE_ALTITUDE`` (43001) sets TECS's height demand to ``z`` (m,
+        above home in ``MAV_FRAME_GLOBAL_RELATIVE_ALT`` (3), above sea level in
+        ``MAV_FRAME_GLOBAL`` (0); home is ``z = 0`` of ``{I}``), reached at ``param3`` m/s (0:
+        at once); ``z`` of 0 or -1 and other frames are denied. ``MAV_CMD_GUIDED_CHANGE_SPEED``
+        (43000) sets the airspeed demand to ``param2`` (``param1`` 0: airspeed only), denied
+        outside ``[AIRSPEED_MIN, AIRSPEED_MAX]``. Both fail outside GUIDED.
+
+        Examples
+        --------
+        The same rules on a stand-in that holds only what the method reads:
+
+        >>> from types import SimpleNamespace
+        >>> tv = SimpleNamespace(mode="GUIDED", h_sl0=100.0, speed_limits=(20.0, 60.0),
+        ...                      alt_target=None, alt_rate=0.0, airspeed_cmd=43.0)
+        >>> TestVehicle.guided_slew(tv, 43001, 3, 650.0, 0, 0, 2.0), tv.alt_target, tv.alt_rate
+        ('ACCEPTED', 650.0, 2.0)
+        >>> TestVehicle.guided_slew(tv, 43001, 0, 650.0, 0, 0, 0.0), tv.alt_target
+        ('ACCEPTED', 550.0)
+        >>> TestVehicle.guided_slew(tv, 43001, 3, 0.0, 0, 0, 0), TestVehicle.guided_slew(
+        ...     tv, 43000, 0, 0, 0, 70.0, 0), tv.airspeed_cmd
+        ('DENIED', 'DENIED', 43.0)
+        """
+        if self.mode != "GUIDED":
+            return "FAILED"
+        if command == 43001:
+            if z in (0.0, -1.0) or frame not in (0, 3):
+                return "DENIED"
+            self.alt_target = float(z) if frame == 3 else float(z) - self.h_sl0
+            self.alt_rate = abs(float(param3))
+            return "ACCEPTED"
+        lo, hi = self.speed_limits
+        if int(param1) != 0 or not lo <= param2 <= hi:
+            return "DENIED"
+        self.airspeed_cmd = float(param2)
+        return "ACCEPTED"
+
+    def _slew_height_demand(self) -> None:
+        """One step of the height demand towards a guided altitude command's target."""
+        if self.alt_target is None:
+            return
+        gap = self.alt_target - self.h_dem
+        step = abs(gap) if self.alt_rate == 0 else min(abs(gap), self.alt_rate * self.plane.dt)
+        self.h_dem += math.copysign(step, gap)
 
     def _loiter_roll(self, pos, chi: float, limit: float) -> float:
         """Roll (guidance's sign) onto a clockwise circle of ``WP_LOITER_RAD`` around the
@@ -172,6 +226,7 @@ class TestVehicle:
 
     def step(self, kind: str, roll: float, a: float, b) -> None:
         p = self.plane
+        self._slew_height_demand()
         state = p.attitude()
         if kind == "climb":
             p.controls(*self.autopilot.update(state, -roll, a, b))

@@ -4,8 +4,9 @@ acknowledged.
 
 Every command passes the gate first (:func:`coopgvf.flight.gate.command_fault`): a
 ``COMMAND_LONG`` with a parameter that is NaN, infinite or out of range is answered
-``MAV_RESULT_DENIED`` and changes nothing; an attitude target or a setpoint that is not finite
-is dropped. Both are counted in the link's :class:`~coopgvf.flight.gate.Tally`.
+``MAV_RESULT_DENIED`` and changes nothing (so does a ``COMMAND_INT`` guided slew command); an
+attitude target or a setpoint that is not finite is dropped. Both are counted in the link's
+:class:`~coopgvf.flight.gate.Tally`.
 """
 
 from __future__ import annotations
@@ -38,7 +39,8 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
     if kind in PARAM_MESSAGES:
         answer_params(link, tv, msg)
         return
-    if kind not in ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG"):
+    if kind not in ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG",
+                    "COMMAND_INT"):
         return
     changes_speed = kind == "COMMAND_LONG" and msg.command == ml.MAV_CMD_DO_CHANGE_SPEED
     if changes_speed and not isinstance(tv, TestVehicle):
@@ -49,7 +51,7 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
     why = command_fault(msg, ml, (0.0, MAX_SPEED) if isinstance(tv, TestVehicle) else None)
     if why:
         link.tally.refuse(f"vehicle {tv.sysid}", kind, why)
-        if kind == "COMMAND_LONG":
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
             link.send(tv, link.conn.mav.command_ack_encode(msg.command, ml.MAV_RESULT_DENIED))
             link.flush()
         return
@@ -60,6 +62,14 @@ def handle(mu, link: Link, by_id: dict, msg) -> None:
     if kind == "SET_POSITION_TARGET_LOCAL_NED":
         if isinstance(tv, KinematicVehicle):
             tv.on_position_target(msg)
+        return
+    if kind == "COMMAND_INT":  # ArduPlane's guided slew commands; nothing else modelled
+        result = ml.MAV_RESULT_UNSUPPORTED
+        if msg.command in (43000, 43001) and isinstance(tv, TestVehicle) and not tv.ideal:
+            result = getattr(ml, "MAV_RESULT_" + tv.guided_slew(
+                msg.command, msg.frame, msg.z, msg.param1, msg.param2, msg.param3))
+        link.send(tv, link.conn.mav.command_ack_encode(msg.command, result))
+        link.flush()
         return
     if kind != "COMMAND_LONG":
         return
