@@ -73,6 +73,10 @@ def _progress(t_end: float, enabled: bool):
     return bar, update
 
 
+def _num(value) -> str:
+    return "none" if value is None else f"{value:.4g}"
+
+
 def _print_table(result) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -111,6 +115,15 @@ def _print_table(result) -> None:
         settle = summary["path_error_below_1e-3_after"]
         table.add_row("path errors < 1e-3 m after (s)",
                       "never" if settle is None else f"{settle:.3g}")
+    if "separation" in summary:  # a run with [avoidance]
+        table.add_row(f"least distance between agents (m; separation {summary['separation']:g})",
+                      _num(summary.get("min_distance")))
+        if summary.get("min_clearance") is not None:
+            table.add_row("least obstacle clearance (m)", _num(summary["min_clearance"]))
+        table.add_row("agent-samples the filter changed (%)",
+                      f"{100 * summary['filter_changed_fraction']:.3g}")
+        table.add_row("agent-samples infeasible (%)",
+                      f"{100 * summary['filter_infeasible_fraction']:.3g}")
     low = summary["min_field_norm"]  # null when not a finite number
     table.add_row("min field norm", "not finite" if low is None else f"{low:.3g}")
     table.add_row("wall time (s)", f"{result.wall_time:.3g}")

@@ -144,4 +144,8 @@ def _assemble(
     finish = getattr(system, "finish_result", None)  # e.g. vehicle models add their series
     if finish is not None:
         finish(result, y)
+    if getattr(system, "avoidance", None) is not None:
+        from coopgvf.engine.avoidance_measures import record_avoidance
+
+        record_avoidance(system, result, y)
     return result

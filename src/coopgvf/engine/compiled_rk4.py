@@ -49,6 +49,8 @@ def supports(system) -> bool:
     """
     if type(system) is not CooperativeSystem and not is_vehicle_system(system):
         return False
+    if getattr(system, "avoidance", None) is not None:
+        return False
     return isinstance(system.field.path, TrigPath) and type(system.transform) in (
         Rigid2D,
         Rigid3D,

@@ -224,7 +224,8 @@ def _settling(t: NDArray[np.float64], path_error: NDArray[np.float64]) -> dict[s
 def _extra(result: SimulationResult, agents: list[str], everything: bool) -> dict[str, Any]:
     """Feasibility flags and the largest magnitude of each extra series, per agent."""
     out: dict[str, Any] = {}
-    for key in ("feasible", "infeasible_first", "vehicle_models"):
+    for key in ("feasible", "infeasible_first", "vehicle_models", "separation", "min_distance",
+                "min_clearance", "filter_changed_fraction", "filter_infeasible_fraction"):
         if key in result.attrs:
             out[key] = result.attrs[key]
     if "infeasibilities" in result.attrs:

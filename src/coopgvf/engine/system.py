@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.errors import CoopGVFError
+from coopgvf.model.avoidance import Avoidance, obstacle_motion
+from coopgvf.model.avoidance.vehicles import filter_commands
 from coopgvf.model.field import GuidingField, inertial_command
 from coopgvf.model.formation import Formation
 from coopgvf.model.targets import AbstractKinematics
@@ -45,6 +47,10 @@ class CooperativeSystem:
         Coordination gain (``>= 0``).
     transform : AbstractTransform, optional
         ``{I} -> {P}``; by default the rigid frame of the kinematics.
+    avoidance : Avoidance, optional
+        The safety filter (:mod:`coopgvf.model.avoidance`): every agent's velocity command is
+        the one closest to the field's that keeps the separation and clears the obstacles.
+        None: the field's command itself.
 
     Examples
     --------
@@ -66,6 +72,7 @@ class CooperativeSystem:
     formation: Formation | None = None
     k_c: float = 0.0
     transform: AbstractTransform | None = None
+    avoidance: Avoidance | None = None
 
     def __post_init__(self) -> None:
         if self.transform is None:
@@ -97,6 +104,11 @@ class CooperativeSystem:
         if not np.isfinite(k_c) or k_c < 0:
             raise CoopGVFError(f"k_c must be a finite number >= 0, got {self.k_c!r}")
         self.k_c = k_c
+        if self.avoidance is not None:
+            if not isinstance(self.avoidance, Avoidance):
+                raise CoopGVFError(f"avoidance must be an Avoidance, got "
+                                   f"{type(self.avoidance).__name__}")
+            self.avoidance.check_dim(n)
         if self.formation is not None and self.formation.n_agents != x.shape[0]:
             raise CoopGVFError(
                 f"the formation has {self.formation.n_agents} agents but {x.shape[0]} "
@@ -141,4 +153,27 @@ class CooperativeSystem:
         u, thetadot = inertial_command(
             self.field, self.transform, x, theta, zeta, zetadot, t, coord, self.k_c
         )
+        if self.avoidance is not None:
+            u = self.avoid(t, x, zeta, zetadot, u)[0]
         return np.concatenate([zetadot, u.ravel(), thetadot])
+
+    def avoid(self, t: float, x, zeta, zetadot, xdot, *, params=None, psi=None, omega=None):
+        """The safety filter of :attr:`avoidance` on the commands ``xdot`` (and, for
+        unicycles, ``omega``) at positions ``x``: ``(xdot, omega, status)``
+        (:func:`coopgvf.model.avoidance.vehicles.filter_commands`)."""
+        av = self.avoidance
+        centers, velocities = obstacle_motion(av, self.transform, zeta, zetadot, t)
+        return filter_commands(av, x, xdot, centers, velocities, params=params, psi=psi,
+                               omega=omega)
+
+    def avoidance_status(self, t: float, y: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Each agent's filter status at state ``y`` (0 unchanged, 1 changed, 2 infeasible)."""
+        zeta, x, theta = self.split(y)
+        zetadot = self.kinematics.derivative(t, zeta)
+        coord = None
+        if self.formation is not None and self.k_c:
+            coord = self.formation.consensus(theta)
+        u, _ = inertial_command(
+            self.field, self.transform, x, theta, zeta, zetadot, t, coord, self.k_c
+        )
+        return self.avoid(t, x, zeta, zetadot, u)[2]

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.engine.system import CooperativeSystem
 from coopgvf.errors import CoopGVFError
+from coopgvf.model.avoidance.vehicles import check_models
 from coopgvf.model.field import inertial_command
 from coopgvf.model.targets import Static
 from coopgvf.model.transforms import Rigid2D, Rigid3D
@@ -103,6 +104,8 @@ class VehicleSystem(CooperativeSystem):
                 raise CoopGVFError(f"agent {i + 1}: {err}") from None
         self.vehicles = models
         self.params = VehicleParams(models)
+        if self.avoidance is not None:
+            check_models(self.params.code)
         self._heading_index = np.flatnonzero(self.params.steered)
         # initial headings: given, or along the field at t = 0
         zeta0 = self.kinematics.initial_state()
@@ -196,6 +199,12 @@ class VehicleSystem(CooperativeSystem):
         out = self.laws(u, chi_theta, coupling, dudx, dudth, dudt, psi)
         if self.wind is not None:
             self.apply_wind(out)
+        if self.avoidance is not None:
+            xdot, omega, status = self.avoid(t, x, zeta, zetadot, out["xdot"],
+                                             params=self.params, psi=psi, omega=out["omega"])
+            moved = self.params.steered & (status != 0)
+            out["speed"] = np.where(moved, np.sqrt(np.sum(xdot * xdot, axis=-1)), out["speed"])
+            out["xdot"], out["omega"], out["avoidance_status"] = xdot, omega, status
         out["zetadot"] = zetadot
         out["u"] = u
         return out
@@ -225,6 +234,10 @@ class VehicleSystem(CooperativeSystem):
         xdot[:, 2] = np.where(fw, climb + w[2], xdot[:, 2])
         out["roll"] = np.where(fw, np.clip(tri.roll, -p.bank, p.bank), out["roll"])
         out["airspeed"] = np.where(fw, tri.airspeed, np.nan)
+
+    def avoidance_status(self, t: float, y: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Each agent's filter status at state ``y`` (0 unchanged, 1 changed, 2 infeasible)."""
+        return self.commands(t, y)["avoidance_status"]
 
     def rhs(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         """``dy/dt``: the target, every agent's motion, theta and the headings."""

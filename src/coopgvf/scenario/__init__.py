@@ -15,8 +15,8 @@ Examples
 --------
 >>> from coopgvf.scenario import builtin_names, load_scenario
 >>> builtin_names()  # doctest: +NORMALIZE_WHITESPACE
-['escort-c172', 'escort-c172-wind', 'paper-2d', 'paper-2d-unicycle', 'paper-3d',
-'paper-3d-fixed-wing', 'ring-2d']
+['crossing-2d', 'escort-c172', 'escort-c172-wind', 'obstacle-2d', 'paper-2d',
+'paper-2d-unicycle', 'paper-3d', 'paper-3d-fixed-wing', 'ring-2d']
 >>> sc = load_scenario("paper-2d", ["t_end=30", "field.k=[2, 2]"])
 >>> sc.t_end, sc.field.k
 (30.0, [2.0, 2.0])

@@ -28,8 +28,8 @@ def builtin_names() -> list[str]:
     Examples
     --------
     >>> builtin_names()  # doctest: +NORMALIZE_WHITESPACE
-    ['escort-c172', 'escort-c172-wind', 'paper-2d', 'paper-2d-unicycle', 'paper-3d',
-    'paper-3d-fixed-wing', 'ring-2d']
+    ['crossing-2d', 'escort-c172', 'escort-c172-wind', 'obstacle-2d', 'paper-2d',
+    'paper-2d-unicycle', 'paper-3d', 'paper-3d-fixed-wing', 'ring-2d']
     """
     return sorted(builtin_files())
 

@@ -12,6 +12,7 @@ from pydantic import Field, PrivateAttr, model_validator
 from coopgvf.base.limits import MAX_AGENTS, MAX_OUTPUT_SAMPLES
 from coopgvf.errors import ScenarioError
 from coopgvf.scenario.agents import AgentSpec, EdgeSpec, RingSpec, ring_positions
+from coopgvf.scenario.avoidance import AvoidanceSpec
 from coopgvf.scenario.base import Model, check_length, in_section, key_path
 from coopgvf.scenario.communication import CommunicationSpec
 from coopgvf.scenario.defaults import warn_silent_defaults
@@ -65,6 +66,9 @@ class Scenario(Model):
     ring: RingSpec | None = None
     solver: SolverSpec = SolverSpec()
     communication: CommunicationSpec | None = None
+    avoidance: AvoidanceSpec | None = Field(
+        None, description="The safety filter: agents keep a separation and clear obstacles "
+        "(docs/avoidance.md); none when absent.")
     # JSBSim flights (coopgvf.engine.jsbsim_flight)
     control: ControlSpec | None = Field(
         None, description="JSBSim agents: the rates of the on-board guidance and of JSBSim.")
@@ -240,6 +244,10 @@ class Scenario(Model):
                         offsets=[e.delta for e in self.edges],
                         weights=[e.weight for e in self.edges],
                     )
+        avoidance = None
+        if self.avoidance is not None:
+            with in_section("avoidance"):
+                avoidance = self.avoidance.build(dim)
         if self.ring is None and not all(a.plain for a in self.agents):
             from coopgvf.engine.vehicle_system import VehicleSystem
 
@@ -256,6 +264,7 @@ class Scenario(Model):
                     # the kinematic fixed-wing in [environment] wind (JSBSim agents: their own)
                     wind=(self.environment.wind if self.environment is not None and all(
                         a.model == "fixed-wing" for a in self.agents) else None),
+                    avoidance=avoidance,
                 )
         with in_section("scenario"):
             return CooperativeSystem(
@@ -266,6 +275,7 @@ class Scenario(Model):
                 formation=formation,
                 k_c=f.k_c,
                 transform=transform,
+                avoidance=avoidance,
             )
 
     def simulate_kwargs(self) -> dict[str, Any]:
