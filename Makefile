@@ -14,7 +14,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TSTAMP := $(VENV)/.installed-test
 DSTAMP := $(VENV)/.installed-docs
-CSRC   := src/coopgvf/model/_core.h src/coopgvf/model/_core.c src/coopgvf/model/_rk4.c
+CSRC   := src/coopgvf/model/_core.h src/coopgvf/model/_avoid.h src/coopgvf/model/_core.c src/coopgvf/model/_rk4.c
 
 .PHONY: run test test-fast lint figures docs pages clean
 

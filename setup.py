@@ -32,7 +32,7 @@ class BuildKernel(build_ext):
 setup(
     ext_modules=[
         Extension("coopgvf.model._core", ["src/coopgvf/model/_core.c", "src/coopgvf/model/_rk4.c"],
-                  depends=["src/coopgvf/model/_core.h"], optional=True)
+                  depends=["src/coopgvf/model/_core.h", "src/coopgvf/model/_avoid.h"], optional=True)
     ],
     cmdclass={"build_ext": BuildKernel},
 )

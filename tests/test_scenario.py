@@ -195,7 +195,8 @@ def test_ring_positions_in_a_ball_around_the_target():
 
 def test_builtin_names_and_descriptions():
     assert builtin_names() == [
-        "escort-c172", "escort-c172-wind", "paper-2d", "paper-2d-unicycle", "paper-3d",
+        "crossing-2d", "escort-c172", "escort-c172-wind", "obstacle-2d", "paper-2d",
+        "paper-2d-unicycle", "paper-3d",
         "paper-3d-fixed-wing",
         "ring-2d"
     ]

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from coopgvf.engine.system import CooperativeSystem
 from coopgvf.engine.target_trajectory import target_rk4
 from coopgvf.errors import CoopGVFError
-from coopgvf.model.compiled import Frame2, Frame3, library, parameter_sets
+from coopgvf.model.compiled import Avoid, Frame2, Frame3, avoid_row, library, parameter_sets
 from coopgvf.model.paths.trig import TrigPath
 from coopgvf.model.rotations import PITCH_MARGIN, body_rates_from_euler_rates, body_to_inertial_zyx
 from coopgvf.model.targets import Aircraft, Static, Unicycle
@@ -48,8 +48,6 @@ def supports(system) -> bool:
     :func:`is_vehicle_system`); other subclasses change the dynamics.
     """
     if type(system) is not CooperativeSystem and not is_vehicle_system(system):
-        return False
-    if getattr(system, "avoidance", None) is not None:
         return False
     return isinstance(system.field.path, TrigPath) and type(system.transform) in (
         Rigid2D,
@@ -260,6 +258,10 @@ class FastRK4:
                     f"system {k + 1} cannot use the compiled RK4: it needs a closed-form path "
                     "(TrigPath) on a rigid frame"
                 )
+        avoid = [getattr(s, "avoidance", None) is not None for s in systems]
+        if any(avoid) and len(systems) > 1:
+            raise CoopGVFError("systems with [avoidance] run one at a time, not in a batch")
+        self.avoid = avoid_row(systems[0].avoidance, systems[0].dim) if avoid[0] else None
         kinds = {is_vehicle_system(s) for s in systems}
         if len(kinds) != 1:
             raise CoopGVFError("a batch must be all vehicle systems or all plain systems")
@@ -393,7 +395,9 @@ class FastRK4:
         Returns, per system, ``(ts, ys, status, message, nfev)`` in the layout of the
         generic engine (``ys``: ``(n_samples, state_size)``).
         """
-        kernel = _load_kernel("coopgvf_rk4_vehicles" if self.vehicles else "coopgvf_rk4")
+        avoid = self.avoid is not None
+        kernel = _load_kernel("coopgvf_rk4_avoid" if avoid else
+                              "coopgvf_rk4_vehicles" if self.vehicles else "coopgvf_rk4")
         if kernel is None:
             raise CoopGVFError(
                 "the compiled kernel is not built (it needs a C compiler when coopgvf is "
@@ -449,6 +453,12 @@ class FastRK4:
             arrays += [self.vrows.ctypes.data, 0 if self.wind is None else self.wind.ctypes.data,
                        self.moving.ctypes.data, TIME_STEP]
             frames = self._frames(tp_all, runs, step, n_run)
+        if avoid:  # the safety filter (_avoid.h): its parameters and work
+            if not vehicles:
+                arrays += [0, 0, 0, 0.0]
+            n_obs = int(self.avoid[Avoid.NOBS])
+            av_work = np.empty(4 * n_total * (n + 2) + n_total + 2 * n_obs * n + 1)
+            arrays += [int(vehicles), self.avoid.ctypes.data, av_work.ctypes.data]
         # steered agents: their headings follow the thetas in each system's output rows
         steered = [np.flatnonzero(s.params.steered) if vehicles else np.zeros(0, dtype=int)
                    for s in self.systems]
@@ -499,6 +509,9 @@ class FastRK4:
                     block = frames(s_done, upto)
                     tp = block.ctypes.data
                 done = kernel(*fixed, m, h, y.ctypes.data, tp, *sizes, *arrays)
+                if done < 0:
+                    raise CoopGVFError(f"the safety filter ran out of memory at t = "
+                                       f"{s_done * h:.6g} s")
                 bad = done < m
                 s_done += done
                 if bad or not np.all(np.isfinite(y)):

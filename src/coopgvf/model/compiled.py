@@ -38,8 +38,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "AVOID_MIRRORS",
     "IN_SLOT",
     "MIRRORS",
+    "Avoid",
     "Block",
     "Coef",
     "Flag",
@@ -49,11 +51,13 @@ __all__ = [
     "In",
     "Model",
     "Nbr",
+    "ObstacleRow",
     "Out",
     "Set",
     "Target",
     "Vehicle",
     "available",
+    "avoid_row",
     "frequency_groups",
     "library",
     "parameter_sets",
@@ -237,6 +241,51 @@ MIRRORS: dict[str, tuple[type[_Layout], str]] = {
 }
 
 
+class Avoid(_Layout):
+    """The safety filter's parameters (``enum cg_avoid`` of ``_avoid.h``): the scalars, then
+    ``NOBS`` obstacle rows of :class:`ObstacleRow` at ``OBS``."""
+
+    SEP = 0
+    GAMMA = 1
+    RADIUS = 2
+    LOOK = 3
+    NOBS = 4
+    OBS = 5
+
+
+class ObstacleRow(_Layout):
+    """One obstacle of :class:`Avoid` (``enum cg_obstacle``): centre (3 slots), radius, moving."""
+
+    C = 0
+    R = 3
+    MOVING = 4
+    SIZE = 5
+
+
+#: The enums of ``_avoid.h`` (the safety filter) each class mirrors, with their prefixes.
+AVOID_MIRRORS: dict[str, tuple[type[_Layout], str]] = {
+    "cg_avoid": (Avoid, "CG_AV_"),
+    "cg_obstacle": (ObstacleRow, "CG_OB_"),
+}
+
+
+def avoid_row(avoidance, dim: int) -> NDArray[np.float64]:
+    """The :class:`Avoid` row of a :class:`coopgvf.model.avoidance.Avoidance`."""
+    centers, radii, moving = avoidance.obstacle_rows(dim)
+    row = np.zeros(Avoid.OBS + ObstacleRow.SIZE * len(radii))
+    row[Avoid.SEP] = avoidance.separation
+    row[Avoid.GAMMA] = avoidance.gamma
+    row[Avoid.RADIUS] = avoidance.sensing_radius
+    row[Avoid.LOOK] = avoidance.lookahead
+    row[Avoid.NOBS] = len(radii)
+    for k in range(len(radii)):
+        o = Avoid.OBS + k * ObstacleRow.SIZE
+        row[o + ObstacleRow.C:o + ObstacleRow.C + dim] = centers[k]
+        row[o + ObstacleRow.R] = radii[k]
+        row[o + ObstacleRow.MOVING] = float(moving[k])
+    return row
+
+
 # ----------------------------------------------------------------------------- the library
 
 _LIBRARY: list = []  # [ctypes.CDLL or None], loaded on first use
@@ -261,6 +310,9 @@ def library() -> ctypes.CDLL | None:
                 lib.coopgvf_rk4.argtypes += [ptr] * 8
                 lib.coopgvf_rk4_vehicles.restype = i64
                 lib.coopgvf_rk4_vehicles.argtypes = lib.coopgvf_rk4.argtypes + [ptr] * 3 + [f64]
+                lib.coopgvf_rk4_avoid.restype = i64
+                lib.coopgvf_rk4_avoid.argtypes = lib.coopgvf_rk4_vehicles.argtypes + [i64,
+                                                                                       ptr, ptr]
                 lib.coopgvf_command.restype = i64
                 lib.coopgvf_command.argtypes = [i64, i64, i64, ptr, ptr, ptr, i64, ptr, ptr]
                 lib.coopgvf_target_rate.restype = i64
