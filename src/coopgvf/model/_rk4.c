@@ -332,12 +332,11 @@ static int av_filter(const Sys *s, const Av *v, int dim, int n1, const cg_grid *
     int bad = 0;
     for (int64_t e = 0; e < deg; e++) {
         const int64_t j = B->nb[e];
-        const double *pj = v->pt + j * dim, *wj = v->w0 + j * dim;
-        double d[3], dd = 0.0, dm = 0.0, aw = 0.0;
+        const double *pj = v->pt + j * dim;
+        double d[3], dd = 0.0, aw = 0.0;
         for (int a = 0; a < dim; a++) {
             d[a] = pi[a] - pj[a];
             dd += d[a] * d[a];
-            dm += d[a] * (wi[a] + wj[a]);
         }
         const double dij = D + li + v->look[j];
         double *row = A + (CG_HARD_ROWS + e) * dim;
@@ -345,7 +344,7 @@ static int av_filter(const Sys *s, const Av *v, int dim, int n1, const cg_grid *
             row[a] = 2.0 * d[a];
             aw += row[a] * wi[a];
         }
-        b[CG_HARD_ROWS + e] = -0.5 * gam * (dd - dij * dij) + dm;
+        b[CG_HARD_ROWS + e] = -0.5 * gam * (dd - dij * dij);
         if (aw < b[CG_HARD_ROWS + e]) bad = 1;
     }
     for (int64_t k = 0; k < K; k++) {
@@ -500,4 +499,33 @@ int64_t coopgvf_rk4_avoid(int64_t dim, int64_t n_threads, int64_t n_steps, doubl
     if (dim == 2) return rk4_av_2d(nt, n_steps, h, y, tps, n_targets, &s, work, &v);
     if (dim == 3) return rk4_av_3d(nt, n_steps, h, y, tps, n_targets, &s, work, &v);
     return -1;
+}
+
+/* The neighbour lists of the grid alone (coopgvf.model.avoidance.grid.neighbour_pairs, for the
+ * test that keeps the two equal): ptr (n + 1) and nbr (cap) in CSR form, each list sorted.
+ * Returns the number of pairs (more than cap: nbr holds the first cap), or -1 (memory). */
+int64_t coopgvf_neighbours(int64_t dim, int64_t n, const double *points, double radius,
+                           int64_t *ptr, int64_t *nbr, int64_t cap) {
+    cg_grid g;
+    if (cg_grid_build(&g, points, n, (int)dim, radius)) {
+        cg_grid_free(&g);
+        return -1;
+    }
+    int64_t total = 0;
+    int64_t *buf = malloc(sizeof(int64_t) * (size_t)(n + 1));
+    if (!buf) {
+        cg_grid_free(&g);
+        return -1;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        ptr[i] = total;
+        const int64_t c = cg_grid_neighbours(&g, points, i, radius, buf, n);
+        for (int64_t k = 0; k < c; k++)
+            if (total + k < cap) nbr[total + k] = buf[k];
+        total += c;
+    }
+    ptr[n] = total;
+    free(buf);
+    cg_grid_free(&g);
+    return total;
 }

@@ -60,6 +60,7 @@ __all__ = [
     "avoid_row",
     "frequency_groups",
     "library",
+    "neighbour_pairs_compiled",
     "parameter_sets",
     "untyped",
 ]
@@ -313,6 +314,8 @@ def library() -> ctypes.CDLL | None:
                 lib.coopgvf_rk4_avoid.restype = i64
                 lib.coopgvf_rk4_avoid.argtypes = lib.coopgvf_rk4_vehicles.argtypes + [i64,
                                                                                        ptr, ptr]
+                lib.coopgvf_neighbours.restype = i64
+                lib.coopgvf_neighbours.argtypes = [i64, i64, ptr, f64, ptr, ptr, i64]
                 lib.coopgvf_command.restype = i64
                 lib.coopgvf_command.argtypes = [i64, i64, i64, ptr, ptr, ptr, i64, ptr, ptr]
                 lib.coopgvf_target_rate.restype = i64
@@ -396,3 +399,26 @@ def parameter_sets(sets, dim: int) -> NDArray[np.float64]:
             row[start + Group.W] = frq
             row[start + Group.COEF:start + width] = coef.ravel()
     return rows
+
+
+def neighbour_pairs_compiled(points, radius: float) -> NDArray[np.int64] | None:
+    """:func:`coopgvf.model.avoidance.grid.neighbour_pairs` by the compiled core's grid
+    (``coopgvf_neighbours``, ``_avoid.h``), or None when the core is not built."""
+    lib = library()
+    if lib is None:
+        return None
+    p = np.ascontiguousarray(points, dtype=float)
+    n_pts, dim = p.shape
+    ptr = np.zeros(n_pts + 1, dtype=np.int64)
+    cap = 16 * n_pts + 16
+    while True:
+        nbr = np.zeros(cap, dtype=np.int64)
+        total = lib.coopgvf_neighbours(dim, n_pts, p.ctypes.data, float(radius),
+                                       ptr.ctypes.data, nbr.ctypes.data, cap)
+        if total < 0:
+            raise MemoryError("the compiled neighbour search ran out of memory")
+        if total <= cap:
+            break
+        cap = int(total)
+    i = np.repeat(np.arange(n_pts), np.diff(ptr))
+    return np.stack([i, nbr[:total]], axis=1)

@@ -7,12 +7,14 @@ reference). Its program (:func:`coopgvf.model.avoidance.qp.solve_qp`) keeps
 
 - each neighbour ``j`` closer than the sensing radius:
   ``h_ij = |p_i - p_j|^2 - D_ij^2``, ``D_ij = D + l_i + l_j``, with half of the pair's
-  ``dh/dt >= -gamma h`` relative to the pair's mean nominal velocity ``m_ij = (pdot0_i +
-  pdot0_j) / 2``: ``2 (p_i - p_j) . (pdot_i - m_ij) >= -gamma h_ij / 2``. The neighbour's
-  constraint is the same with ``p_j - p_i``; the two add up to ``dh_ij/dt >= -gamma h_ij``
-  whatever each agent chooses, so that ``|x_i - x_j| >= |p_i - p_j| - l_i - l_j >= D``.
-  (Wang et al. split ``dh/dt`` about zero velocity; about the mean nominal velocity, agents
-  that move together, such as a formation along a path, are not slowed by each other);
+  ``dh/dt >= -gamma h`` (Wang et al.'s split): ``2 (p_i - p_j) . pdot_i >= -gamma h_ij / 2``.
+  The neighbour's constraint is the same with ``p_j - p_i``; the two add up to
+  ``dh_ij/dt >= -gamma h_ij`` whatever each agent chooses, so that
+  ``|x_i - x_j| >= |p_i - p_j| - l_i - l_j >= D``. ``pdot = 0`` meets every pair constraint
+  while ``h >= 0``, so the program of an integrator, or of a unicycle with ``v_min = 0``,
+  among static obstacles is always feasible. (Splitting about the pair's mean nominal
+  velocity instead slows a formation less but can make a program infeasible: measured on
+  the hostile starts of the tests, 22 % of agent-steps, and the separation was lost);
 - each obstacle (centre ``c``, moving at ``cdot``, radius ``r``):
   ``h = |p_i - c|^2 - (r + D / 2 + l_i)^2`` and ``2 (p_i - c) . (pdot_i - cdot) >= -gamma h``;
 - the vehicle's bounds: ``|pdot| <= v_max`` (an integrator); ``v_min <= e . pdot <= v_max``
@@ -101,7 +103,7 @@ def filter_points(av: Avoidance, p: NDArray, w0: NDArray, look: NDArray, radius:
     d = p[i] - p[j]
     dij = D + look[i] + look[j]
     pa = 2.0 * d
-    pb = -0.5 * g * (np.sum(d * d, axis=1) - dij * dij) + np.sum(d * (w0[i] + w0[j]), axis=1)
+    pb = -0.5 * g * (np.sum(d * d, axis=1) - dij * dij)
     # obstacles: (N, K)
     do = p[:, None, :] - centers[None, :, :]
     ro = radii[None, :] + 0.5 * D + look[:, None]
