@@ -3,9 +3,11 @@
  * barriers.py, vehicles.py and qp.py are the readable reference; a test compares the two at
  * random states). Included by _rk4.c, whose coopgvf_rk4_avoid runs it at every RK4 stage.
  *
- *   grid     cells of side R (the sensing radius) hashed into buckets; the neighbours of an
- *            agent are the agents of the 3^n cells around it closer than R (a candidate counts
- *            only when its cell is exactly the one looked for), sorted by index
+ *   grid     cells of side 2 R (R the sensing radius) hashed into buckets; the neighbours of
+ *            an agent are the agents closer than R of the 2^n cells on its side of its cell's
+ *            middle (a candidate counts only when its cell is exactly the one looked for),
+ *            sorted by index. (grid.py uses cells of side R and their 3^n; the pairs found are
+ *            the same, every pair closer than R.)
  *   qp       min |u - u0|^2 s.t. A u >= b, |u| <= radius, by enumerating the active sets of at
  *            most n rows (with the sphere: n - 1) in the order of qp.py
  */
@@ -33,9 +35,12 @@ static const uint64_t cg_hash_mul[3] = {1u, 73856093u, 19349663u}; /* grid.HASH 
 
 typedef struct {
     int64_t n, dim, bits;
+    double side;     /* the cells' side, 2 r */
     int64_t *cell;   /* (n, dim) integer cells; INT64_MIN in column 0: not in the grid */
     int64_t *head;   /* (2^bits + 1,) bucket starts */
     int64_t *order;  /* (n,) agents by bucket */
+    int64_t *scell;  /* (n, dim) their cells, in the same order (a bucket's scan is contiguous) */
+    double *spt;     /* (n, dim) their points, likewise */
 } cg_grid;
 
 static inline uint64_t cg_cell_key(const int64_t *c, int dim) {
@@ -48,52 +53,64 @@ static inline int64_t cg_bucket(uint64_t key, int64_t bits) {
     return (int64_t)((key * 0x9E3779B97F4A7C15ull) >> (64 - bits));
 }
 
-/* build the grid of the points p (n, dim) with cells of side r; returns 0, or -1 (memory) */
-static int cg_grid_build(cg_grid *g, const double *p, int64_t n, int dim, double r) {
+/* build the grid of the points p (n, dim) with cells of side 2 r (a point's neighbours closer
+ * than r are then in the 2^n cells on its side of its cell's middle); returns 0, or -1
+ * (memory) */
+static int cg_grid_build(cg_grid *g, const double *p, int64_t n, int dim, double r,
+                         int n_threads) {
     int64_t bits = 1;
-    while (((int64_t)1 << bits) < 2 * n) bits++;
+    while (((int64_t)1 << bits) < n) bits++;
     const int64_t T = (int64_t)1 << bits;
-    g->n = n, g->dim = dim, g->bits = bits;
+    const double side = 2.0 * r;
+    g->n = n, g->dim = dim, g->bits = bits, g->side = side;
     g->cell = malloc(sizeof(int64_t) * (size_t)(n * dim + 1));
     g->head = calloc((size_t)(T + 1), sizeof(int64_t));
     g->order = malloc(sizeof(int64_t) * (size_t)(n + 1));
+    g->scell = malloc(sizeof(int64_t) * (size_t)(n * dim + 1));
+    g->spt = malloc(sizeof(double) * (size_t)(n * dim + 1));
     int64_t *bucket = malloc(sizeof(int64_t) * (size_t)(n + 1));
-    if (!g->cell || !g->head || !g->order || !bucket) {
-        free(bucket);
+    int64_t *fill = malloc(sizeof(int64_t) * (size_t)T);
+    if (!g->cell || !g->head || !g->order || !g->scell || !g->spt || !bucket || !fill) {
+        free(bucket), free(fill);
         return -1;
     }
+#pragma omp parallel for schedule(static) num_threads(n_threads) if (n_threads > 1)
     for (int64_t i = 0; i < n; i++) {
         int ok = 1;
         for (int a = 0; a < dim; a++) {
-            const double q = floor(p[i * dim + a] / r);
+            const double q = floor(p[i * dim + a] / side);
             if (!(fabs(q) < CG_CELL_LIMIT)) ok = 0;
             g->cell[i * dim + a] = ok ? (int64_t)q : 0;
         }
         if (!ok) {
             g->cell[i * dim] = INT64_MIN;
             bucket[i] = -1;
-            continue;
+        } else {
+            bucket[i] = cg_bucket(cg_cell_key(g->cell + i * dim, dim), bits);
         }
-        bucket[i] = cg_bucket(cg_cell_key(g->cell + i * dim, dim), bits);
-        g->head[bucket[i] + 1]++;
     }
+    for (int64_t i = 0; i < n; i++)
+        if (bucket[i] >= 0) g->head[bucket[i] + 1]++;
     for (int64_t b = 0; b < T; b++) g->head[b + 1] += g->head[b];
-    int64_t *fill = malloc(sizeof(int64_t) * (size_t)T);
-    if (!fill) {
-        free(bucket);
-        return -1;
-    }
     for (int64_t b = 0; b < T; b++) fill[b] = g->head[b];
     for (int64_t i = 0; i < n; i++)
-        if (bucket[i] >= 0) g->order[fill[bucket[i]]++] = i;
+        if (bucket[i] >= 0) {
+            const int64_t k = fill[bucket[i]]++;
+            g->order[k] = i;
+            for (int a = 0; a < dim; a++) {
+                g->scell[k * dim + a] = g->cell[i * dim + a];
+                g->spt[k * dim + a] = p[i * dim + a];
+            }
+        }
     free(fill);
     free(bucket);
     return 0;
 }
 
 static void cg_grid_free(cg_grid *g) {
-    free(g->cell), free(g->head), free(g->order);
-    g->cell = g->head = g->order = NULL;
+    free(g->cell), free(g->head), free(g->order), free(g->scell), free(g->spt);
+    g->cell = g->head = g->order = g->scell = NULL;
+    g->spt = NULL;
 }
 
 /* the neighbours of agent i closer than r, sorted, into out (at most cap; returns the count,
@@ -104,28 +121,35 @@ static int64_t cg_grid_neighbours(const cg_grid *g, const double *p, int64_t i, 
     const int64_t *ci = g->cell + i * dim;
     if (ci[0] == INT64_MIN) return 0;
     int64_t count = 0;
-    const int n_off = dim == 2 ? 9 : 27;
+    int lo[3] = {0, 0, 0}, span[3] = {1, 1, 1};
+    int n_off = 1;
+    for (int a = 0; a < dim; a++) { /* the cells on this side of the middle (both near it) */
+        const double f = p[i * dim + a] / g->side - (double)ci[a];
+        lo[a] = f < 0.5 + 1e-6 ? -1 : 0;
+        span[a] = (f > 0.5 - 1e-6 ? 1 : 0) - lo[a] + 1;
+        n_off *= span[a];
+    }
     for (int o = 0; o < n_off; o++) {
         int64_t cq[3];
         int rem = o;
         for (int a = 0; a < dim; a++) {
-            cq[a] = ci[a] + (rem % 3) - 1;
-            rem /= 3;
+            cq[a] = ci[a] + lo[a] + rem % span[a];
+            rem /= span[a];
         }
         const int64_t b = cg_bucket(cg_cell_key(cq, dim), g->bits);
         for (int64_t s = g->head[b]; s < g->head[b + 1]; s++) {
-            const int64_t j = g->order[s];
-            if (j == i) continue;
-            const int64_t *cj = g->cell + j * dim;
+            const int64_t *cj = g->scell + s * dim;
             int same = 1;
             for (int a = 0; a < dim; a++) same &= cj[a] == cq[a];
             if (!same) continue;
             double d2 = 0.0;
             for (int a = 0; a < dim; a++) {
-                const double d = p[i * dim + a] - p[j * dim + a];
+                const double d = p[i * dim + a] - g->spt[s * dim + a];
                 d2 += d * d;
             }
             if (!(d2 < r * r)) continue;
+            const int64_t j = g->order[s];
+            if (j == i) continue;
             if (count < cap) out[count] = j;
             count++;
         }

@@ -263,8 +263,10 @@ static void av_obstacles(const Av *v, int dim, const double *t) {
 
 /* the points and nominal point velocities of every agent from the stage state x and the
  * nominal rates kb (vehicles.points, vehicles.filter_commands) */
-static void av_points(const Sys *s, const Av *v, int dim, int n1, const double *x) {
+static void av_points(const Sys *s, const Av *v, int dim, int n1, const double *x,
+                      int n_threads) {
     const int64_t N = s->n_agents;
+#pragma omp parallel for schedule(static) num_threads(n_threads) if (n_threads > 1)
     for (int64_t i = 0; i < N; i++) {
         const double *k = v->kb + i * n1;
         const int uni = v->vehicles && s->vrows[i * CG_V_SIZE + CG_V_CODE] == CG_MODEL_UNICYCLE;
@@ -420,10 +422,10 @@ static int av_filter(const Sys *s, const Av *v, int dim, int n1, const cg_grid *
                 const double *tps_ = tp + sg * stage;                                        \
                 _Pragma("omp parallel for schedule(static) num_threads(n_threads) if (n_threads > 1)") \
                 for (int64_t i = 0; i < N; i++) AGENT(s, i, xs, tps_, v->kb + i * n1);       \
-                av_points(s, v, DIM, n1, xs);                                                \
+                av_points(s, v, DIM, n1, xs, n_threads);                                                \
                 av_obstacles(v, DIM, tps_);                                                  \
                 cg_grid g;                                                                   \
-                if (cg_grid_build(&g, v->pt, N, DIM, v->av[CG_AV_RADIUS])) {                 \
+                if (cg_grid_build(&g, v->pt, N, DIM, v->av[CG_AV_RADIUS], n_threads)) {                 \
                     cg_grid_free(&g);                                                        \
                     failed = 1;                                                              \
                     break;                                                                   \
@@ -507,7 +509,7 @@ int64_t coopgvf_rk4_avoid(int64_t dim, int64_t n_threads, int64_t n_steps, doubl
 int64_t coopgvf_neighbours(int64_t dim, int64_t n, const double *points, double radius,
                            int64_t *ptr, int64_t *nbr, int64_t cap) {
     cg_grid g;
-    if (cg_grid_build(&g, points, n, (int)dim, radius)) {
+    if (cg_grid_build(&g, points, n, (int)dim, radius, 1)) {
         cg_grid_free(&g);
         return -1;
     }
