@@ -51,6 +51,7 @@ from coopgvf.outputs.figures.crowd import (
     draw_series,
     draw_trajectories,
 )
+from coopgvf.outputs.figures.separation import has_separation, plot_separation
 from coopgvf.outputs.presentation import agent_colors, path_points
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -533,7 +534,8 @@ def check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
 
 def figure_files(formats: Sequence[str] = DEFAULT_FORMATS) -> tuple[str, ...]:
     """The files :func:`save_figures` writes in ``formats``, as a run's folder names them
-    (under ``figures/``; an aircraft run flown on JSBSim adds ``flight.<format>``)."""
+    (under ``figures/``; an aircraft run flown on JSBSim adds ``flight.<format>``, a run with
+    ``[avoidance]`` ``separation.<format>``)."""
     return tuple(f"figures/{stem}.{fmt}" for stem in ("summary", *PANEL_NAMES)
                  for fmt in check_formats(formats))
 
@@ -619,6 +621,8 @@ def save_figures(
         figures.append((stem, make))
     if "airspeed" in result.extra and "roll" in result.extra:  # aircraft flown on JSBSim
         figures.append(("flight", lambda: plot_flight(result)))
+    if has_separation(result):  # a run with [avoidance]
+        figures.append(("separation", lambda: plot_separation(result)))
     for stem, make in figures:
         own = [f for f in fmts if not (f == "png" and stem in crops)]
         for image in ([crops[stem]] if "png" in fmts and stem in crops else []):
@@ -634,7 +638,7 @@ def save_figures(
                 written.append(_save_atomic(fig, out / f"{stem}.{fmt}", fmt, dpi))
         finally:
             fig.clear()  # release the artists now rather than at garbage collection
-    order = {name: k for k, name in enumerate(("summary", *_PANELS, "flight"))}
+    order = {name: k for k, name in enumerate(("summary", *_PANELS, "flight", "separation"))}
     written.sort(key=lambda p: (order[p.stem], fmts.index(p.suffix[1:])))
     return written
 
