@@ -24,6 +24,7 @@ nav:
   - Vehicles and the controller API: vehicles.md
   - Real dynamics (JSBSim): real-dynamics.md
   - Imperfect communication: communication.md
+  - Collision avoidance: avoidance.md
   - ROS 2 logs (MCAP): export.md
   - The theta exchange over MAVLink: mavlink-theta.md
   - Flying vehicles over MAVLink (fly, sitl): mavlink.md

@@ -279,6 +279,11 @@ def simulate_batch(
         numpy = RK4(step, "numpy")
         return [simulate(sys_, t_end, numpy, output_interval=output_interval, name=nm)
                 for sys_, nm in zip(systems, names, strict=True)]
+    if any(getattr(s, "avoidance", None) is not None for s in systems):
+        # the safety filter couples a run's agents at every stage: one compiled run each
+        one = RK4(step, "compiled")
+        return [simulate(sys_, t_end, one, output_interval=output_interval, name=nm)
+                for sys_, nm in zip(systems, names, strict=True)]
     fast = FastRK4(systems)
     compiled = RK4(step, "compiled")
     for sys_ in systems:

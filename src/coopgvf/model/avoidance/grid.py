@@ -5,7 +5,9 @@ the ``3^n - 1`` cells around it. Cells are found by a hash of their integer coor
 (wrapping 64-bit arithmetic, so that any spread of positions works) and a sort; a candidate is
 kept only when its cell is exactly the one looked for (a hash collision adds no pair and no
 pair is found twice) and its distance is below the radius. The compiled core does the same in
-C (``cg_grid_*`` in ``_avoid.h``); a test compares the two at random states.
+C (``cg_grid_*`` in ``_avoid.h``) with cells of twice the radius, of which a point's neighbours
+are in the ``2^n`` on its side of its cell's middle; the pairs are the same, and a test
+compares the two at random states.
 """
 
 from __future__ import annotations
