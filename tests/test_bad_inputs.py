@@ -321,6 +321,13 @@ ROWS = [
     Row("communication-rate-tiny-run", "paper-2d",
         ["--set", "solver.method=rk4", "--set", "solver.step=0.01", "--set",
          "communication.rate=1e-18"], 2, "communication.rate: the broadcast period"),
+    # --- [avoidance] ---------------------------------------------------------------------------
+    Row("avoidance-sensing-radius", "crossing-2d", ["--set", "avoidance.sensing_radius=0.2"], 2,
+        "avoidance: sensing_radius must be larger than separation (0.5 m), got 0.2 m",
+        cmd="validate"),
+    Row("avoidance-fixed-wing", "paper-3d-fixed-wing", ["--set", "avoidance.separation=5"], 2,
+        "avoidance: agents.0.model (agent 1) is 'fixed-wing'; the safety filter steers "
+        "integrator and unicycle agents only"),
     # --- JSBSim aircraft: [[agents]] model = "jsbsim", [control], [environment], [origin] -----
     Row("jsbsim-unknown-aircraft", "escort-c172", ["--set", "agents.0.aircraft=c999"], 2,
         "agents.0.aircraft (agent 1): unknown JSBSim aircraft 'c999'; the installed jsbsim "

@@ -248,6 +248,12 @@ class Scenario(Model):
         if self.avoidance is not None:
             with in_section("avoidance"):
                 avoidance = self.avoidance.build(dim)
+            for k, agent in enumerate(self.agents):
+                if agent.model in ("fixed-wing", "jsbsim"):
+                    raise ScenarioError(
+                        f"avoidance: {key_path('agents', k, 'model')} is {agent.model!r}; the "
+                        "safety filter steers integrator and unicycle agents only (fixed-wing "
+                        "avoidance is not implemented)")
         if self.ring is None and not all(a.plain for a in self.agents):
             from coopgvf.engine.vehicle_system import VehicleSystem
 
