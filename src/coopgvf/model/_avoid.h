@@ -129,18 +129,31 @@ static int64_t cg_grid_neighbours(const cg_grid *g, const double *p, int64_t i, 
         span[a] = (f > 0.5 - 1e-6 ? 1 : 0) - lo[a] + 1;
         n_off *= span[a];
     }
+    /* the buckets first, their heads prefetched together (the scans are bound by memory
+     * latency: independent loads overlap) */
+    int64_t cq[27][3], bk[27];
     for (int o = 0; o < n_off; o++) {
-        int64_t cq[3];
         int rem = o;
         for (int a = 0; a < dim; a++) {
-            cq[a] = ci[a] + lo[a] + rem % span[a];
+            cq[o][a] = ci[a] + lo[a] + rem % span[a];
             rem /= span[a];
         }
-        const int64_t b = cg_bucket(cg_cell_key(cq, dim), g->bits);
-        for (int64_t s = g->head[b]; s < g->head[b + 1]; s++) {
+        bk[o] = cg_bucket(cg_cell_key(cq[o], dim), g->bits);
+        __builtin_prefetch(g->head + bk[o]);
+    }
+    int64_t first[27], last[27];
+    for (int o = 0; o < n_off; o++) {
+        first[o] = g->head[bk[o]], last[o] = g->head[bk[o] + 1];
+        if (first[o] < last[o]) {
+            __builtin_prefetch(g->scell + first[o] * dim);
+            __builtin_prefetch(g->spt + first[o] * dim);
+        }
+    }
+    for (int o = 0; o < n_off; o++) {
+        for (int64_t s = first[o]; s < last[o]; s++) {
             const int64_t *cj = g->scell + s * dim;
             int same = 1;
-            for (int a = 0; a < dim; a++) same &= cj[a] == cq[a];
+            for (int a = 0; a < dim; a++) same &= cj[a] == cq[o][a];
             if (!same) continue;
             double d2 = 0.0;
             for (int a = 0; a < dim; a++) {
