@@ -25,6 +25,7 @@ nav:
   - Real dynamics (JSBSim): real-dynamics.md
   - Imperfect communication: communication.md
   - The interactive view: view.md
+  - Collision avoidance: avoidance.md
   - ROS 2 logs (MCAP): export.md
   - The theta exchange over MAVLink: mavlink-theta.md
   - Flying vehicles over MAVLink (fly, sitl): mavlink.md
