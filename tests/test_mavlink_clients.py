@@ -239,8 +239,9 @@ def test_mavproxy_routes_the_escort_between_sitl_and_fly(tmp_path):
 #: telemetry rate and fly's control rate (vehicle time): MAVProxy forwards one datagram per
 #: loop, so at 10 times and fly's 50 Hz (telemetry asked at 50 Hz: about 4,000 packets a wall
 #: second for four aircraft) it delivered them late, fly ticked at a fifth of its rate and the
-#: path error reached 5.6 % (measured, idle); at 10 Hz it routes the flight whole: 0.51 % of the path's size, 0.058 % of a lap,
-#: mean height error -0.011 %, against 0.49 %, 0.057 %, -0.009 % without it (docs/mavlink.md)
+#: path error reached 5.6 % (measured, idle); at 10 Hz it routes the flight whole: 0.51 % of
+#: the path's size, 0.058 % of a lap, mean height error -0.011 %, against 0.49 %, 0.057 %,
+#: -0.009 % without it (docs/mavlink.md)
 SPEEDUP = 10
 RATE = 10
 CONTROL_RATE = 10.0
