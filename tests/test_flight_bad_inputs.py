@@ -226,6 +226,11 @@ def test_link_row(row: LinkRow, outcomes):
     f = summary["fly"]
     assert f["status"] == "degraded"
     assert "fly: degraded;" in stdout and "messages refused" in stdout
+    import xarray as xr  # results.nc says it too: the engine's status, the message why
+
+    with xr.open_dataset(out / "results.nc", engine="netcdf4") as ds:
+        assert ds.attrs["status"] == "success", ds.attrs
+        assert ds.attrs["message"].startswith("degraded: "), ds.attrs
     reasons = {k for per in f["gate"]["refused"].values() for k in per}
     assert any(row.counted in k for k in reasons), reasons
     guided = {1, 2, 3} if "--agent" not in row.args else {1, 2}

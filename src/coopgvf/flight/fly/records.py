@@ -50,6 +50,10 @@ def write(scenario, system, vehicles, mine, frame, control, rate, target, times,
         result = build(scenario, sub, vehicles, mine, frame, control, rows, target, every_out,
                        "failed" if status == "lost" else
                        "success" if status == "degraded" else status, wall)
+        if status == "degraded":  # results.nc's status is one of the engine's three; its
+            # message says what summary.json's ``fly`` section counts
+            result.message = ("degraded: flown to the end, but inputs were refused or commands "
+                              "withheld (summary.json's fly section counts them)")
         result.attrs.update({"method": f"coopgvf fly over MAVLink 2, guidance {control.rate:g} Hz",
                              "vehicle_models": ",".join("mavlink" for _ in mine),
                              "communication_estimator": comm.estimator,
