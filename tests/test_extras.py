@@ -63,3 +63,21 @@ def test_export_without_rosbags(monkeypatch, tmp_path, capsys):
 def test_other_import_errors_are_not_dressed_up():
     assert missing_extra(ModuleNotFoundError("No module named 'numpy'", name="numpy")) is None
     assert missing_extra(ImportError("cannot import name 'x'")) is None
+
+
+@pytest.mark.slow
+def test_animate_mp4_without_the_video_extra_is_its_one_line(tmp_path):
+    """Checked before any figure is made: the line alone, no matplotlib warning of an
+    animation deleted unused (the warning filter would also make one an error here)."""
+    out = tmp_path / "r"
+    assert main(["run", "paper-2d", "--set", "t_end=1", "--out", str(out), "--quiet",
+                 "--no-figures"]) == 0
+    script = ("import sys; sys.modules['imageio_ffmpeg'] = None; from coopgvf.cli import main; "
+              f"sys.exit(main(['animate', {str(out)!r}, '--format', 'mp4', '--out', "
+              f"{str(tmp_path / 'a.mp4')!r}]))")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [
+        "coopgvf: this needs imageio_ffmpeg, which is not installed: "
+        "pip install 'coopgvf[video]'"], proc.stderr
+    assert not (tmp_path / "a.mp4").exists()

@@ -127,6 +127,11 @@ def animate(
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
 
+    ffmpeg = None
+    if fmt == "mp4":  # before any figure: a missing video extra is then its one line alone
+        import imageio_ffmpeg
+
+        ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
     scene = Scene(result, indices, trail, dpi)
     anim = FuncAnimation(scene.fig, scene.update, frames=len(indices), blit=False,
                          repeat=False, cache_frame_data=False)
@@ -137,10 +142,8 @@ def animate(
 
     def write(tmp: Path) -> None:
         rc: dict[str, Any] = {}
-        if fmt == "mp4":
-            import imageio_ffmpeg
-
-            rc["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+        if ffmpeg is not None:
+            rc["animation.ffmpeg_path"] = ffmpeg
         with matplotlib.rc_context(rc):
             writer = GifWriter(scene, fps) if fmt == "gif" else Mp4Writer(scene, fps)
             anim.save(tmp, writer=writer, dpi=dpi, progress_callback=callback)
