@@ -12,6 +12,13 @@ its vehicle, and advances its own ``theta`` by one fixed step::
     cmd.velocity                  # integrator: the inertial velocity
     cmd.theta                     # the updated theta, to broadcast
 
+With an ``[avoidance]`` section (the controller's ``avoidance``) the command goes through the
+safety filter of the simulator (:func:`coopgvf.model.avoidance.vehicles.filter_commands`) with
+the other agents' positions (and a unicycle's heading) given as ``neighbours``::
+
+    cmd = ctrl.command(t, [x, y, psi], zeta, {2: theta_2}, neighbours=[[x2, y2, psi2]])
+    cmd.filter_status             # 0 kept, 1 changed, 2 infeasible (the fallback)
+
 It computes exactly what :class:`coopgvf.engine.vehicle_system.VehicleSystem` integrates (the tests
 compare
 the two at the same states). For the common case — a closed-form path
@@ -39,6 +46,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.errors import CoopGVFError
+from coopgvf.model.avoidance import Avoidance, obstacle_motion
+from coopgvf.model.avoidance.vehicles import check_models, filter_commands, points
 from coopgvf.model.compiled import (
     IN_SLOT,
     Flag,
@@ -66,6 +75,7 @@ from coopgvf.model.transforms import AbstractTransform, Rigid2D, Rigid3D
 from coopgvf.model.vehicles import (
     TIME_STEP,
     IntegratorModel,
+    UnicycleModel,
     VehicleModel,
     VehicleParams,
     field_jacobians,
@@ -94,7 +104,9 @@ class Command(NamedTuple):
     integrator); ``speed`` the commanded speed (airspeed of a fixed-wing); ``turn_rate`` the
     heading-rate command ``omega`` (NaN for an integrator); ``roll`` and ``climb_rate`` the
     fixed-wing's bank and climb commands (NaN otherwise); ``heading`` the field's direction
-    ``psi_d``; ``thetadot`` and ``theta`` (after the step) the virtual coordinate.
+    ``psi_d``; ``thetadot`` and ``theta`` (after the step) the virtual coordinate;
+    ``filter_status`` the safety filter's (0 the field's command kept, or no filter; 1 changed;
+    2 infeasible, the fallback).
     """
 
     velocity: NDArray[np.float64]
@@ -105,6 +117,7 @@ class Command(NamedTuple):
     heading: float
     thetadot: float
     theta: float
+    filter_status: int = 0
 
 
 # ----------------------------------------------------------------------------- fast inputs
@@ -196,6 +209,9 @@ class Controller:
         Initial virtual coordinate.
     agent : int
         This agent's number (from 1), for messages.
+    avoidance : Avoidance, optional
+        The safety filter (a scenario's ``[avoidance]``): :meth:`command` then takes the
+        neighbours' positions (``neighbours=``) and filters the command as the simulator does.
 
     Notes
     -----
@@ -228,6 +244,7 @@ class Controller:
         rate: float = 50.0,
         theta: float = 0.0,
         agent: int = 1,
+        avoidance: Avoidance | None = None,
     ):
         self.field = field
         self.kinematics = kinematics
@@ -253,6 +270,14 @@ class Controller:
         self.params = VehicleParams([self.vehicle])
         self._rate = target_rate(kinematics)
         self._own = self.dim + (1 if self.vehicle.has_heading else 0)
+        if avoidance is not None and not isinstance(avoidance, Avoidance):
+            raise CoopGVFError(f"avoidance must be an Avoidance, got {type(avoidance).__name__}")
+        self.avoidance = avoidance
+        if avoidance is not None:
+            avoidance.check_dim(self.dim)
+            check_models([self.vehicle.code])
+            self._stacks: dict[tuple[bool, ...], VehicleParams] = {}
+            self._moving = any(o.frame == "moving" for o in avoidance.obstacles)
         self.compiled = (library() is not None and isinstance(field.path, TrigPath)
                          and type(self.transform) in (Rigid2D, Rigid3D))
         if self.compiled:
@@ -327,7 +352,8 @@ class Controller:
                     neighbours.append((a, -float(d), float(w)))
         return cls(system.field, system.kinematics, vehicle, transform=system.transform,
                    neighbours=neighbours, k_c=system.k_c, rate=rate,
-                   theta=float(system.thetas[i - 1]), agent=i)
+                   theta=float(system.thetas[i - 1]), agent=i,
+                   avoidance=getattr(system, "avoidance", None))
 
     def reset(self, theta: float | None = None) -> None:
         """Set ``theta`` back to its initial value (or to ``theta``)."""
@@ -400,8 +426,23 @@ class Controller:
         return own
 
     def evaluate(self, t: float, own_state: ArrayLike, theta: float, target_state,
-                 neighbour_thetas=None) -> Command:
+                 neighbour_thetas=None, *, neighbours: ArrayLike | None = None) -> Command:
         """The command at ``theta`` without changing the controller (see :meth:`command`)."""
+        if self.avoidance is None:
+            if neighbours is not None:
+                raise CoopGVFError(
+                    f"neighbours: agent {self.agent}'s controller has no avoidance (a "
+                    "scenario's [avoidance]) to use the neighbours' positions for")
+            return self._nominal(t, own_state, theta, target_state, neighbour_thetas)
+        nbr = self._neighbour_rows(neighbours)  # checked before anything is computed
+        own = self._own_state(own_state)
+        if not all(math.isfinite(v) for v in own):
+            raise CoopGVFError(f"own_state must be finite, got {list(own)!r}")
+        cmd = self._nominal(t, own, theta, target_state, neighbour_thetas)
+        return self._filtered(float(t), own, cmd, target_state, nbr)
+
+    def _nominal(self, t, own_state, theta, target_state, neighbour_thetas) -> Command:
+        """The field's (and the vehicle law's) command, unfiltered."""
         own = self._own_state(own_state)
         t = float(t)
         theta = float(theta)
@@ -501,8 +542,83 @@ class Controller:
         return vehicle_laws(self.params, u, chi_theta, np.array([coupling]), dudx, dudth, dudt,
                             np.array([psi]))
 
+    # -- the safety filter ----------------------------------------------------------------
+    def _neighbour_rows(self, neighbours) -> NDArray[np.float64]:
+        """The neighbours as rows ``(M, n + 1)``: position, heading (NaN: none); checked."""
+        n = self.dim
+        if neighbours is None:
+            return np.zeros((0, n + 1))
+        try:
+            rows = np.array(neighbours, dtype=float)
+        except (TypeError, ValueError):
+            raise CoopGVFError(
+                f"neighbours must be an array of numbers, one row per neighbour, got "
+                f"{type(neighbours).__name__}") from None
+        if rows.size == 0:
+            return np.zeros((0, n + 1))
+        cols = (n, n + 1) if n == 2 else (n,)
+        if rows.ndim != 2 or rows.shape[1] not in cols:
+            shapes = " or ".join(f"(M, {c})" for c in cols)
+            raise CoopGVFError(
+                f"neighbours must have shape {shapes} (position{', heading' if n == 2 else ''}"
+                f" per row), got shape {rows.shape}")
+        if rows.shape[1] == n:
+            rows = np.concatenate([rows, np.full((len(rows), 1), np.nan)], axis=1)
+        bad = ~np.isfinite(rows[:, :n]).all(axis=1) | np.isinf(rows[:, n])
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            raise CoopGVFError(
+                f"neighbours must be finite (a heading may be NaN: none), got row {k + 1} "
+                f"{rows[k, :cols[-1]].tolist()}")
+        return rows
+
+    def _stack(self, steered: tuple[bool, ...]) -> VehicleParams:
+        """The models of this agent and of its neighbours (unicycles where a heading is
+        given), kept per pattern. A neighbour's bounds do not matter: only this agent's
+        command is kept."""
+        params = self._stacks.get(steered)
+        if params is None:
+            params = VehicleParams([self.vehicle] + [UnicycleModel() if s else IntegratorModel()
+                                                     for s in steered])
+            if len(self._stacks) < 64:
+                self._stacks[steered] = params
+        return params
+
+    def _filtered(self, t: float, own, cmd: Command, target_state, nbr) -> Command:
+        """``cmd`` through the safety filter, as the simulator's for this agent among
+        ``nbr`` (whose own commands are not known here, nor needed: zero)."""
+        av, n = self.avoidance, self.dim
+        steered = self.vehicle.has_heading
+        x = np.concatenate([np.asarray(own[:n], dtype=float)[None, :], nbr[:, :n]])
+        psi = np.concatenate([[float(own[n]) if steered else np.nan], nbr[:, n]])
+        heading = ~np.isnan(psi)
+        params = self._stack(tuple(bool(h) for h in heading[1:]))
+        p = points(av, x, psi, params.code)
+        d = p[1:] - p[0]
+        near = np.sum(d * d, axis=1) < av.sensing_radius**2
+        if not av.obstacles and not np.any(near):
+            return cmd  # nothing to keep apart from: the field's command, exactly
+        zeta = zetadot = None
+        if self._moving:
+            zeta, zetadot, _, _ = self._target(t, target_state)
+        centers, velocities = obstacle_motion(av, self.transform, zeta, zetadot, t)
+        xdot = np.zeros_like(x)
+        xdot[0] = cmd.velocity
+        omega = np.zeros(len(x))
+        omega[0] = cmd.turn_rate
+        out_x, out_w, status = filter_commands(av, x, xdot, centers, velocities, params=params,
+                                               psi=psi, omega=omega)
+        s = int(status[0])
+        if s == 0:
+            return cmd
+        v = out_x[0].copy()
+        speed = math.sqrt(float(v @ v))
+        return cmd._replace(velocity=v, speed=speed,
+                            turn_rate=float(out_w[0]) if steered else cmd.turn_rate,
+                            filter_status=s)
+
     def command(self, t: float, own_state: ArrayLike, target_state,
-                neighbour_thetas=None) -> Command:
+                neighbour_thetas=None, *, neighbours: ArrayLike | None = None) -> Command:
         """The command of this agent at time ``t``, and ``theta`` advanced by one step.
 
         Parameters
@@ -517,13 +633,24 @@ class Controller:
         neighbour_thetas : mapping or sequence, optional
             The neighbours' ``theta``: ``{j: theta_j}`` by agent number (missing ones are left
             out of the consensus), or in the order of :attr:`neighbours`.
+        neighbours : array_like, shape (M, n) or (M, 3) in 2-D, optional
+            With :attr:`avoidance` only: the positions in ``{I}`` of the other agents the
+            filter keeps apart from (any agents, not only the formation's neighbours; those
+            farther than the sensing radius are ignored), measured now (docs/avoidance.md:
+            the guarantee assumes fresh positions). In 2-D a third column is a unicycle's
+            heading (its filter steers the point ``lookahead`` ahead of it, so a unicycle
+            neighbour's heading is needed for the pair condition the two share); NaN there,
+            or two columns, for an integrator. None or no rows: the obstacles only.
 
         Returns
         -------
         Command
             ``theta`` is the updated value (``theta + thetadot / rate``), also kept here.
+            With :attr:`avoidance` the velocity (and a unicycle's speed and turn rate) is the
+            filtered one, ``filter_status`` says whether it was changed.
         """
-        cmd = self.evaluate(t, own_state, self.theta, target_state, neighbour_thetas)
+        cmd = self.evaluate(t, own_state, self.theta, target_state, neighbour_thetas,
+                            neighbours=neighbours)
         self.theta = cmd.theta
         return cmd
 
