@@ -586,7 +586,8 @@ class Controller:
 
     def _filtered(self, t: float, own, cmd: Command, target_state, nbr) -> Command:
         """``cmd`` through the safety filter, as the simulator's for this agent among
-        ``nbr`` (whose own commands are not known here, nor needed: zero)."""
+        ``nbr`` (whose own commands are not known here, nor needed: zero; their programs
+        are not solved)."""
         av, n = self.avoidance, self.dim
         steered = self.vehicle.has_heading
         x = np.concatenate([np.asarray(own[:n], dtype=float)[None, :], nbr[:, :n]])
@@ -606,8 +607,12 @@ class Controller:
         xdot[0] = cmd.velocity
         omega = np.zeros(len(x))
         omega[0] = cmd.turn_rate
+        # this agent's pairs only (the grid's criterion): the neighbours' own programs,
+        # among themselves, are not this agent's to solve
+        pairs = np.column_stack([np.zeros(int(near.sum()), dtype=np.int64),
+                                 1 + np.flatnonzero(near)])
         out_x, out_w, status = filter_commands(av, x, xdot, centers, velocities, params=params,
-                                               psi=psi, omega=omega)
+                                               psi=psi, omega=omega, pairs=pairs)
         s = int(status[0])
         if s == 0:
             return cmd

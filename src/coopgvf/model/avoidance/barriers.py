@@ -79,7 +79,7 @@ def obstacle_motion(av: Avoidance, transform, zeta, zetadot, t: float):
 
 def filter_points(av: Avoidance, p: NDArray, w0: NDArray, look: NDArray, radius: NDArray,
                   hard_A: NDArray, hard_b: NDArray, centers: NDArray,
-                  velocities: NDArray) -> FilterResult:
+                  velocities: NDArray, pairs: NDArray | None = None) -> FilterResult:
     """Filter the nominal point velocities ``w0 (N, n)`` of the points ``p (N, n)``.
 
     Parameters
@@ -92,13 +92,18 @@ def filter_points(av: Avoidance, p: NDArray, w0: NDArray, look: NDArray, radius:
         The vehicles' other bounds (:func:`unicycle_rows`; zero rows: none).
     centers, velocities : ndarray, shape (K, n)
         The obstacles in ``{I}`` (:func:`obstacle_motion`).
+    pairs : ndarray, shape (M, 2), optional
+        The ordered pairs ``(i, j)`` within the sensing radius, sorted by ``i`` then ``j``
+        (default: every one, :func:`~coopgvf.model.avoidance.grid.neighbour_pairs`); the
+        on-board controller gives its own agent's only.
     """
     p = np.asarray(p, dtype=float)
     w0 = np.asarray(w0, dtype=float)
     N, n = p.shape
     D, g = av.separation, av.gamma
     _, radii, _ = av.obstacle_rows(n)
-    pairs = neighbour_pairs(p, av.sensing_radius)
+    if pairs is None:
+        pairs = neighbour_pairs(p, av.sensing_radius)
     i, j = pairs[:, 0], pairs[:, 1]
     d = p[i] - p[j]
     dij = D + look[i] + look[j]

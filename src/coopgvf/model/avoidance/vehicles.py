@@ -49,7 +49,7 @@ def points(av: Avoidance, x: NDArray, psi: NDArray | None, codes) -> NDArray[np.
 
 def filter_commands(av: Avoidance, x: NDArray, xdot: NDArray, centers: NDArray,
                     velocities: NDArray, *, params=None, psi: NDArray | None = None,
-                    omega: NDArray | None = None):
+                    omega: NDArray | None = None, pairs: NDArray | None = None):
     """Filter the commands of every agent; returns ``(xdot, omega, status)``.
 
     Parameters
@@ -62,6 +62,9 @@ def filter_commands(av: Avoidance, x: NDArray, xdot: NDArray, centers: NDArray,
         The agents' models (None: unlimited integrators).
     psi, omega : ndarray, shape (N,), optional
         Headings and turn-rate commands (NaN for integrators).
+    pairs : ndarray, shape (M, 2), optional
+        The pairs within the sensing radius (:func:`~coopgvf.model.avoidance.filter_points`;
+        default: every one).
     """
     x = np.asarray(x, dtype=float)
     N, n = x.shape
@@ -83,7 +86,7 @@ def filter_commands(av: Avoidance, x: NDArray, xdot: NDArray, centers: NDArray,
         lo = np.where(params.const[uni], params.v_const[uni], params.v_lo[uni])
         hi = np.where(params.const[uni], params.v_const[uni], params.v_hi[uni])
         hard_A[uni], hard_b[uni] = unicycle_rows(ps, lo, hi, params.w_max[uni], look[uni])
-    res = filter_points(av, p, w0, look, radius, hard_A, hard_b, centers, velocities)
+    res = filter_points(av, p, w0, look, radius, hard_A, hard_b, centers, velocities, pairs)
     out_x = res.velocity.copy()
     out_w = None if omega is None else np.array(omega, dtype=float)
     changed = res.status != 0
