@@ -5,8 +5,9 @@ tree's nearest neighbours: exact and O(N log N)), the least clearance from an ob
 surface (``min_clearance``, ``|x - c| - r``) and each agent's filter status
 (``avoidance_status``: 0 the field's command kept, 1 changed, 2 infeasible, the fallback);
 the run's least values and the fractions of agent-samples changed and infeasible go to
-``result.attrs`` (and so to summary.json). With the output interval equal to the step these
-are every step of the integrator.
+``result.attrs`` (and so to summary.json), with the separation and the obstacles (``center``,
+``radius``, ``frame``; results.nc only) the view draws. With the output interval equal to the
+step these are every step of the integrator.
 """
 
 from __future__ import annotations
@@ -66,6 +67,9 @@ def record_avoidance(system, result: SimulationResult, y: NDArray[np.float64]) -
     seen = status >= 0
     total = max(1, int(np.sum(seen)))
     result.attrs["separation"] = av.separation
+    # the obstacles' geometry, for the view (JSON text in results.nc; not in summary.json)
+    result.attrs["obstacles"] = [{"center": list(o.center), "radius": o.radius,
+                                  "frame": o.frame} for o in av.obstacles]
     result.attrs["min_distance"] = float(np.nanmin(dist)) if np.any(np.isfinite(dist)) else None
     result.attrs["min_clearance"] = (float(np.nanmin(clear)) if np.any(np.isfinite(clear))
                                      else None)

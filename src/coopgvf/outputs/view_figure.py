@@ -5,7 +5,9 @@
 by their attitude, :mod:`coopgvf.outputs.view_glyphs`, their trails, the target and the path
 carried by it) and in ``{P}`` (the path, the agents, the formation's links), 2-D axes with equal
 scales or 3-D scenes, and below them the path errors, the coordination errors and theta over
-time with a cursor at the current time. One plotly frame per shown sample moves the agents,
+time with a cursor at the current time (and, for a run with ``[avoidance]``, the least
+distance between agents against the separation, with the obstacles drawn in the scenes:
+:mod:`coopgvf.outputs.view_avoidance`). One plotly frame per shown sample moves the agents,
 the target, the path in ``{I}`` and the cursors; a slider and play / pause buttons drive them.
 
 For swarms the figure is bounded: at most :data:`MAX_DRAWN` agents are drawn and listed
@@ -26,6 +28,7 @@ from matplotlib.colors import to_hex
 from numpy.typing import NDArray
 
 from coopgvf.outputs.presentation import agent_colors, path_inertial, path_points
+from coopgvf.outputs.view_avoidance import has_avoidance, obstacle_loops
 from coopgvf.outputs.view_glyphs import agent_attitude, wing_outline
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -163,9 +166,12 @@ def _layout(result: SimulationResult, title: str) -> dict[str, Any]:
                                         "title": {"text": names[0]}}
             layout[f"yaxis{suffix}"] = {**axis, "domain": [0.42, 1.0], "anchor": f"x{suffix}",
                                         "scaleanchor": f"x{suffix}", "title": {"text": names[1]}}
-    for j, (label, dom) in enumerate((
-            ("path error (m)", [0.0, 0.3]), (f"coordination error ({unit})", [0.35, 0.65]),
-            (f"theta ({unit})", [0.7, 1.0])), start=3):
+    plots = [("path error (m)", [0.0, 0.3]), (f"coordination error ({unit})", [0.35, 0.65]),
+             (f"theta ({unit})", [0.7, 1.0])]
+    if has_avoidance(result):  # four plots: the least distance last
+        plots = [(label, [0.26 * k, 0.26 * k + 0.22]) for k, (label, _) in enumerate(plots)]
+        plots.append(("least distance (m)", [0.78, 1.0]))
+    for j, (label, dom) in enumerate(plots, start=3):
         layout[f"xaxis{j}"] = {**axis, "domain": dom, "anchor": f"y{j}",
                                "title": {"text": "time (s)"}}
         layout[f"yaxis{j}"] = {**axis, "domain": [0.0, 0.3], "anchor": f"x{j}",
@@ -173,10 +179,10 @@ def _layout(result: SimulationResult, title: str) -> dict[str, Any]:
     return layout
 
 
-def _cursors(t: float) -> list[dict[str, Any]]:
+def _cursors(t: float, plots: int = 3) -> list[dict[str, Any]]:
     return [{"type": "line", "xref": f"x{j}", "yref": f"y{j} domain", "x0": t, "x1": t,
              "y0": 0, "y1": 1, "line": {"color": "black", "width": 1, "dash": "dot"}}
-            for j in (3, 4, 5)]
+            for j in range(3, 3 + plots)]
 
 
 def _controls(t: NDArray, frames: NDArray) -> tuple[list, list]:
@@ -295,6 +301,42 @@ def view_figure(result: SimulationResult, title: str, choice: Choice | None = No
                label=f"largest |coordination error| of all edges ({unit})",
                line={"color": "black", "dash": "dot"})
 
+    # -- a run with [avoidance]: the least distance, the obstacles ----------------------------
+    avoid = has_avoidance(result)
+    obstacles = obstacle_loops(result)
+    carried = []  # the moving obstacles' outlines in {P} (to map into {I} at each frame)
+    if avoid:
+        sep = float(result.attrs["separation"])
+        ends = r(t[[se[0], se[-1]]], 6)
+        for key, name, level, color in (
+                ("min_distance", "least distance between agents", sep, "#1f77b4"),
+                ("min_clearance", "least clearance from an obstacle", 0.5 * sep, "#d62728")):
+            if key not in result.extra:
+                continue
+            series(np.asarray(result.extra[key][1], dtype=float), 6, name=name,
+                   label=f"{name} (m)", legendgroup=key, line={"color": color})
+            what = "separation" if key == "min_distance" else "separation / 2"
+            add({"type": "scatter", "mode": line, "x": ends, "y": [level, level],
+                 "xaxis": "x6", "yaxis": "y6", "name": f"{what} ({level:g} m)",
+                 "legendgroup": key, "line": {"color": color, "dash": "dash", "width": 1},
+                 "hovertemplate": f"{what}: {level:g} m<extra></extra>"})
+    for ob in obstacles:
+        outline = np.concatenate([np.vstack([loop, np.full((1, dim), np.nan)])
+                                  for loop in ob.loops])
+        name = f"obstacle {ob.number} ({'fixed in {P}' if ob.moving else 'in {I}'})"
+        style = {"mode": line, "name": name, "legendgroup": f"obstacle {ob.number}",
+                 "line": {"color": "#8c564b", "width": 1.5},
+                 "hovertemplate": f"{name}, radius {ob.radius:g} m<extra></extra>"}
+        if dim == 2:
+            style.update(fill="toself", fillcolor="rgba(140, 86, 75, 0.25)")
+        add({**style, **_points(dim, _pad3(outline), r, "scene2" if ob.moving else "scene")})
+        if ob.moving:
+            mapped = [path_inertial(result, loop, fr) for loop in ob.loops]
+            if mapped[0] is not None:
+                carried.append((style, np.concatenate(
+                    [np.concatenate([m, np.full((len(fr), 1, dim), np.nan)], axis=1)
+                     for m in mapped], axis=1)))
+
     # -- animated traces: one value per frame -------------------------------------------------
     where = {int(i): n for n, i in enumerate(agents)}
     links = [(where[a - 1], where[b - 1]) for a, b in result.edges
@@ -314,6 +356,9 @@ def view_figure(result: SimulationResult, title: str, choice: Choice | None = No
                     "customdata": [[round(float(t[k]), 6)]],
                     "hovertemplate": "target<br>t = %{customdata[0]:.4g} s<extra></extra>",
                     **_points(dim, target[k : k + 1], r, "scene")})
+        for style, pts_i in carried:  # the moving obstacles, carried into {I}
+            out.append({**style, "showlegend": False, **_points(dim, _pad3(pts_i[j]), r,
+                                                                 "scene")})
         for n, i in enumerate(drawn):
             group, color = f"agent {i + 1}", colors[i]
             custom = [r([t[k], result.path_error[k, i], coord_agent[j, i], result.theta[k, i]],
@@ -345,17 +390,18 @@ def view_figure(result: SimulationResult, title: str, choice: Choice | None = No
                             **_points(dim, frame_points[j, len(drawn) :], r, scene)})
         return out
 
+    plots = 4 if avoid else 3
     first = moving(0)
     indices = [add(trace) for trace in first]
     frames = []
     for j, k in enumerate(fr):
         traces = first if j == 0 else moving(j)
         frames.append({"name": str(int(k)), "traces": indices, "layout": {
-            "shapes": _cursors(float(t[k]))},
+            "shapes": _cursors(float(t[k]), plots)},
             "data": [{key: v for key, v in tr.items() if key in ("x", "y", "z", "customdata")}
                      for tr in traces]})
     layout = _layout(result, title)
-    layout["shapes"] = _cursors(float(t[fr[0]]))
+    layout["shapes"] = _cursors(float(t[fr[0]]), plots)
     layout["sliders"], layout["updatemenus"] = _controls(t, fr)
     filename = "".join(c if c.isalnum() or c in "-_" else "_" for c in result.name or "view")
     config = {"displaylogo": False, "showLink": False, "responsive": True,
