@@ -164,3 +164,13 @@ def test_a_50_hz_loop_of_controllers_keeps_the_separation():
             least = min(least, float(np.min(d)))
     assert changed > 0
     assert least >= sys_.avoidance.separation
+
+
+def test_neighbours_far_out_are_ignored_without_warnings():
+    ctrl = load_scenario("obstacle-2d").controller(1)
+    zeta, own = np.array([0.0, 0.0, np.pi / 4]), [0.0, 0.75, 0.0]
+    near = [[0.3, 0.75, np.pi]]
+    base = ctrl.evaluate(0.0, own, 0.0, zeta, None, neighbours=near)
+    huge = ctrl.evaluate(0.0, own, 0.0, zeta, None,
+                         neighbours=[[1e300, -1e300, 0.0], *near, [1e200, 5.0, np.nan]])
+    assert same(base, huge) and base.filter_status != 0

@@ -592,13 +592,17 @@ class Controller:
         steered = self.vehicle.has_heading
         x = np.concatenate([np.asarray(own[:n], dtype=float)[None, :], nbr[:, :n]])
         psi = np.concatenate([[float(own[n]) if steered else np.nan], nbr[:, n]])
-        heading = ~np.isnan(psi)
-        params = self._stack(tuple(bool(h) for h in heading[1:]))
+        params = self._stack(tuple(bool(h) for h in ~np.isnan(psi[1:])))
         p = points(av, x, psi, params.code)
-        d = p[1:] - p[0]
-        near = np.sum(d * d, axis=1) < av.sensing_radius**2
+        with np.errstate(over="ignore", invalid="ignore"):  # a far neighbour is just far
+            d = p[1:] - p[0]
+            near = np.sum(d * d, axis=1) < av.sensing_radius**2  # the grid's criterion
         if not av.obstacles and not np.any(near):
             return cmd  # nothing to keep apart from: the field's command, exactly
+        if not np.all(near):  # the others take no part in this agent's program
+            keep = np.concatenate([[True], near])
+            x, psi = x[keep], psi[keep]
+            params = self._stack(tuple(bool(h) for h in ~np.isnan(psi[1:])))
         zeta = zetadot = None
         if self._moving:
             zeta, zetadot, _, _ = self._target(t, target_state)
@@ -609,8 +613,8 @@ class Controller:
         omega[0] = cmd.turn_rate
         # this agent's pairs only (the grid's criterion): the neighbours' own programs,
         # among themselves, are not this agent's to solve
-        pairs = np.column_stack([np.zeros(int(near.sum()), dtype=np.int64),
-                                 1 + np.flatnonzero(near)])
+        m = len(x) - 1
+        pairs = np.column_stack([np.zeros(m, dtype=np.int64), np.arange(1, m + 1)])
         out_x, out_w, status = filter_commands(av, x, xdot, centers, velocities, params=params,
                                                psi=psi, omega=omega, pairs=pairs)
         s = int(status[0])
