@@ -46,8 +46,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.errors import CoopGVFError
-from coopgvf.model.avoidance import Avoidance, obstacle_motion
-from coopgvf.model.avoidance.vehicles import check_models, filter_commands, points
+from coopgvf.model.avoidance import Avoidance
+from coopgvf.model.avoidance.onboard import OnboardFilter, neighbour_rows
 from coopgvf.model.compiled import (
     IN_SLOT,
     Flag,
@@ -75,7 +75,6 @@ from coopgvf.model.transforms import AbstractTransform, Rigid2D, Rigid3D
 from coopgvf.model.vehicles import (
     TIME_STEP,
     IntegratorModel,
-    UnicycleModel,
     VehicleModel,
     VehicleParams,
     field_jacobians,
@@ -270,14 +269,9 @@ class Controller:
         self.params = VehicleParams([self.vehicle])
         self._rate = target_rate(kinematics)
         self._own = self.dim + (1 if self.vehicle.has_heading else 0)
-        if avoidance is not None and not isinstance(avoidance, Avoidance):
-            raise CoopGVFError(f"avoidance must be an Avoidance, got {type(avoidance).__name__}")
         self.avoidance = avoidance
-        if avoidance is not None:
-            avoidance.check_dim(self.dim)
-            check_models([self.vehicle.code])
-            self._stacks: dict[tuple[bool, ...], VehicleParams] = {}
-            self._moving = any(o.frame == "moving" for o in avoidance.obstacles)
+        self._filter = None if avoidance is None else OnboardFilter(
+            avoidance, self.vehicle, self.transform, self.dim)
         self.compiled = (library() is not None and isinstance(field.path, TrigPath)
                          and type(self.transform) in (Rigid2D, Rigid3D))
         if self.compiled:
@@ -434,12 +428,21 @@ class Controller:
                     f"neighbours: agent {self.agent}'s controller has no avoidance (a "
                     "scenario's [avoidance]) to use the neighbours' positions for")
             return self._nominal(t, own_state, theta, target_state, neighbour_thetas)
-        nbr = self._neighbour_rows(neighbours)  # checked before anything is computed
+        rows = neighbour_rows(neighbours, self.dim)  # checked before anything is computed
         own = self._own_state(own_state)
         if not all(math.isfinite(v) for v in own):
             raise CoopGVFError(f"own_state must be finite, got {list(own)!r}")
         cmd = self._nominal(t, own, theta, target_state, neighbour_thetas)
-        return self._filtered(float(t), own, cmd, target_state, nbr)
+        t = float(t)
+        n = self.dim
+        psi = float(own[n]) if self.vehicle.has_heading else math.nan
+        out = self._filter(t, own[:n], psi, cmd.velocity, cmd.turn_rate, rows,
+                           lambda: self._target(t, target_state)[:2])
+        if out is None:  # kept: the field's command, exactly
+            return cmd
+        velocity, speed, turn_rate, status = out
+        return cmd._replace(velocity=velocity, speed=speed, turn_rate=turn_rate,
+                            filter_status=status)
 
     def _nominal(self, t, own_state, theta, target_state, neighbour_thetas) -> Command:
         """The field's (and the vehicle law's) command, unfiltered."""
@@ -541,90 +544,6 @@ class Controller:
                                          zetadot, t, zetaddot=zdd, h=h)
         return vehicle_laws(self.params, u, chi_theta, np.array([coupling]), dudx, dudth, dudt,
                             np.array([psi]))
-
-    # -- the safety filter ----------------------------------------------------------------
-    def _neighbour_rows(self, neighbours) -> NDArray[np.float64]:
-        """The neighbours as rows ``(M, n + 1)``: position, heading (NaN: none); checked."""
-        n = self.dim
-        if neighbours is None:
-            return np.zeros((0, n + 1))
-        try:
-            rows = np.array(neighbours, dtype=float)
-        except (TypeError, ValueError):
-            raise CoopGVFError(
-                f"neighbours must be an array of numbers, one row per neighbour, got "
-                f"{type(neighbours).__name__}") from None
-        if rows.size == 0:
-            return np.zeros((0, n + 1))
-        cols = (n, n + 1) if n == 2 else (n,)
-        if rows.ndim != 2 or rows.shape[1] not in cols:
-            shapes = " or ".join(f"(M, {c})" for c in cols)
-            raise CoopGVFError(
-                f"neighbours must have shape {shapes} (position{', heading' if n == 2 else ''}"
-                f" per row), got shape {rows.shape}")
-        if rows.shape[1] == n:
-            rows = np.concatenate([rows, np.full((len(rows), 1), np.nan)], axis=1)
-        bad = ~np.isfinite(rows[:, :n]).all(axis=1) | np.isinf(rows[:, n])
-        if np.any(bad):
-            k = int(np.flatnonzero(bad)[0])
-            raise CoopGVFError(
-                f"neighbours must be finite (a heading may be NaN: none), got row {k + 1} "
-                f"{rows[k, :cols[-1]].tolist()}")
-        return rows
-
-    def _stack(self, steered: tuple[bool, ...]) -> VehicleParams:
-        """The models of this agent and of its neighbours (unicycles where a heading is
-        given), kept per pattern. A neighbour's bounds do not matter: only this agent's
-        command is kept."""
-        params = self._stacks.get(steered)
-        if params is None:
-            params = VehicleParams([self.vehicle] + [UnicycleModel() if s else IntegratorModel()
-                                                     for s in steered])
-            if len(self._stacks) < 64:
-                self._stacks[steered] = params
-        return params
-
-    def _filtered(self, t: float, own, cmd: Command, target_state, nbr) -> Command:
-        """``cmd`` through the safety filter, as the simulator's for this agent among
-        ``nbr`` (whose own commands are not known here, nor needed: zero; their programs
-        are not solved)."""
-        av, n = self.avoidance, self.dim
-        steered = self.vehicle.has_heading
-        x = np.concatenate([np.asarray(own[:n], dtype=float)[None, :], nbr[:, :n]])
-        psi = np.concatenate([[float(own[n]) if steered else np.nan], nbr[:, n]])
-        params = self._stack(tuple(bool(h) for h in ~np.isnan(psi[1:])))
-        p = points(av, x, psi, params.code)
-        with np.errstate(over="ignore", invalid="ignore"):  # a far neighbour is just far
-            d = p[1:] - p[0]
-            near = np.sum(d * d, axis=1) < av.sensing_radius**2  # the grid's criterion
-        if not av.obstacles and not np.any(near):
-            return cmd  # nothing to keep apart from: the field's command, exactly
-        if not np.all(near):  # the others take no part in this agent's program
-            keep = np.concatenate([[True], near])
-            x, psi = x[keep], psi[keep]
-            params = self._stack(tuple(bool(h) for h in ~np.isnan(psi[1:])))
-        zeta = zetadot = None
-        if self._moving:
-            zeta, zetadot, _, _ = self._target(t, target_state)
-        centers, velocities = obstacle_motion(av, self.transform, zeta, zetadot, t)
-        xdot = np.zeros_like(x)
-        xdot[0] = cmd.velocity
-        omega = np.zeros(len(x))
-        omega[0] = cmd.turn_rate
-        # this agent's pairs only (the grid's criterion): the neighbours' own programs,
-        # among themselves, are not this agent's to solve
-        m = len(x) - 1
-        pairs = np.column_stack([np.zeros(m, dtype=np.int64), np.arange(1, m + 1)])
-        out_x, out_w, status = filter_commands(av, x, xdot, centers, velocities, params=params,
-                                               psi=psi, omega=omega, pairs=pairs)
-        s = int(status[0])
-        if s == 0:
-            return cmd
-        v = out_x[0].copy()
-        speed = math.sqrt(float(v @ v))
-        return cmd._replace(velocity=v, speed=speed,
-                            turn_rate=float(out_w[0]) if steered else cmd.turn_rate,
-                            filter_status=s)
 
     def command(self, t: float, own_state: ArrayLike, target_state,
                 neighbour_thetas=None, *, neighbours: ArrayLike | None = None) -> Command:

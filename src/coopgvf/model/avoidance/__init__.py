@@ -6,7 +6,8 @@ Egerstedt, "Safety barrier certificates for collisions-free multirobot systems",
 2017): :mod:`~coopgvf.model.avoidance.config` holds the settings (:class:`Avoidance`,
 :class:`Obstacle`), :mod:`~coopgvf.model.avoidance.grid` the neighbour search (a uniform
 grid), :mod:`~coopgvf.model.avoidance.qp` the exact solution of each agent's small quadratic
-program and :mod:`~coopgvf.model.avoidance.barriers` the filter of a whole swarm. The compiled
+program, :mod:`~coopgvf.model.avoidance.barriers` the filter of a whole swarm and
+:mod:`~coopgvf.model.avoidance.onboard` that of one agent on board (the controller's). The compiled
 core has the same in C (``_avoid.h``); docs/avoidance.md states the method and its limits.
 """
 
