@@ -18,10 +18,14 @@ from coopgvf.model.controller import Controller
 from coopgvf.model.vehicles import FixedWingModel
 from coopgvf.scenario import load_scenario
 
+#: A 3-D case: paper-3d's integrators around its aircraft target, with a sphere fixed in {P}.
+PAPER_3D = ("paper-3d", "avoidance.separation=0.5",
+            'avoidance.obstacles=[{center = [0.0, 0.0, 1.0], radius = 0.3, frame = "moving"}]')
+
 
 @functools.cache
-def system(name):
-    return load_scenario(name).build_system()
+def system(name, *overrides):
+    return load_scenario(name, list(overrides)).build_system()
 
 
 def engine_commands(sys_, t, y):
@@ -65,16 +69,17 @@ def controller_commands(sys_, t, y, compiled=True):
         own = x[i] if np.isnan(psi[i]) else np.append(x[i], psi[i])
         nbr = {j: theta[j - 1] for j in ctrl.neighbours}
         others = rows[np.arange(len(x)) != i]
-        if np.all(np.isnan(psi)) and i % 2:
-            others = others[:, :2]  # two columns: integrators
+        if np.all(np.isnan(psi)) and (i % 2 or sys_.dim == 3):
+            others = others[:, :sys_.dim]  # positions only: integrators
         yield ctrl, own, theta[i], zeta, nbr, others
 
 
 @settings(max_examples=40, deadline=None, database=None)
-@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(["crossing-2d", "obstacle-2d"]),
+@given(seed=st.integers(0, 2**32 - 1),
+       case=st.sampled_from([("crossing-2d",), ("obstacle-2d",), PAPER_3D]),
        spread=st.sampled_from([1.0, 2.0, 4.0]), t=st.floats(0.0, 10.0))
-def test_the_filtered_command_is_the_engines(seed, name, spread, t):
-    sys_ = system(name)
+def test_the_filtered_command_is_the_engines(seed, case, spread, t):
+    sys_ = system(*case)
     y = random_state(sys_, np.random.default_rng(seed), spread)
     xdot, omega, status, psi = engine_commands(sys_, t, y)
     for compiled, tol in ((False, 1e-12), (True, 1e-9)):
