@@ -12,6 +12,13 @@ its vehicle, and advances its own ``theta`` by one fixed step::
     cmd.velocity                  # integrator: the inertial velocity
     cmd.theta                     # the updated theta, to broadcast
 
+With an ``[avoidance]`` section (the controller's ``avoidance``) the command goes through the
+safety filter of the simulator (:func:`coopgvf.model.avoidance.vehicles.filter_commands`) with
+the other agents' positions (and a unicycle's heading) given as ``neighbours``::
+
+    cmd = ctrl.command(t, [x, y, psi], zeta, {2: theta_2}, neighbours=[[x2, y2, psi2]])
+    cmd.filter_status             # 0 kept, 1 changed, 2 infeasible (the fallback)
+
 It computes exactly what :class:`coopgvf.engine.vehicle_system.VehicleSystem` integrates (the tests
 compare
 the two at the same states). For the common case — a closed-form path
@@ -39,6 +46,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from coopgvf.errors import CoopGVFError
+from coopgvf.model.avoidance import Avoidance
+from coopgvf.model.avoidance.onboard import OnboardFilter, neighbour_rows
 from coopgvf.model.compiled import (
     IN_SLOT,
     Flag,
@@ -94,7 +103,9 @@ class Command(NamedTuple):
     integrator); ``speed`` the commanded speed (airspeed of a fixed-wing); ``turn_rate`` the
     heading-rate command ``omega`` (NaN for an integrator); ``roll`` and ``climb_rate`` the
     fixed-wing's bank and climb commands (NaN otherwise); ``heading`` the field's direction
-    ``psi_d``; ``thetadot`` and ``theta`` (after the step) the virtual coordinate.
+    ``psi_d``; ``thetadot`` and ``theta`` (after the step) the virtual coordinate;
+    ``filter_status`` the safety filter's (0 the field's command kept, or no filter; 1 changed;
+    2 infeasible, the fallback).
     """
 
     velocity: NDArray[np.float64]
@@ -105,6 +116,7 @@ class Command(NamedTuple):
     heading: float
     thetadot: float
     theta: float
+    filter_status: int = 0
 
 
 # ----------------------------------------------------------------------------- fast inputs
@@ -196,6 +208,9 @@ class Controller:
         Initial virtual coordinate.
     agent : int
         This agent's number (from 1), for messages.
+    avoidance : Avoidance, optional
+        The safety filter (a scenario's ``[avoidance]``): :meth:`command` then takes the
+        neighbours' positions (``neighbours=``) and filters the command as the simulator does.
 
     Notes
     -----
@@ -228,6 +243,7 @@ class Controller:
         rate: float = 50.0,
         theta: float = 0.0,
         agent: int = 1,
+        avoidance: Avoidance | None = None,
     ):
         self.field = field
         self.kinematics = kinematics
@@ -253,6 +269,9 @@ class Controller:
         self.params = VehicleParams([self.vehicle])
         self._rate = target_rate(kinematics)
         self._own = self.dim + (1 if self.vehicle.has_heading else 0)
+        self.avoidance = avoidance
+        self._filter = None if avoidance is None else OnboardFilter(
+            avoidance, self.vehicle, self.transform, self.dim)
         self.compiled = (library() is not None and isinstance(field.path, TrigPath)
                          and type(self.transform) in (Rigid2D, Rigid3D))
         if self.compiled:
@@ -327,7 +346,8 @@ class Controller:
                     neighbours.append((a, -float(d), float(w)))
         return cls(system.field, system.kinematics, vehicle, transform=system.transform,
                    neighbours=neighbours, k_c=system.k_c, rate=rate,
-                   theta=float(system.thetas[i - 1]), agent=i)
+                   theta=float(system.thetas[i - 1]), agent=i,
+                   avoidance=getattr(system, "avoidance", None))
 
     def reset(self, theta: float | None = None) -> None:
         """Set ``theta`` back to its initial value (or to ``theta``)."""
@@ -400,8 +420,32 @@ class Controller:
         return own
 
     def evaluate(self, t: float, own_state: ArrayLike, theta: float, target_state,
-                 neighbour_thetas=None) -> Command:
+                 neighbour_thetas=None, *, neighbours: ArrayLike | None = None) -> Command:
         """The command at ``theta`` without changing the controller (see :meth:`command`)."""
+        if self.avoidance is None:
+            if neighbours is not None:
+                raise CoopGVFError(
+                    f"neighbours: agent {self.agent}'s controller has no avoidance (a "
+                    "scenario's [avoidance]) to use the neighbours' positions for")
+            return self._nominal(t, own_state, theta, target_state, neighbour_thetas)
+        rows = neighbour_rows(neighbours, self.dim)  # checked before anything is computed
+        own = self._own_state(own_state)
+        if not all(math.isfinite(v) for v in own):
+            raise CoopGVFError(f"own_state must be finite, got {list(own)!r}")
+        cmd = self._nominal(t, own, theta, target_state, neighbour_thetas)
+        t = float(t)
+        n = self.dim
+        psi = float(own[n]) if self.vehicle.has_heading else math.nan
+        out = self._filter(t, own[:n], psi, cmd.velocity, cmd.turn_rate, rows,
+                           lambda: self._target(t, target_state)[:2])
+        if out is None:  # kept: the field's command, exactly
+            return cmd
+        velocity, speed, turn_rate, status = out
+        return cmd._replace(velocity=velocity, speed=speed, turn_rate=turn_rate,
+                            filter_status=status)
+
+    def _nominal(self, t, own_state, theta, target_state, neighbour_thetas) -> Command:
+        """The field's (and the vehicle law's) command, unfiltered."""
         own = self._own_state(own_state)
         t = float(t)
         theta = float(theta)
@@ -502,7 +546,7 @@ class Controller:
                             np.array([psi]))
 
     def command(self, t: float, own_state: ArrayLike, target_state,
-                neighbour_thetas=None) -> Command:
+                neighbour_thetas=None, *, neighbours: ArrayLike | None = None) -> Command:
         """The command of this agent at time ``t``, and ``theta`` advanced by one step.
 
         Parameters
@@ -517,13 +561,24 @@ class Controller:
         neighbour_thetas : mapping or sequence, optional
             The neighbours' ``theta``: ``{j: theta_j}`` by agent number (missing ones are left
             out of the consensus), or in the order of :attr:`neighbours`.
+        neighbours : array_like, shape (M, n) or (M, 3) in 2-D, optional
+            With :attr:`avoidance` only: the positions in ``{I}`` of the other agents the
+            filter keeps apart from (any agents, not only the formation's neighbours; those
+            farther than the sensing radius are ignored), measured now (docs/avoidance.md:
+            the guarantee assumes fresh positions). In 2-D a third column is a unicycle's
+            heading (its filter steers the point ``lookahead`` ahead of it, so a unicycle
+            neighbour's heading is needed for the pair condition the two share); NaN there,
+            or two columns, for an integrator. None or no rows: the obstacles only.
 
         Returns
         -------
         Command
             ``theta`` is the updated value (``theta + thetadot / rate``), also kept here.
+            With :attr:`avoidance` the velocity (and a unicycle's speed and turn rate) is the
+            filtered one, ``filter_status`` says whether it was changed.
         """
-        cmd = self.evaluate(t, own_state, self.theta, target_state, neighbour_thetas)
+        cmd = self.evaluate(t, own_state, self.theta, target_state, neighbour_thetas,
+                            neighbours=neighbours)
         self.theta = cmd.theta
         return cmd
 
