@@ -269,7 +269,10 @@ def test_lyapunov_derivative_along_flow(setup):
     grad = np.concatenate([field.k * phi, [-np.sum(field.k * phi * fp)]])
     gmat = np.concatenate([field.g_x, [field.g]])
     want = -np.sum(gmat * grad**2)
-    assert vdot == pytest.approx(want, abs=1e-6 * (1 + abs(want) + np.max(np.abs(chi)) ** 2))
+    # the central difference's truncation, and its round-off: eps |V| / h (about 2e-10 |V|),
+    # which a large V at a far random point made exceed the first term once in a fast tier
+    tol = 1e-6 * (1 + abs(want) + np.max(np.abs(chi)) ** 2) + 1e-9 * (abs(v_plus) + abs(v_minus))
+    assert vdot == pytest.approx(want, abs=tol)
     assert want <= 0.0
 
 
